@@ -1,0 +1,50 @@
+cmake_minimum_required(VERSION 3.20)
+project(holocl VERSION 0.1.0 LANGUAGES C CXX
+        DESCRIPTION "Portable OpenCL kernels for stochastic light field holography")
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(HOLOCL_BUILD_TESTS "Build the Boost.Test suites" ON)
+option(HOLOCL_BUILD_CLI "Build the holocl command-line tool" ON)
+option(HOLOCL_BUILD_BENCH "Build the benchmark programs" ON)
+
+include(GNUInstallDirs)
+
+# OpenCL 1.2 is the portability floor: the kernels must run unchanged on PoCL and on GPU drivers.
+find_package(OpenCL REQUIRED)
+find_package(clFFT 2 CONFIG REQUIRED)
+find_package(Boost 1.74 REQUIRED)
+find_package(OpenEXR 3 CONFIG REQUIRED)
+find_package(PNG REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3 fftw3f)
+find_path(VKFFT_INCLUDE_DIR vkFFT.h REQUIRED)
+find_package(Threads REQUIRED)
+
+add_subdirectory(lib)
+if(HOLOCL_BUILD_CLI)
+  add_subdirectory(bindings/cli)
+endif()
+if(HOLOCL_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+if(HOLOCL_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(test)
+endif()
+
+# --- package export: find_package(holocl CONFIG) + holocl::holocl -------------------------------
+include(CMakePackageConfigHelpers)
+set(HOLOCL_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/holocl)
+install(EXPORT holoclTargets NAMESPACE holocl:: DESTINATION ${HOLOCL_CMAKE_DIR})
+configure_package_config_file(cmake/holoclConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/holoclConfig.cmake INSTALL_DESTINATION ${HOLOCL_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/holoclConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/holoclConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/holoclConfigVersion.cmake
+  DESTINATION ${HOLOCL_CMAKE_DIR})

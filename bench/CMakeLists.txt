@@ -1,0 +1,7 @@
+file(GLOB HOLOCL_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+foreach(src IN LISTS HOLOCL_BENCH_SOURCES)
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(bench_${name} ${src})
+  target_link_libraries(bench_${name} PRIVATE holocl::holocl PkgConfig::FFTW3 fftw3_threads fftw3f_threads)
+  target_include_directories(bench_${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+endforeach()

@@ -1,0 +1,6 @@
+file(GLOB HOLOCL_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(holocl_cli ${HOLOCL_CLI_SOURCES})
+set_target_properties(holocl_cli PROPERTIES OUTPUT_NAME holocl)
+target_link_libraries(holocl_cli PRIVATE holocl::holocl)
+target_compile_options(holocl_cli PRIVATE -Wall -Wextra)
+install(TARGETS holocl_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

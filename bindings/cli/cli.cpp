@@ -1,0 +1,137 @@
+#include "cli.hpp"
+
+#include <sys/resource.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+
+#include "holocl/error.hpp"
+
+namespace holocl::cli {
+
+std::map<std::string, Verb>& verbs() {
+  static std::map<std::string, Verb> v;
+  return v;
+}
+
+double now_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+double peak_rss_mib() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_maxrss) / 1024.0;
+}
+
+Args& Args::option(const std::string& name, const std::string& help, const std::string& fallback) {
+  order_.push_back(name);
+  opts_[name] = {help, fallback, false, false};
+  return *this;
+}
+Args& Args::flag(const std::string& name, const std::string& help) {
+  order_.push_back(name);
+  opts_[name] = {help, {}, true, false};
+  return *this;
+}
+Args& Args::required(const std::string& name, const std::string& help) {
+  order_.push_back(name);
+  opts_[name] = {help, {}, false, true};
+  return *this;
+}
+
+std::string Args::help() const {
+  std::string s = "usage: holocl " + verb_ + " " + usage_ + "\n\noptions:\n";
+  for (const auto& n : order_) {
+    const Opt& o = opts_.at(n);
+    s += "  --" + n + (o.is_flag ? "" : " VALUE") + "\n      " + o.help;
+    if (o.is_required) s += " (required)";
+    if (!o.fallback.empty()) s += " [default: " + o.fallback + "]";
+    s += "\n";
+  }
+  s += "  --help\n      print this help\n";
+  return s;
+}
+
+bool Args::parse(int argc, char** argv) {
+  for (int i = 0; i < argc; ++i) {
+    std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::cout << help();
+      return false;
+    }
+    if (a.rfind("--", 0) != 0) throw Error(verb_, "unexpected argument '" + a + "'; options start with --");
+    std::string name = a.substr(2), value;
+    bool inline_value = false;
+    if (auto eq = name.find('='); eq != std::string::npos) {
+      value = name.substr(eq + 1);
+      name = name.substr(0, eq);
+      inline_value = true;
+    }
+    auto it = opts_.find(name);
+    if (it == opts_.end()) throw Error("--" + name, "unknown option for 'holocl " + verb_ + "' (see --help)");
+    if (it->second.is_flag) {
+      if (inline_value) throw Error("--" + name, "is a flag and takes no value");
+      flags_set_.insert(name);
+      continue;
+    }
+    if (!inline_value) {
+      if (i + 1 >= argc) throw Error("--" + name, "expects a value");
+      value = argv[++i];
+    }
+    if (values_.count(name)) throw Error("--" + name, "given more than once");
+    values_[name] = value;
+  }
+  for (const auto& [n, o] : opts_)
+    if (o.is_required && !values_.count(n)) throw Error("--" + n, "is required for 'holocl " + verb_ + "'");
+  return true;
+}
+
+bool Args::has(const std::string& name) const {
+  return values_.count(name) || (opts_.count(name) && !opts_.at(name).fallback.empty());
+}
+
+const std::string& Args::get(const std::string& name) const {
+  if (auto it = values_.find(name); it != values_.end()) return it->second;
+  auto o = opts_.find(name);
+  if (o == opts_.end()) throw Error("--" + name, "internal: option not declared");
+  return o->second.fallback;
+}
+
+long long Args::get_int(const std::string& name, long long min, long long max) const {
+  const std::string& v = get(name);
+  std::size_t pos = 0;
+  long long x = 0;
+  try {
+    x = std::stoll(v, &pos);
+  } catch (...) {
+    pos = 0;
+  }
+  if (v.empty() || pos != v.size())
+    throw Error("--" + name, "expected an integer, got '" + v + "'");
+  if (x < min || x > max)
+    throw Error("--" + name, "expected an integer in [" + std::to_string(min) + ", " + std::to_string(max) +
+                                 "], got " + v);
+  return x;
+}
+
+double Args::get_double(const std::string& name, double min, double max) const {
+  const std::string& v = get(name);
+  std::size_t pos = 0;
+  double x = 0;
+  try {
+    x = std::stod(v, &pos);
+  } catch (...) {
+    pos = 0;
+  }
+  if (v.empty() || pos != v.size() || !std::isfinite(x))
+    throw Error("--" + name, "expected a finite number, got '" + v + "'");
+  if (x < min || x > max)
+    throw Error("--" + name, "expected a number in [" + std::to_string(min) + ", " + std::to_string(max) +
+                                 "], got " + v);
+  return x;
+}
+
+}  // namespace holocl::cli

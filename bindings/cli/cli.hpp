@@ -1,0 +1,57 @@
+#pragma once
+// The holocl command line: verbs register themselves (HOLOCL_VERB) so each lives in its own file.
+#include <functional>
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+namespace holocl::cli {
+
+/// Options of one verb: `--name value` or `--flag`. Unknown options, missing values and repeated options
+/// are errors naming the option; `--help` prints the verb's usage.
+class Args {
+ public:
+  Args(std::string verb, std::string usage) : verb_(std::move(verb)), usage_(std::move(usage)) {}
+  Args& option(const std::string& name, const std::string& help, const std::string& fallback = {});
+  Args& flag(const std::string& name, const std::string& help);
+  Args& required(const std::string& name, const std::string& help);
+  /// Returns false when --help was given (usage already printed).
+  bool parse(int argc, char** argv);
+
+  bool has(const std::string& name) const;
+  const std::string& get(const std::string& name) const;
+  bool is_set(const std::string& flag) const { return flags_set_.count(flag) != 0; }
+  long long get_int(const std::string& name, long long min, long long max) const;
+  double get_double(const std::string& name, double min, double max) const;
+  std::string help() const;
+
+ private:
+  struct Opt {
+    std::string help, fallback;
+    bool is_flag = false, is_required = false;
+  };
+  std::string verb_, usage_;
+  std::vector<std::string> order_;
+  std::map<std::string, Opt> opts_;
+  std::map<std::string, std::string> values_;
+  std::set<std::string> flags_set_;
+};
+
+using VerbFn = std::function<int(int argc, char** argv)>;
+struct Verb {
+  std::string summary;
+  VerbFn run;
+};
+std::map<std::string, Verb>& verbs();
+struct Register {
+  Register(const std::string& name, const std::string& summary, VerbFn fn) { verbs()[name] = {summary, std::move(fn)}; }
+};
+#define HOLOCL_VERB(name, summary, fn) static ::holocl::cli::Register holocl_verb_##fn(name, summary, fn)
+
+/// Seconds since an arbitrary epoch (steady clock).
+double now_s();
+/// Peak resident set size of this process in MiB.
+double peak_rss_mib();
+
+}  // namespace holocl::cli

@@ -1,0 +1,16 @@
+// Elementwise helpers on complex and real arrays (the building blocks of tests and the bench triad).
+
+// y[i] = a·x[i] + y[i] on n reals: the STREAM-like triad the bench uses to measure device bandwidth.
+__kernel void triad(const int n, const real a, __global const real* x, __global const real* y,
+                    __global real* z) {
+  const int i = get_global_id(0);
+  if (i >= n) return;
+  z[i] = y[i] + a * x[i];
+}
+
+// data[i] *= s for n complex values.
+__kernel void cscale(const int n, const real s, __global real2* data) {
+  const int i = get_global_id(0);
+  if (i >= n) return;
+  data[i] *= s;
+}

@@ -1,0 +1,22 @@
+#pragma once
+// Kernel launch helpers. PoCL refuses a global size that no local size divides, so 1-D launches are
+// rounded up to a multiple of 64 and every kernel guards its tail with an element count argument.
+#include <boost/compute/command_queue.hpp>
+#include <boost/compute/kernel.hpp>
+#include <cstddef>
+
+#include "holocl/precision.hpp"
+
+namespace holocl {
+
+/// Enqueues `kernel` over n work-items (rounded up to a multiple of 64); throws holocl::Error naming
+/// the kernel on failure.
+void launch_1d(boost::compute::command_queue& queue, const boost::compute::kernel& kernel, std::size_t n);
+/// 2-D launch over cols × rows (x fastest), both rounded up to a multiple of 8.
+void launch_2d(boost::compute::command_queue& queue, const boost::compute::kernel& kernel, std::size_t cols,
+               std::size_t rows);
+
+/// Sets a `real` kernel argument in the kernel's precision.
+void set_real_arg(boost::compute::kernel& kernel, unsigned index, double value, Precision precision);
+
+}  // namespace holocl

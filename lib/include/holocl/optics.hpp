@@ -1,0 +1,46 @@
+#pragma once
+// The display's optics and the one place that owns holocl's units:
+//   SLM pitch in µm, focal length f1 in mm, wavelengths in nm, Fourier-plane (eyebox) coordinates in mm,
+//   focus z in mm of SLM-space propagation.
+// Geometry (docs/conventions.md): the computational grid is (padding·rows) × (padding·cols) with spacing
+// pitch; FFT bin (k, l) in fftfreq order has frequency fy = k'/(My·pitch), fx = l'/(Mx·pitch) and sits in the
+// Fourier plane at (x, y) = (λ·f1·fx, λ·f1·fy): x along image columns, y along image rows. The grid spans the
+// eyebox E(λ) = λ·f1/pitch in both axes.
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace holocl {
+
+struct Optics {
+  std::size_t rows = 1080;  ///< SLM rows
+  std::size_t cols = 1920;  ///< SLM columns
+  double pitch_um = 8.0;
+  double f1_mm = 400.0;
+  std::vector<double> wavelengths_nm = {660.0, 520.0, 440.0};
+  std::vector<double> phase_range_pi = {2.0, 4.9, 6.1};  ///< SLM phase range per channel, in units of π
+  int padding = 1;  ///< 1: circular convolution on the SLM grid; 2: zero-padded (linear) convolution
+
+  std::size_t channels() const { return wavelengths_nm.size(); }
+  /// "R", "G", "B" for three wavelengths in that order, "Y" for one, "C<i>" otherwise.
+  std::string channel_name(std::size_t c) const;
+  std::size_t grid_rows() const { return rows * std::size_t(padding); }
+  std::size_t grid_cols() const { return cols * std::size_t(padding); }
+  double pitch_mm() const { return pitch_um * 1e-3; }
+  double wavelength_mm(std::size_t c) const { return wavelengths_nm.at(c) * 1e-6; }
+  /// Eyebox E(λ) = λ·f1/pitch in mm (the Fourier-plane extent of the full FFT grid).
+  double eyebox_mm(std::size_t c) const { return wavelength_mm(c) * f1_mm / pitch_mm(); }
+  /// The eyebox every colour shares: that of the shortest wavelength ("blue eyebox", E_b).
+  double eyebox_min_mm() const;
+  std::size_t shortest_channel() const;
+
+  /// Throws holocl::Error naming the offending key ("optics.wavelengths_nm[1]") and what was expected.
+  void validate() const;
+  /// Parses the optics JSON (every key optional, defaults as above). Unknown keys, wrong types, non-positive
+  /// values and mismatched list lengths are errors naming `source` and the key.
+  static Optics from_json(const std::string& text, const std::string& source = "optics");
+  static Optics load(const std::string& path);
+  std::string to_json() const;
+};
+
+}  // namespace holocl

@@ -1,0 +1,102 @@
+#include "holocl/error.hpp"
+
+#include <CL/cl.h>
+
+#include "holocl/version.hpp"
+
+namespace holocl {
+
+namespace {
+std::string compose(const std::string& where, const std::string& message, const std::string& code,
+                    const std::string& log) {
+  std::string s = where + ": " + message;
+  if (!code.empty()) s += " (" + code + ")";
+  if (!log.empty()) s += "\n--- build log ---\n" + log;
+  return s;
+}
+}  // namespace
+
+Error::Error(std::string where, std::string message, std::string code, std::string log)
+    : std::runtime_error(compose(where, message, code, log)),
+      where_(std::move(where)),
+      message_(std::move(message)),
+      code_(std::move(code)),
+      log_(std::move(log)) {}
+
+std::string cl_error_name(int code) {
+  switch (code) {
+#define HOLOCL_CASE(x) \
+  case x:              \
+    return #x;
+    HOLOCL_CASE(CL_SUCCESS)
+    HOLOCL_CASE(CL_DEVICE_NOT_FOUND)
+    HOLOCL_CASE(CL_DEVICE_NOT_AVAILABLE)
+    HOLOCL_CASE(CL_COMPILER_NOT_AVAILABLE)
+    HOLOCL_CASE(CL_MEM_OBJECT_ALLOCATION_FAILURE)
+    HOLOCL_CASE(CL_OUT_OF_RESOURCES)
+    HOLOCL_CASE(CL_OUT_OF_HOST_MEMORY)
+    HOLOCL_CASE(CL_PROFILING_INFO_NOT_AVAILABLE)
+    HOLOCL_CASE(CL_MEM_COPY_OVERLAP)
+    HOLOCL_CASE(CL_IMAGE_FORMAT_MISMATCH)
+    HOLOCL_CASE(CL_IMAGE_FORMAT_NOT_SUPPORTED)
+    HOLOCL_CASE(CL_BUILD_PROGRAM_FAILURE)
+    HOLOCL_CASE(CL_MAP_FAILURE)
+    HOLOCL_CASE(CL_MISALIGNED_SUB_BUFFER_OFFSET)
+    HOLOCL_CASE(CL_EXEC_STATUS_ERROR_FOR_EVENTS_IN_WAIT_LIST)
+    HOLOCL_CASE(CL_COMPILE_PROGRAM_FAILURE)
+    HOLOCL_CASE(CL_LINKER_NOT_AVAILABLE)
+    HOLOCL_CASE(CL_LINK_PROGRAM_FAILURE)
+    HOLOCL_CASE(CL_DEVICE_PARTITION_FAILED)
+    HOLOCL_CASE(CL_KERNEL_ARG_INFO_NOT_AVAILABLE)
+    HOLOCL_CASE(CL_INVALID_VALUE)
+    HOLOCL_CASE(CL_INVALID_DEVICE_TYPE)
+    HOLOCL_CASE(CL_INVALID_PLATFORM)
+    HOLOCL_CASE(CL_INVALID_DEVICE)
+    HOLOCL_CASE(CL_INVALID_CONTEXT)
+    HOLOCL_CASE(CL_INVALID_QUEUE_PROPERTIES)
+    HOLOCL_CASE(CL_INVALID_COMMAND_QUEUE)
+    HOLOCL_CASE(CL_INVALID_HOST_PTR)
+    HOLOCL_CASE(CL_INVALID_MEM_OBJECT)
+    HOLOCL_CASE(CL_INVALID_IMAGE_FORMAT_DESCRIPTOR)
+    HOLOCL_CASE(CL_INVALID_IMAGE_SIZE)
+    HOLOCL_CASE(CL_INVALID_SAMPLER)
+    HOLOCL_CASE(CL_INVALID_BINARY)
+    HOLOCL_CASE(CL_INVALID_BUILD_OPTIONS)
+    HOLOCL_CASE(CL_INVALID_PROGRAM)
+    HOLOCL_CASE(CL_INVALID_PROGRAM_EXECUTABLE)
+    HOLOCL_CASE(CL_INVALID_KERNEL_NAME)
+    HOLOCL_CASE(CL_INVALID_KERNEL_DEFINITION)
+    HOLOCL_CASE(CL_INVALID_KERNEL)
+    HOLOCL_CASE(CL_INVALID_ARG_INDEX)
+    HOLOCL_CASE(CL_INVALID_ARG_VALUE)
+    HOLOCL_CASE(CL_INVALID_ARG_SIZE)
+    HOLOCL_CASE(CL_INVALID_KERNEL_ARGS)
+    HOLOCL_CASE(CL_INVALID_WORK_DIMENSION)
+    HOLOCL_CASE(CL_INVALID_WORK_GROUP_SIZE)
+    HOLOCL_CASE(CL_INVALID_WORK_ITEM_SIZE)
+    HOLOCL_CASE(CL_INVALID_GLOBAL_OFFSET)
+    HOLOCL_CASE(CL_INVALID_EVENT_WAIT_LIST)
+    HOLOCL_CASE(CL_INVALID_EVENT)
+    HOLOCL_CASE(CL_INVALID_OPERATION)
+    HOLOCL_CASE(CL_INVALID_GL_OBJECT)
+    HOLOCL_CASE(CL_INVALID_BUFFER_SIZE)
+    HOLOCL_CASE(CL_INVALID_MIP_LEVEL)
+    HOLOCL_CASE(CL_INVALID_GLOBAL_WORK_SIZE)
+    HOLOCL_CASE(CL_INVALID_PROPERTY)
+    HOLOCL_CASE(CL_INVALID_IMAGE_DESCRIPTOR)
+    HOLOCL_CASE(CL_INVALID_COMPILER_OPTIONS)
+    HOLOCL_CASE(CL_INVALID_LINKER_OPTIONS)
+    HOLOCL_CASE(CL_INVALID_DEVICE_PARTITION_COUNT)
+#undef HOLOCL_CASE
+    default:
+      return "CL_UNKNOWN_ERROR(" + std::to_string(code) + ")";
+  }
+}
+
+void check_cl(int code, const char* call) {
+  if (code != CL_SUCCESS) throw Error(call, "OpenCL call failed", cl_error_name(code));
+}
+
+const char* version() noexcept { return HOLOCL_VERSION_STRING; }
+
+}  // namespace holocl

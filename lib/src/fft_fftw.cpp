@@ -1,0 +1,169 @@
+// Host FFT backend: FFTW executed in place on the OpenCL buffer itself. On a CPU device (PoCL) buffers live
+// in host memory, so clEnqueueMapBuffer costs no copy; the blocking map on the in-order queue waits for every
+// kernel enqueued before, and the unmap is enqueued before any kernel after, so ordering with kernels holds.
+// Threads = the device's compute units (PoCL runs its kernels on the same cores, never at the same time as
+// an FFT, so the two never oversubscribe). Wisdom lives beside the kernel cache.
+#include <fftw3.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <map>
+#include <mutex>
+
+#include "holocl/error.hpp"
+#include "holocl/fft.hpp"
+#include "holocl/programs.hpp"
+
+namespace bc = boost::compute;
+
+namespace holocl {
+namespace {
+
+// The FFTW planner is not thread-safe: one mutex for every planner call of the process.
+std::mutex& planner_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+template <class T>
+struct Fftw;
+template <>
+struct Fftw<float> {
+  using plan = fftwf_plan;
+  using complex = fftwf_complex;
+  static void init_threads() { fftwf_init_threads(); }
+  static void threads(int n) { fftwf_plan_with_nthreads(n); }
+  static plan many(int rank, const int* n, int howmany, complex* in, complex* out, int sign, unsigned flags) {
+    return fftwf_plan_many_dft(rank, n, howmany, in, nullptr, 1, n[0] * (rank == 2 ? n[1] : 1), out, nullptr, 1,
+                               n[0] * (rank == 2 ? n[1] : 1), sign, flags);
+  }
+  static void execute(plan p, complex* in, complex* out) { fftwf_execute_dft(p, in, out); }
+  static void destroy(plan p) { fftwf_destroy_plan(p); }
+  static complex* alloc(std::size_t n) { return fftwf_alloc_complex(n); }
+  static void free(complex* p) { fftwf_free(p); }
+  static int alignment(const void* p) { return fftwf_alignment_of(reinterpret_cast<float*>(const_cast<void*>(p))); }
+  static int import_wisdom(const char* f) { return fftwf_import_wisdom_from_filename(f); }
+  static int export_wisdom(const char* f) { return fftwf_export_wisdom_to_filename(f); }
+  static constexpr const char* tag = "f";
+};
+template <>
+struct Fftw<double> {
+  using plan = fftw_plan;
+  using complex = fftw_complex;
+  static void init_threads() { fftw_init_threads(); }
+  static void threads(int n) { fftw_plan_with_nthreads(n); }
+  static plan many(int rank, const int* n, int howmany, complex* in, complex* out, int sign, unsigned flags) {
+    return fftw_plan_many_dft(rank, n, howmany, in, nullptr, 1, n[0] * (rank == 2 ? n[1] : 1), out, nullptr, 1,
+                              n[0] * (rank == 2 ? n[1] : 1), sign, flags);
+  }
+  static void execute(plan p, complex* in, complex* out) { fftw_execute_dft(p, in, out); }
+  static void destroy(plan p) { fftw_destroy_plan(p); }
+  static complex* alloc(std::size_t n) { return fftw_alloc_complex(n); }
+  static void free(complex* p) { fftw_free(p); }
+  static int alignment(const void* p) { return fftw_alignment_of(reinterpret_cast<double*>(const_cast<void*>(p))); }
+  static int import_wisdom(const char* f) { return fftw_import_wisdom_from_filename(f); }
+  static int export_wisdom(const char* f) { return fftw_export_wisdom_to_filename(f); }
+  static constexpr const char* tag = "d";
+};
+
+template <class T>
+class FftwPlan final : public FftPlan {
+  using F = Fftw<T>;
+
+ public:
+  FftwPlan(FftShape shape, Precision p, int threads) : FftPlan(shape, p, FftBackend::fftw), threads_(threads) {}
+  ~FftwPlan() override {
+    std::lock_guard<std::mutex> lock(planner_mutex());
+    for (auto& kv : plans_) F::destroy(kv.second);
+  }
+
+ protected:
+  void run(bc::command_queue& queue, FftDirection dir, const bc::buffer& in, const bc::buffer& out) override {
+    const bool same = in.get() == out.get();
+    cl_int err = CL_SUCCESS;
+    void* pin = clEnqueueMapBuffer(queue.get(), in.get(), CL_TRUE, same ? (CL_MAP_READ | CL_MAP_WRITE) : CL_MAP_READ,
+                                   0, bytes(), 0, nullptr, nullptr, &err);
+    if (err != CL_SUCCESS) throw Error("clEnqueueMapBuffer(fftw input)", "map failed", cl_error_name(err));
+    void* pout = pin;
+    if (!same) {
+      pout = clEnqueueMapBuffer(queue.get(), out.get(), CL_TRUE, CL_MAP_WRITE, 0, bytes(), 0, nullptr, nullptr, &err);
+      if (err != CL_SUCCESS) {
+        clEnqueueUnmapMemObject(queue.get(), in.get(), pin, 0, nullptr, nullptr);
+        throw Error("clEnqueueMapBuffer(fftw output)", "map failed", cl_error_name(err));
+      }
+    }
+    const bool aligned = F::alignment(pin) == 0 && F::alignment(pout) == 0;
+    typename F::plan plan = get(dir, same, aligned);
+    F::execute(plan, static_cast<typename F::complex*>(pin), static_cast<typename F::complex*>(pout));
+    if (dir == FftDirection::inverse) {
+      const T scale = T(1) / T(shape().rows * shape().cols);
+      T* o = static_cast<T*>(pout);
+      const std::size_t n = 2 * shape().elements();
+      for (std::size_t i = 0; i < n; ++i) o[i] *= scale;
+    }
+    if (!same) clEnqueueUnmapMemObject(queue.get(), out.get(), pout, 0, nullptr, nullptr);
+    err = clEnqueueUnmapMemObject(queue.get(), in.get(), pin, 0, nullptr, nullptr);
+    if (err != CL_SUCCESS) throw Error("clEnqueueUnmapMemObject(fftw)", "unmap failed", cl_error_name(err));
+  }
+
+ private:
+  typename F::plan get(FftDirection dir, bool inplace, bool aligned) {
+    const int key = (dir == FftDirection::forward ? 1 : 0) | (inplace ? 2 : 0) | (aligned ? 4 : 0);
+    std::lock_guard<std::mutex> lock(planner_mutex());
+    if (auto it = plans_.find(key); it != plans_.end()) return it->second;
+    static bool threads_ready = false;
+    if (!threads_ready) {
+      F::init_threads();
+      threads_ready = true;
+    }
+    const std::string wisdom = Programs::default_cache_dir() + "/fftw-wisdom-" + F::tag + ".txt";
+    F::import_wisdom(wisdom.c_str());
+    F::threads(threads_);
+    const FftShape& s = shape();
+    int n[2];
+    int rank = 2;
+    if (s.rows == 1 || s.cols == 1) {
+      rank = 1;
+      n[0] = int(s.rows == 1 ? s.cols : s.rows);
+    } else {
+      n[0] = int(s.rows);
+      n[1] = int(s.cols);
+    }
+    // Plan on scratch arrays (MEASURE overwrites them), then execute on the mapped buffers with the
+    // new-array interface; FFTW_UNALIGNED covers a mapped pointer whose SIMD alignment differs.
+    typename F::complex* a = F::alloc(s.elements());
+    typename F::complex* b = inplace ? a : F::alloc(s.elements());
+    unsigned flags = FFTW_MEASURE | (aligned ? 0u : unsigned(FFTW_UNALIGNED));
+    typename F::plan p = F::many(rank, n, int(s.batch), a, b, dir == FftDirection::forward ? FFTW_FORWARD : FFTW_BACKWARD,
+                                 flags);
+    if (b != a) F::free(b);
+    F::free(a);
+    if (!p) throw Error("fftw_plan_many_dft", "FFTW could not plan this transform");
+    std::error_code ec;
+    std::filesystem::create_directories(Programs::default_cache_dir(), ec);
+    const std::string tmp = wisdom + "." + std::to_string(::getpid()) + ".tmp";
+    if (F::export_wisdom(tmp.c_str())) std::filesystem::rename(tmp, wisdom, ec);
+    plans_.emplace(key, p);
+    return p;
+  }
+
+  int threads_;
+  std::map<int, typename F::plan> plans_;
+};
+
+}  // namespace
+
+namespace detail {
+bool fftw_usable(const bc::device& d) {
+  return (d.type() & CL_DEVICE_TYPE_CPU) && d.get_info<cl_bool>(CL_DEVICE_HOST_UNIFIED_MEMORY) == CL_TRUE;
+}
+
+std::shared_ptr<FftPlan> make_fftw_plan(const bc::context&, const bc::device& d, bc::command_queue&, FftShape shape,
+                                        Precision precision) {
+  const int threads = int(std::max<cl_uint>(1, d.compute_units()));
+  if (precision == Precision::f32) return std::make_shared<FftwPlan<float>>(shape, precision, threads);
+  return std::make_shared<FftwPlan<double>>(shape, precision, threads);
+}
+}  // namespace detail
+
+}  // namespace holocl

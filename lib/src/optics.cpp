@@ -1,0 +1,148 @@
+#include "holocl/optics.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "holocl/error.hpp"
+
+namespace holocl {
+
+using nlohmann::json;
+
+std::string Optics::channel_name(std::size_t c) const {
+  if (channels() == 1) return "Y";
+  if (channels() == 3) return std::string(1, "RGB"[c]);
+  return "C" + std::to_string(c);
+}
+
+std::size_t Optics::shortest_channel() const {
+  return std::size_t(std::min_element(wavelengths_nm.begin(), wavelengths_nm.end()) - wavelengths_nm.begin());
+}
+
+double Optics::eyebox_min_mm() const { return eyebox_mm(shortest_channel()); }
+
+void Optics::validate() const {
+  auto positive = [](double v, const std::string& key, const std::string& unit) {
+    if (!std::isfinite(v) || v <= 0) {
+      std::ostringstream s;
+      s << "expected a positive finite number (" << unit << "), got " << v;
+      throw Error("optics." + key, s.str());
+    }
+  };
+  if (rows == 0 || rows > 32768) throw Error("optics.slm.rows", "expected an integer in [1, 32768], got " + std::to_string(rows));
+  if (cols == 0 || cols > 32768) throw Error("optics.slm.cols", "expected an integer in [1, 32768], got " + std::to_string(cols));
+  positive(pitch_um, "slm.pitch_um", "µm");
+  positive(f1_mm, "f1_mm", "mm");
+  if (wavelengths_nm.empty() || wavelengths_nm.size() > 8)
+    throw Error("optics.wavelengths_nm", "expected 1 to 8 wavelengths, got " + std::to_string(wavelengths_nm.size()));
+  for (std::size_t i = 0; i < wavelengths_nm.size(); ++i) {
+    positive(wavelengths_nm[i], "wavelengths_nm[" + std::to_string(i) + "]", "nm");
+    if (wavelengths_nm[i] < 100 || wavelengths_nm[i] > 20000)
+      throw Error("optics.wavelengths_nm[" + std::to_string(i) + "]",
+                  "expected a wavelength in nm between 100 and 20000, got " + std::to_string(wavelengths_nm[i]));
+  }
+  if (phase_range_pi.size() != wavelengths_nm.size())
+    throw Error("optics.phase_range_pi", "expected one entry per wavelength (" + std::to_string(wavelengths_nm.size()) +
+                                             "), got " + std::to_string(phase_range_pi.size()));
+  for (std::size_t i = 0; i < phase_range_pi.size(); ++i)
+    positive(phase_range_pi[i], "phase_range_pi[" + std::to_string(i) + "]", "units of π");
+  if (padding != 1 && padding != 2) throw Error("optics.padding", "expected 1 or 2, got " + std::to_string(padding));
+}
+
+namespace {
+
+double number(const json& j, const std::string& where) {
+  if (!j.is_number()) throw Error(where, "expected a number, got " + std::string(j.type_name()));
+  return j.get<double>();
+}
+
+std::size_t integer(const json& j, const std::string& where) {
+  if (!j.is_number_integer() && !(j.is_number() && std::floor(j.get<double>()) == j.get<double>()))
+    throw Error(where, "expected an integer, got " + j.dump());
+  const double v = j.get<double>();
+  if (v < 1 || v > 32768) throw Error(where, "expected an integer in [1, 32768], got " + j.dump());
+  return std::size_t(v);
+}
+
+std::vector<double> numbers(const json& j, const std::string& where) {
+  if (!j.is_array()) throw Error(where, "expected an array of numbers, got " + std::string(j.type_name()));
+  std::vector<double> out;
+  for (std::size_t i = 0; i < j.size(); ++i) out.push_back(number(j[i], where + "[" + std::to_string(i) + "]"));
+  return out;
+}
+
+}  // namespace
+
+Optics Optics::from_json(const std::string& text, const std::string& source) {
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw Error(source, std::string("not valid JSON: ") + e.what());
+  }
+  if (!j.is_object()) throw Error(source, "expected a JSON object at the top level");
+  Optics o;
+  const bool wl_given = j.contains("wavelengths_nm");
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string key = it.key();
+    const std::string where = source + ": " + key;
+    if (key == "slm") {
+      if (!it->is_object()) throw Error(where, "expected an object {rows, cols, pitch_um}");
+      for (auto s = it->begin(); s != it->end(); ++s) {
+        const std::string w = source + ": slm." + s.key();
+        if (s.key() == "rows")
+          o.rows = integer(*s, w);
+        else if (s.key() == "cols")
+          o.cols = integer(*s, w);
+        else if (s.key() == "pitch_um")
+          o.pitch_um = number(*s, w);
+        else
+          throw Error(w, "unknown key; expected rows, cols or pitch_um");
+      }
+    } else if (key == "f1_mm") {
+      o.f1_mm = number(*it, where);
+    } else if (key == "wavelengths_nm") {
+      o.wavelengths_nm = numbers(*it, where);
+    } else if (key == "phase_range_pi") {
+      o.phase_range_pi = numbers(*it, where);
+    } else if (key == "padding") {
+      if (!it->is_number_integer()) throw Error(where, "expected the integer 1 or 2, got " + it->dump());
+      o.padding = it->get<int>();
+    } else {
+      throw Error(where, "unknown key; expected slm, f1_mm, wavelengths_nm, phase_range_pi or padding");
+    }
+  }
+  // Wavelengths other than the prototype's three, given without phase ranges, get 2π each: the least a
+  // phase-only SLM needs.
+  if (wl_given && !j.contains("phase_range_pi") && o.wavelengths_nm.size() != 3)
+    o.phase_range_pi.assign(o.wavelengths_nm.size(), 2.0);
+  try {
+    o.validate();
+  } catch (const Error& e) {
+    throw Error(source + ": " + e.where(), e.message());
+  }
+  return o;
+}
+
+Optics Optics::load(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path, "cannot open the optics file");
+  std::stringstream s;
+  s << in.rdbuf();
+  return from_json(s.str(), path);
+}
+
+std::string Optics::to_json() const {
+  json j;
+  j["slm"] = {{"rows", rows}, {"cols", cols}, {"pitch_um", pitch_um}};
+  j["f1_mm"] = f1_mm;
+  j["wavelengths_nm"] = wavelengths_nm;
+  j["phase_range_pi"] = phase_range_pi;
+  j["padding"] = padding;
+  return j.dump(2);
+}
+
+}  // namespace holocl

@@ -1,0 +1,160 @@
+#include "holocl/programs.hpp"
+
+#include <unistd.h>
+
+#include <boost/compute/exception/opencl_error.hpp>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include "holocl/error.hpp"
+
+namespace bc = boost::compute;
+namespace fs = std::filesystem;
+
+namespace holocl {
+namespace detail {
+extern const std::pair<const char*, std::string_view> kernel_sources[];
+}
+
+namespace {
+
+std::uint64_t fnv1a(std::string_view s, std::uint64_t h = 1469598103934665603ull) {
+  for (unsigned char c : s) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+std::string hex(std::uint64_t v) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
+  return buf;
+}
+
+// A per-process temporary name beside the target, so that rename() is atomic on the same file system.
+std::string temp_name(const fs::path& target) {
+  std::random_device rd;
+  return target.string() + "." + std::to_string(::getpid()) + "." + hex(rd()) + ".tmp";
+}
+
+}  // namespace
+
+std::string_view Programs::source(const std::string& file) {
+  for (auto* e = detail::kernel_sources; e->first; ++e)
+    if (file == e->first) return e->second;
+  throw Error("Programs::source(" + file + ")", "no embedded kernel file of that name");
+}
+
+std::vector<std::string> Programs::files() {
+  std::vector<std::string> out;
+  for (auto* e = detail::kernel_sources; e->first; ++e) out.emplace_back(e->first);
+  return out;
+}
+
+std::string Programs::default_cache_dir() {
+  if (const char* d = std::getenv("HOLOCL_CACHE_DIR"); d && *d) return d;
+  if (const char* d = std::getenv("XDG_CACHE_HOME"); d && *d) return std::string(d) + "/holocl";
+  if (const char* d = std::getenv("HOME"); d && *d) return std::string(d) + "/.cache/holocl";
+  return (fs::temp_directory_path() / "holocl-cache").string();
+}
+
+Programs::Programs(const bc::context& context, const bc::device& device, std::string cache_dir)
+    : context_(context), device_(device), cache_dir_(std::move(cache_dir)) {
+  key_prefix_ = device_.name() + "\n" + device_.platform().name() + "\n" + device_.driver_version() + "\n" +
+                device_.version() + "\n";
+}
+
+ProgramStats Programs::stats() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return stats_;
+}
+
+bc::program Programs::program(const std::string& file, Precision precision, const std::string& defines) {
+  std::string options = "-cl-std=CL1.2";
+  if (precision == Precision::f64) options += " -DHOLOCL_DOUBLE=1";
+  if (!defines.empty()) options += " " + defines;
+  if (!extra_options_.empty()) options += " " + extra_options_;
+  const std::string memo = file + "|" + options;
+
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (auto it = cache_.find(memo); it != cache_.end()) {
+    ++stats_.memory_hits;
+    return it->second;
+  }
+  std::string src = std::string(source("common.cl")) + "\n#line 1 \"" + file + "\"\n" + std::string(source(file));
+  const std::string key = hex(fnv1a(src, fnv1a(options, fnv1a(key_prefix_))));
+  const fs::path path = fs::path(cache_dir_) / (file.substr(0, file.find('.')) + "-" + key + ".bin");
+
+  // Disk cache first; a corrupt or foreign binary just falls through to a source build.
+  std::error_code ec;
+  if (fs::exists(path, ec)) {
+    std::ifstream in(path, std::ios::binary);
+    std::vector<unsigned char> bin((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (!bin.empty()) {
+      try {
+        bc::program p = bc::program::create_with_binary(bin, context_);
+        p.build(options);
+        cache_.emplace(memo, p);
+        ++stats_.loaded_from_disk;
+        return p;
+      } catch (const bc::opencl_error&) {
+      }
+    }
+  }
+
+  bc::program p;
+  try {
+    p = bc::program::create_with_source(src, context_);
+  } catch (const bc::opencl_error& e) {
+    throw Error("clCreateProgramWithSource(" + file + ")", "cannot create program", cl_error_name(e.error_code()));
+  }
+  try {
+    p.build(options);
+  } catch (const bc::opencl_error& e) {
+    std::string log;
+    try {
+      log = p.build_log();
+    } catch (...) {
+    }
+    throw Error("clBuildProgram(" + file + ", \"" + options + "\")", "kernel build failed",
+                cl_error_name(e.error_code()), log);
+  }
+  ++stats_.built_from_source;
+  cache_.emplace(memo, p);
+
+  // Best effort: an unwritable cache directory only costs a rebuild next time.
+  try {
+    fs::create_directories(cache_dir_, ec);
+    auto bin = p.binary();
+    if (!ec && !bin.empty()) {
+      const std::string tmp = temp_name(path);
+      {
+        std::ofstream out(tmp, std::ios::binary);
+        out.write(reinterpret_cast<const char*>(bin.data()), static_cast<std::streamsize>(bin.size()));
+        if (!out) throw std::runtime_error("write");
+      }
+      fs::rename(tmp, path, ec);
+      if (ec) fs::remove(tmp, ec);
+    }
+  } catch (...) {
+  }
+  return p;
+}
+
+bc::kernel Programs::kernel(const std::string& file, const std::string& name, Precision precision,
+                            const std::string& defines) {
+  bc::program p = program(file, precision, defines);
+  try {
+    return bc::kernel(p, name);
+  } catch (const bc::opencl_error& e) {
+    throw Error("clCreateKernel(" + file + ":" + name + ")", "no such kernel", cl_error_name(e.error_code()));
+  }
+}
+
+}  // namespace holocl

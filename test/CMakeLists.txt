@@ -1,0 +1,48 @@
+find_package(Boost 1.74 REQUIRED COMPONENTS unit_test_framework)
+
+add_library(holocl_test_support STATIC support/support.cpp)
+target_include_directories(holocl_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(holocl_test_support PUBLIC holocl::holocl Boost::unit_test_framework)
+target_compile_definitions(holocl_test_support PUBLIC BOOST_TEST_DYN_LINK)
+
+# Kernel, PoCL and clFFT caches live in the build tree so that test runs after the first skip compilation.
+set(HOLOCL_TEST_ENV
+  "HOLOCL_CACHE_DIR=${CMAKE_BINARY_DIR}/kernel-cache"
+  "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/pocl-cache"
+  "CLFFT_CACHE_PATH=${CMAKE_BINARY_DIR}/clfft-cache"
+  "HOLOCL_TEST_DATA=${CMAKE_CURRENT_SOURCE_DIR}/data"
+  "HOLOCL_CLI=$<TARGET_FILE:holocl_cli>")
+set(HOLOCL_TEST_ENV ${HOLOCL_TEST_ENV} PARENT_SCOPE)
+
+# One program per test_*.cpp: one OpenCL context shared by the cases of a program.
+file(GLOB HOLOCL_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(src IN LISTS HOLOCL_TEST_SOURCES)
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE holocl_test_support)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
+  add_test(NAME ${name} COMMAND ${name} --log_level=test_suite --report_level=short)
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "${HOLOCL_TEST_ENV}" TIMEOUT 900)
+endforeach()
+
+# CLI behaviour (exit codes, error messages, no partial output) is tested by scripts.
+file(GLOB HOLOCL_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.sh)
+foreach(script IN LISTS HOLOCL_CLI_TESTS)
+  get_filename_component(name ${script} NAME_WE)
+  add_test(NAME cli_${name} COMMAND bash ${script} $<TARGET_FILE:holocl_cli> ${CMAKE_CURRENT_BINARY_DIR}/cli_${name})
+  set_tests_properties(cli_${name} PROPERTIES ENVIRONMENT "${HOLOCL_TEST_ENV}" TIMEOUT 900)
+endforeach()
+
+# Kernels must stay OpenCL C 1.2: checked with clang's OpenCL front end, both precisions.
+find_program(CLANG_CL NAMES clang-14 clang-15 clang)
+if(CLANG_CL)
+  add_test(NAME kernels_opencl12_syntax
+    COMMAND ${CMAKE_COMMAND} -DCLANG=${CLANG_CL} -DKERNEL_DIR=${PROJECT_SOURCE_DIR}/kernels
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/lint_kernels.cmake)
+endif()
+
+# The installed package works for a project outside this tree: find_package(holocl) + holocl::holocl.
+add_test(NAME package_consumer
+  COMMAND ${CMAKE_COMMAND} -DBUILD=${CMAKE_BINARY_DIR} -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+          -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer_test.cmake)
+set_tests_properties(package_consumer PROPERTIES ENVIRONMENT "${HOLOCL_TEST_ENV}" TIMEOUT 600)

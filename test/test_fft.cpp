@@ -1,0 +1,124 @@
+// FFT backends against double-precision FFTW (host reference), every backend on the same shapes.
+#define BOOST_TEST_MODULE fft
+#include <boost/test/data/test_case.hpp>
+#include <boost/test/unit_test.hpp>
+#include <cmath>
+
+#include "support/support.hpp"
+
+namespace bc = boost::compute;
+namespace bdata = boost::unit_test::data;
+using namespace holocl;
+using holocl::test::device;
+
+namespace {
+
+struct Case {
+  std::size_t rows, cols, batch;
+};
+std::ostream& operator<<(std::ostream& o, const Case& c) { return o << c.batch << "x" << c.rows << "x" << c.cols; }
+
+bool backend_can(FftBackend b, const Case& c) {
+  auto list = device().fft().available();
+  if (std::find(list.begin(), list.end(), b) == list.end()) return false;
+  if (b == FftBackend::clfft) return clfft_supports_length(c.rows) && clfft_supports_length(c.cols);
+  return true;
+}
+
+// Tolerances against double FFTW on data uniform in [-1, 1]:
+//  float: rel L2 of an fp32 FFT grows like ε·sqrt(log N); measured 2.4e-7 (clFFT), 3e-7 (VkFFT) at 1080×1920
+//         (see test output); 1e-5 is the bound and leaves 30× slack for GPUs' FFT kernels.
+//  double: measured ~1e-15; 1e-12 keeps 1000× slack while catching any float-precision leak (≥ 1e-8).
+double tolerance(Precision p) { return p == Precision::f32 ? 1e-5 : 1e-12; }
+
+const Case shapes[] = {{1080, 1920, 1}, {1, 1, 1}, {1, 64, 1}, {48, 1, 1}, {135, 99, 1},
+                       {1031, 1021, 1}, {64, 96, 3}, {7, 13, 2}};
+const FftBackend backends[] = {FftBackend::clfft, FftBackend::vkfft, FftBackend::fftw};
+const Precision precisions[] = {Precision::f32, Precision::f64};
+
+}  // namespace
+
+BOOST_DATA_TEST_CASE(forward_and_round_trip_against_double_fftw,
+                     bdata::make(shapes) * bdata::make(backends) * bdata::make(precisions), c, backend, p) {
+  if (!backend_can(backend, c) || !device().supports(p)) {
+    BOOST_TEST_MESSAGE("skipped: " << backend << " cannot do " << c);
+    return;
+  }
+  const std::size_t n = c.rows * c.cols * c.batch;
+  auto x = test::random_complex(n, 7);
+  auto ref = x;
+  host::fft2d(ref, c.rows, c.cols, c.batch, FftDirection::forward);
+  auto plan = device().fft().plan({c.rows, c.cols, c.batch}, p, backend);
+  BOOST_TEST(plan->backend() == backend);
+
+  // In place.
+  bc::buffer buf = test::upload(x, p);
+  plan->forward(device().queue(), buf);
+  const double e_fwd = host::rel_l2(test::download(buf, n, p), ref);
+  plan->inverse(device().queue(), buf);
+  const double e_rt = host::rel_l2(test::download(buf, n, p), x);
+  BOOST_TEST_MESSAGE(backend << " " << p << " " << c << ": forward rel L2 " << e_fwd << ", round trip " << e_rt);
+  BOOST_TEST(e_fwd <= tolerance(p));
+  BOOST_TEST(e_rt <= tolerance(p));
+
+  // Out of place leaves the input intact.
+  bc::buffer in = test::upload(x, p);
+  bc::buffer out(device().context(), n * 2 * real_size(p));
+  plan->execute(device().queue(), FftDirection::forward, in, out);
+  BOOST_TEST(host::rel_l2(test::download(out, n, p), ref) <= tolerance(p));
+  BOOST_TEST(host::rel_l2(test::download(in, n, p), x) <= (p == Precision::f32 ? 1e-7 : 0.0));
+}
+
+// A delta at n0 transforms to e^{-i2πk·n0/N}: pins the forward sign (and that forward is unnormalized).
+BOOST_DATA_TEST_CASE(delta_pins_sign, bdata::make(backends) * bdata::make(precisions), backend, p) {
+  const Case c{24, 40, 1};
+  if (!backend_can(backend, c) || !device().supports(p)) return;
+  const std::size_t r0 = 3, c0 = 5;
+  test::cvec x(c.rows * c.cols, 0.0);
+  x[r0 * c.cols + c0] = 1.0;
+  bc::buffer buf = test::upload(x, p);
+  device().fft().plan({c.rows, c.cols, 1}, p, backend)->forward(device().queue(), buf);
+  auto y = test::download(buf, x.size(), p);
+  double err = 0;
+  for (std::size_t k = 0; k < c.rows; ++k)
+    for (std::size_t l = 0; l < c.cols; ++l) {
+      const double ph = -2 * M_PI * (double(k * r0) / c.rows + double(l * c0) / c.cols);
+      err = std::max(err, std::abs(y[k * c.cols + l] - std::polar(1.0, ph)));
+    }
+  // Each output is one twiddle: fp32 rounding of e^{iθ} is ≤ 2^-23·few; 1e-5 (float) and 1e-12 (double).
+  BOOST_TEST(err <= tolerance(p));
+}
+
+BOOST_AUTO_TEST_CASE(zero_length_is_an_error) {
+  for (FftBackend b : {FftBackend::clfft, FftBackend::vkfft, FftBackend::automatic}) {
+    try {
+      device().fft().plan({0, 16, 1}, Precision::f32, b);
+      BOOST_FAIL("a zero length must throw");
+    } catch (const Error& e) {
+      BOOST_TEST(std::string(e.what()).find("zero length") != std::string::npos);
+    }
+  }
+}
+
+BOOST_AUTO_TEST_CASE(clfft_refuses_large_prime_factor_naming_the_length) {
+  try {
+    device().fft().plan({1031, 1024, 1}, Precision::f32, FftBackend::clfft);
+    BOOST_FAIL("clFFT must refuse 1031");
+  } catch (const Error& e) {
+    BOOST_TEST(std::string(e.what()).find("1031") != std::string::npos);
+  }
+  // auto never routes such a length to clFFT.
+  BOOST_TEST(device().fft().resolve({1031, 1021, 1}, Precision::f32, FftBackend::automatic) != FftBackend::clfft);
+}
+
+BOOST_AUTO_TEST_CASE(plans_are_cached) {
+  auto a = device().fft().plan({16, 16, 1}, Precision::f32, FftBackend::vkfft);
+  auto b = device().fft().plan({16, 16, 1}, Precision::f32, FftBackend::vkfft);
+  BOOST_TEST(a.get() == b.get());
+}
+
+BOOST_AUTO_TEST_CASE(buffer_too_small_is_an_error) {
+  auto plan = device().fft().plan({16, 16, 1}, Precision::f32, FftBackend::vkfft);
+  bc::buffer small(device().context(), 16);
+  BOOST_CHECK_THROW(plan->forward(device().queue(), small), Error);
+}
