@@ -14,3 +14,11 @@ __kernel void cscale(const int n, const real s, __global real2* data) {
   if (i >= n) return;
   data[i] *= s;
 }
+
+// b[i] = a[i]·b[i] (conj_a = 0) or conj(a[i])·b[i] (conj_a = 1) for n complex values.
+__kernel void cmul_inplace(const int n, const int conj_a, __global const real2* a, __global real2* b) {
+  const int i = get_global_id(0);
+  if (i >= n) return;
+  const real2 x = conj_a ? cconj(a[i]) : a[i];
+  b[i] = cmul(x, b[i]);
+}

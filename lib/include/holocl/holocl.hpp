@@ -1,5 +1,6 @@
 #pragma once
 // Umbrella header of holocl.
+#include "holocl/coherent.hpp"
 #include "holocl/device.hpp"
 #include "holocl/error.hpp"
 #include "holocl/fft.hpp"
@@ -10,3 +11,4 @@
 #include "holocl/programs.hpp"
 #include "holocl/version.hpp"
 #include "holocl/host_fft.hpp"
+#include "holocl/image.hpp"

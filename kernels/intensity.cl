@@ -1,0 +1,48 @@
+// Image-plane operators: intensity, residual, the adjoint source of the L2 loss and its reductions.
+// Layout as in field.cl: v on the computational grid [channels][mrows][mcols], images on the SLM block
+// [channels][rows][cols].
+
+// I = |v|² on the SLM block (what a camera behind the pupil records; no scale applied).
+__kernel void intensity(const int rows, const int cols, const int mrows, const int mcols, const int channels,
+                        __global const real2* v, __global real* out) {
+  const int x = get_global_id(0), yc = get_global_id(1);
+  if (x >= cols || yc >= rows * channels) return;
+  const int c = yc / rows, y = yc - c * rows;
+  out[((size_t)c * rows + y) * cols + x] = cabs2(v[((size_t)c * mrows + y) * mcols + x]);
+}
+
+// One pupil's share of L = (1/B)·Σ_j mean_{c,x} (s_c·I − T)², with I = |v|²:
+//   r = s·I − T;   v ← coef·s·r·v  (coef = 4/(B·C·N): the adjoint source w = 2·(∂L/∂I)·v), 0 in the padding;
+//   partials[c][y][g] = (Σ r², Σ r·I) over the pixels x ≡ g (mod stride) of row y.
+// Work-item (g, y, c) walks its row with stride `stride`, so neighbouring work-items touch neighbouring pixels
+// (coalesced on GPUs, vectorizable by PoCL). Its sums are Kahan-compensated; the host adds the partials in double.
+__kernel void residual_adjoint(const int rows, const int cols, const int mrows, const int mcols, const int channels,
+                               const int stride, const real coef, __global const real* scale,
+                               __global const real* target, __global real2* v, __global real2* partials) {
+  const int g = get_global_id(0), yc = get_global_id(1);
+  if (g >= stride || yc >= mrows * channels) return;
+  const int c = yc / mrows, y = yc - c * mrows;
+  __global real2* row = v + ((size_t)c * mrows + y) * mcols;
+  real srr = 0, crr = 0, sri = 0, cri = 0;
+  if (y < rows) {
+    const real s = scale[c];
+    __global const real* t = target + ((size_t)c * rows + y) * cols;
+    for (int x = g; x < cols; x += stride) {
+      const real2 u = row[x];
+      const real I = cabs2(u);
+      const real r = s * I - t[x];
+      row[x] = (coef * s * r) * u;
+      real a = r * r - crr, b = srr + a;
+      crr = (b - srr) - a;
+      srr = b;
+      a = r * I - cri;
+      b = sri + a;
+      cri = (b - sri) - a;
+      sri = b;
+    }
+    for (int x = cols + g; x < mcols; x += stride) row[x] = (real2)(0, 0);
+  } else {
+    for (int x = g; x < mcols; x += stride) row[x] = (real2)(0, 0);
+  }
+  partials[((size_t)c * mrows + y) * stride + g] = (real2)(srr, sri);
+}
