@@ -1,0 +1,506 @@
+#pragma once
+// Shared by every bench_* program (header-only: bench/CMakeLists.txt turns each bench/src/*.cpp into its own
+// executable, so there is no shared translation unit). It fixes the contract bench/run relies on (bench/README.md):
+// the common options, where results go, the JSON metadata block, and atomic writes, so a bench killed mid-write
+// never leaves a truncated <name>.json for the report to choke on.
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <boost/compute/buffer.hpp>
+#include <boost/compute/exception/opencl_error.hpp>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include "holocl/holocl.hpp"
+
+#ifndef HOLOCL_BENCH_RESULTS_DIR
+#define HOLOCL_BENCH_RESULTS_DIR "bench/results"
+#endif
+
+namespace holocl::bench {
+
+// ---------------------------------------------------------------------------------------------- JSON
+// A small ordered JSON value: results are diffed in git, so keys keep their insertion order and every row of
+// a "rows" array is printed on one line.
+class Json {
+ public:
+  enum class Kind { null, boolean, number, string, array, object };
+  Json() = default;
+  Json(std::nullptr_t) {}
+  Json(bool b) : kind_(Kind::boolean), bool_(b) {}
+  Json(double d) : kind_(Kind::number), num_(d) {}
+  Json(int i) : kind_(Kind::number), num_(double(i)), integer_(true) {}
+  Json(long i) : kind_(Kind::number), num_(double(i)), integer_(true) {}
+  Json(long long i) : kind_(Kind::number), num_(double(i)), integer_(true) {}
+  Json(unsigned i) : kind_(Kind::number), num_(double(i)), integer_(true) {}
+  Json(unsigned long i) : kind_(Kind::number), num_(double(i)), integer_(true) {}
+  Json(unsigned long long i) : kind_(Kind::number), num_(double(i)), integer_(true) {}
+  Json(const char* s) : kind_(Kind::string), str_(s) {}
+  Json(std::string s) : kind_(Kind::string), str_(std::move(s)) {}
+
+  static Json array() {
+    Json j;
+    j.kind_ = Kind::array;
+    return j;
+  }
+  static Json object() {
+    Json j;
+    j.kind_ = Kind::object;
+    return j;
+  }
+  template <class T>
+  static Json array_of(const std::vector<T>& v) {
+    Json j = array();
+    for (const auto& x : v) j.push(Json(x));
+    return j;
+  }
+
+  Json& push(Json v) {
+    items_.emplace_back(std::string(), std::move(v));
+    return *this;
+  }
+  Json& set(const std::string& key, Json v) {
+    for (auto& kv : items_)
+      if (kv.first == key) {
+        kv.second = std::move(v);
+        return *this;
+      }
+    items_.emplace_back(key, std::move(v));
+    return *this;
+  }
+
+  std::string dump(int indent = 0, bool compact_children = false) const {
+    std::ostringstream o;
+    write(o, indent, 0, compact_children);
+    return o.str();
+  }
+
+ private:
+  static void escape(std::ostream& o, const std::string& s) {
+    o << '"';
+    for (unsigned char c : s) {
+      switch (c) {
+        case '"': o << "\\\""; break;
+        case '\\': o << "\\\\"; break;
+        case '\n': o << "\\n"; break;
+        case '\t': o << "\\t"; break;
+        case '\r': o << "\\r"; break;
+        default:
+          if (c < 0x20) {
+            char buf[8];
+            std::snprintf(buf, sizeof buf, "\\u%04x", c);
+            o << buf;
+          } else {
+            o << c;
+          }
+      }
+    }
+    o << '"';
+  }
+  void write(std::ostream& o, int indent, int depth, bool compact_children) const {
+    switch (kind_) {
+      case Kind::null: o << "null"; return;
+      case Kind::boolean: o << (bool_ ? "true" : "false"); return;
+      case Kind::number: {
+        if (!std::isfinite(num_)) {
+          o << "null";  // JSON has no inf/nan; a reader sees "not measured" rather than a parse error
+        } else if (integer_) {
+          o << static_cast<long long>(num_);
+        } else {
+          char buf[32];
+          std::snprintf(buf, sizeof buf, "%.6g", num_);
+          o << buf;
+        }
+        return;
+      }
+      case Kind::string: escape(o, str_); return;
+      case Kind::array:
+      case Kind::object: {
+        const bool obj = kind_ == Kind::object;
+        o << (obj ? '{' : '[');
+        if (items_.empty()) {
+          o << (obj ? '}' : ']');
+          return;
+        }
+        const bool pretty = indent > 0;
+        for (std::size_t i = 0; i < items_.size(); ++i) {
+          if (i) o << ',';
+          if (pretty) o << '\n' << std::string(std::size_t(indent * (depth + 1)), ' ');
+          if (obj) {
+            escape(o, items_[i].first);
+            o << (pretty ? ": " : ":");
+          }
+          const Json& v = items_[i].second;
+          // Elements of an array (the rows of a table) go on one line each: one measurement per diff line.
+          const bool child_compact = compact_children && !obj && (v.kind_ == Kind::object || v.kind_ == Kind::array);
+          v.write(o, child_compact ? 0 : indent, depth + 1, compact_children);
+        }
+        if (pretty) o << '\n' << std::string(std::size_t(indent * depth), ' ');
+        o << (obj ? '}' : ']');
+        return;
+      }
+    }
+  }
+
+  Kind kind_ = Kind::null;
+  bool bool_ = false;
+  double num_ = 0;
+  bool integer_ = false;
+  std::string str_;
+  std::vector<std::pair<std::string, Json>> items_;
+};
+
+// --------------------------------------------------------------------------------------------- files
+/// Writes `text` to `path` through a per-process temporary file and a rename, so readers (bench/run, the planner
+/// reading fft-choice.tsv, a concurrent bench) see the old file or the new one, never a partial one.
+inline void atomic_write(const std::string& path, const std::string& text) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path p(path);
+  if (p.has_parent_path()) fs::create_directories(p.parent_path(), ec);
+  if (ec) throw Error(path, "cannot create directory " + p.parent_path().string() + ": " + ec.message());
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw Error(tmp, "cannot open for writing");
+    out << text;
+    out.flush();
+    if (!out) throw Error(tmp, "write failed (disk full?)");
+  }
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw Error(path, "cannot rename " + tmp + " into place");
+  }
+}
+
+inline std::string read_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// ------------------------------------------------------------------------------------------- options
+/// `--name value` and `--flag` options. Every bench gets the common ones (add_common); unknown options,
+/// missing values and bad numbers are holocl::Error naming the option.
+class Cli {
+ public:
+  Cli(std::string program, std::string summary) : program_(std::move(program)), summary_(std::move(summary)) {}
+
+  Cli& flag(const std::string& name, const std::string& help) {
+    opts_[name] = {help, "", true};
+    order_.push_back(name);
+    return *this;
+  }
+  Cli& value(const std::string& name, const std::string& metavar, const std::string& help) {
+    opts_[name] = {help, metavar, false};
+    order_.push_back(name);
+    return *this;
+  }
+  void add_common() {
+    flag("quick", "fewer repeats and a smaller case list (bench/run --quick; must stay within minutes)");
+    value("out", "DIR", "write <name>.json and <name>.md into DIR (default bench/results/<device-slug>)");
+    value("device", "TEXT", "device whose platform or name contains TEXT (default $HOLOCL_DEVICE, else first GPU/CPU)");
+    value("repeats", "N", "timed runs per case (default 20, 10 with --quick; the median is reported)");
+    flag("print-slug", "print the selected device's slug (the results folder name) and exit");
+    flag("help", "show this help");
+  }
+
+  /// False when --help was given (usage printed).
+  bool parse(int argc, char** argv) {
+    for (int i = 1; i < argc; ++i) {
+      std::string a = argv[i];
+      if (a.rfind("--", 0) != 0) throw Error(program_, "unexpected argument '" + a + "'; see --help");
+      std::string name = a.substr(2), val;
+      bool has_inline = false;
+      if (auto eq = name.find('='); eq != std::string::npos) {
+        val = name.substr(eq + 1);
+        name = name.substr(0, eq);
+        has_inline = true;
+      }
+      auto it = opts_.find(name);
+      if (it == opts_.end()) throw Error("--" + name, "unknown option of " + program_ + "; see --help");
+      if (it->second.is_flag) {
+        if (has_inline) throw Error("--" + name, "is a flag and takes no value");
+        values_[name] = "1";
+        continue;
+      }
+      if (!has_inline) {
+        if (i + 1 >= argc) throw Error("--" + name, "needs a value (" + it->second.metavar + ")");
+        val = argv[++i];
+      }
+      values_[name] = val;
+    }
+    if (has("help")) {
+      std::cout << usage();
+      return false;
+    }
+    return true;
+  }
+
+  bool has(const std::string& name) const { return values_.count(name) != 0; }
+  std::string get(const std::string& name, const std::string& fallback = {}) const {
+    auto it = values_.find(name);
+    return it == values_.end() ? fallback : it->second;
+  }
+  long long get_int(const std::string& name, long long fallback, long long lo, long long hi) const {
+    if (!has(name)) return fallback;
+    const std::string v = get(name);
+    char* end = nullptr;
+    const long long x = std::strtoll(v.c_str(), &end, 10);
+    if (v.empty() || *end != '\0' || x < lo || x > hi)
+      throw Error("--" + name, "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                                   "], got '" + v + "'");
+    return x;
+  }
+  std::string usage() const {
+    std::ostringstream s;
+    s << "usage: " << program_ << " [options]\n" << summary_ << "\n\noptions:\n";
+    for (const auto& n : order_) {
+      const Opt& o = opts_.at(n);
+      std::string left = "--" + n + (o.is_flag ? "" : " " + o.metavar);
+      s << "  " << std::left << std::setw(18) << left << " " << o.help << "\n";
+    }
+    return s.str();
+  }
+  const std::string& program() const { return program_; }
+
+ private:
+  struct Opt {
+    std::string help, metavar;
+    bool is_flag = false;
+  };
+  std::string program_, summary_;
+  std::vector<std::string> order_;
+  std::map<std::string, Opt> opts_;
+  std::map<std::string, std::string> values_;
+};
+
+/// The folder a bench writes into: --out, else <source>/bench/results/<device slug>.
+inline std::string results_dir(const Cli& cli, const Device& dev) {
+  if (cli.has("out")) return cli.get("out");
+  return std::string(HOLOCL_BENCH_RESULTS_DIR) + "/" + dev.slug();
+}
+
+/// Timed runs per case: the median of at least 10 is what the suite reports.
+inline int repeats(const Cli& cli) { return int(cli.get_int("repeats", cli.has("quick") ? 10 : 20, 1, 100000)); }
+
+// -------------------------------------------------------------------------------------------- timing
+inline double now_ms() {
+  using namespace std::chrono;
+  return duration<double, std::milli>(steady_clock::now().time_since_epoch()).count();
+}
+
+struct Stats {
+  double median = NAN, min = NAN, max = NAN;
+  std::vector<double> samples;  ///< every timed run in ms, in the order measured (drift and outliers stay visible)
+};
+
+inline Stats stats(std::vector<double> ms) {
+  Stats s;
+  s.samples = ms;
+  if (ms.empty()) return s;
+  std::sort(ms.begin(), ms.end());
+  const std::size_t n = ms.size();
+  s.median = n % 2 ? ms[n / 2] : 0.5 * (ms[n / 2 - 1] + ms[n / 2]);
+  s.min = ms.front();
+  s.max = ms.back();
+  return s;
+}
+
+inline Json samples_json(const Stats& s) {
+  Json a = Json::array();
+  for (double v : s.samples) a.push(std::round(v * 1e4) / 1e4);
+  return a;
+}
+
+// ------------------------------------------------------------------------------------------ metadata
+inline std::string utc_now() {
+  std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+/// 1-minute load average: the machine is shared, and a bench measured under load says so in its results.
+inline double load_average() {
+  std::ifstream in("/proc/loadavg");
+  double l = NAN;
+  in >> l;
+  return l;
+}
+
+/// CPU time of the whole machine and of this process (every thread, PoCL's workers included), to tell how much of
+/// the CPUs other processes took while a bench ran. The load average lags by a minute and misses short jobs.
+struct CpuSample {
+  double wall_s = 0, busy_s = 0, self_s = 0;
+};
+
+inline CpuSample cpu_sample() {
+  CpuSample c;
+  c.wall_s = now_ms() * 1e-3;
+  std::ifstream in("/proc/stat");
+  std::string cpu;
+  unsigned long long v[8] = {};
+  in >> cpu;
+  for (auto& x : v) in >> x;
+  // user nice system idle iowait irq softirq steal: steal is CPU the hypervisor gave to another guest.
+  const double tck = double(::sysconf(_SC_CLK_TCK));
+  c.busy_s = double(v[0] + v[1] + v[2] + v[5] + v[6] + v[7]) / tck;
+  rusage ru{};
+  ::getrusage(RUSAGE_SELF, &ru);
+  c.self_s = double(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) + 1e-6 * double(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
+  return c;
+}
+
+/// Share of all CPUs (0..1) that other processes (and other guests' steal) used between two samples; NaN when
+/// /proc/stat is unreadable or the interval is too short to resolve at clock-tick granularity.
+inline double others_cpu_share(const CpuSample& a, const CpuSample& b) {
+  const double wall = b.wall_s - a.wall_s;
+  const long ncpu = ::sysconf(_SC_NPROCESSORS_ONLN);
+  if (wall < 0.2 || ncpu <= 0 || b.busy_s <= 0) return NAN;
+  const double other = (b.busy_s - a.busy_s) - (b.self_s - a.self_s);
+  return std::clamp(other / (wall * double(ncpu)), 0.0, 1.0);
+}
+
+inline std::string host_cpu() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("model name", 0) == 0) {
+      auto c = line.find(':');
+      if (c != std::string::npos) {
+        std::string s = line.substr(c + 1);
+        while (!s.empty() && s.front() == ' ') s.erase(s.begin());
+        return s;
+      }
+    }
+  return "unknown";
+}
+
+inline unsigned hardware_threads() { return std::max(1u, std::thread::hardware_concurrency()); }
+
+inline Json meta(const Device& dev, const Cli& cli, const std::string& bench) {
+  const DeviceInfo& in = dev.info();
+  Json m = Json::object();
+  m.set("bench", bench)
+      .set("date_utc", utc_now())
+      .set("holocl_version", version())
+      .set("quick", cli.has("quick"))
+      .set("device", in.name)
+      .set("platform", in.platform)
+      .set("driver_version", in.driver_version)
+      .set("device_version", in.version)
+      .set("slug", dev.slug())
+      .set("compute_units", in.compute_units)
+      .set("fp64", in.fp64)
+      .set("host_cpu", host_cpu())
+      .set("host_threads", hardware_threads())
+      .set("load_average_1min_start", load_average());
+  return m;
+}
+
+// ------------------------------------------------------------------------------------------- markdown
+inline std::string fmt(double v, int digits = 3) {
+  if (!std::isfinite(v)) return "—";
+  char buf[32];
+  const double a = std::fabs(v);
+  // Three significant figures in fixed notation: easier to scan down a column than %g's exponents.
+  int decimals = a >= 100 ? 0 : a >= 10 ? 1 : a >= 1 ? 2 : a >= 0.1 ? 3 : 4;
+  decimals = std::max(0, decimals + digits - 3);
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
+  return buf;
+}
+
+inline std::string sci(double v) {
+  if (!std::isfinite(v)) return "—";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1e", v);
+  return buf;
+}
+
+inline std::string percent(double share) {
+  if (!std::isfinite(share)) return "—";
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "%.0f %%", 100.0 * share);
+  return buf;
+}
+
+class MdTable {
+ public:
+  explicit MdTable(std::vector<std::string> header) : header_(std::move(header)) {}
+  void row(std::vector<std::string> cells) { rows_.push_back(std::move(cells)); }
+  std::string str() const {
+    std::ostringstream s;
+    auto line = [&](const std::vector<std::string>& cells) {
+      s << "|";
+      for (const auto& c : cells) s << " " << c << " |";
+      s << "\n";
+    };
+    line(header_);
+    s << "|";
+    for (std::size_t i = 0; i < header_.size(); ++i) s << "---|";
+    s << "\n";
+    for (const auto& r : rows_) line(r);
+    return s.str();
+  }
+
+ private:
+  std::vector<std::string> header_;
+  std::vector<std::vector<std::string>> rows_;
+};
+
+inline std::string md_device_line(const Device& dev) {
+  const DeviceInfo& in = dev.info();
+  std::ostringstream s;
+  s << "Device: " << in.platform << " / " << in.name << " (" << in.compute_units << " compute units, driver "
+    << in.driver_version << "); host CPU: " << host_cpu() << ", " << hardware_threads() << " hardware threads.";
+  return s.str();
+}
+
+// --------------------------------------------------------------------------------------------- OpenCL
+/// A buffer of `bytes`, with allocation failures as holocl::Error naming `what`.
+inline boost::compute::buffer make_buffer(Device& dev, std::size_t bytes, const std::string& what) {
+  try {
+    return boost::compute::buffer(dev.context(), bytes);
+  } catch (const boost::compute::opencl_error& e) {
+    throw Error("clCreateBuffer(" + what + ")", "cannot allocate " + std::to_string(bytes) + " bytes",
+                cl_error_name(e.error_code()));
+  }
+}
+
+/// Runs `body` and turns every failure into an exit status 1 with the message on stderr; Boost.Compute's own
+/// exceptions (thrown by calls the library does not wrap) are reported with their OpenCL code name.
+template <class F>
+int guarded_main(const char* program, F&& body) {
+  try {
+    return body();
+  } catch (const Error& e) {
+    std::cerr << program << ": error: " << e.what() << "\n";
+    if (!e.build_log().empty()) std::cerr << e.build_log() << "\n";
+  } catch (const boost::compute::opencl_error& e) {
+    std::cerr << program << ": error: " << Error("OpenCL", e.what(), cl_error_name(e.error_code())).what() << "\n";
+  } catch (const std::exception& e) {
+    std::cerr << program << ": error: " << e.what() << "\n";
+  }
+  return 1;
+}
+
+}  // namespace holocl::bench
