@@ -22,3 +22,10 @@ __kernel void cmul_inplace(const int n, const int conj_a, __global const real2* 
   const real2 x = conj_a ? cconj(a[i]) : a[i];
   b[i] = cmul(x, b[i]);
 }
+
+// x[i] *= s for n reals.
+__kernel void rscale(const int n, const real s, __global real* x) {
+  const int i = get_global_id(0);
+  if (i >= n) return;
+  x[i] *= s;
+}

@@ -1,0 +1,129 @@
+#pragma once
+// SLFH (Algorithm 1 of the seed) and the two baselines it is compared with, on the same kernels:
+//   slfh         B random pupils (x, y, z, d) per iteration, targets refocused from the light field on the fly;
+//   focal-stack  (LF2FS) J focal planes over the focus range seen through one fixed centred pupil of diameter
+//                E_b/2, targets refocused from the light field; B planes per iteration, cycling through the stack;
+//   stft         (Choi et al. 2022) Hann-window pupils of width 2b centred on the view grid (50 % overlap), each
+//                view's target the light-field view itself (z = 0), all multiplied by the circular Fourier filter
+//                of radius 0.95·E_b/2 (seed §8); B windows per iteration, cycling through the views.
+// Every method does B pupils per iteration, so iteration budgets and FFT counts (2B + 2 per channel) are equal.
+//
+// Optimization: Adam with PyTorch semantics on φ (lr 0.1) and on the per-channel scale s (lr 1.0, init 1);
+// φ ~ N(0, σ), σ = π. The loss is mean-over-pixels-and-channels (PyTorch's mse_loss), with unit-DC-gain FFT
+// convolution and targets of order 1, which is what makes lr 0.1 mean what it means in the seed
+// (physics.md fact 7; docs/optimization.md).
+#include <atomic>
+#include <cmath>
+#include <boost/compute/buffer.hpp>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "holocl/adam.hpp"
+#include "holocl/coherent.hpp"
+#include "holocl/sampler.hpp"
+
+namespace holocl {
+
+enum class Method { slfh, focal_stack, stft };
+const char* to_string(Method m);
+Method parse_method(const std::string& text, const std::string& what = "--method");
+
+/// What a method needs from a scene: refocused targets and raw views, on the device, [channels][rows][cols].
+class TargetSource {
+ public:
+  virtual ~TargetSource() = default;
+  virtual void refocus(const Pupil& pupil, boost::compute::buffer& target) = 0;
+  virtual void view(std::size_t i, std::size_t j, boost::compute::buffer& target) = 0;
+  virtual std::size_t view_rows() const = 0;
+  virtual std::size_t view_cols() const = 0;
+  virtual double baseline_mm() const = 0;
+  virtual std::string name() const = 0;
+};
+
+struct OptimizeSettings {
+  Method method = Method::slfh;
+  std::size_t iterations = 500;
+  std::size_t pupils = 4;  ///< B
+  std::uint64_t seed = 1;
+  AdamSettings phase_adam{0.1, 0.9, 0.999, 1e-8};
+  AdamSettings scale_adam{1.0, 0.9, 0.999, 1e-8};
+  double init_sigma = 3.14159265358979323846;  ///< standard deviation of the N(0, σ) phase init (rad)
+  SamplerSettings sampler;
+  std::size_t focal_planes = 8;  ///< J of focal-stack
+  double stft_filter_frac = 0.95;  ///< circular Fourier filter radius / (E_b/2) of stft
+  double time_budget_s = 0;      ///< stop after this much optimization time; 0 = none
+  std::size_t plateau = 0;       ///< stop when the mean loss of the last `plateau` iterations improved < plateau_tol
+  double plateau_tol = 1e-3;     ///< relative, against the mean of the `plateau` before
+  std::size_t probe_every = 10;  ///< probe PSNR every k iterations (0 = never)
+  std::size_t probe_pupils = 4;  ///< fixed random pupils of the probe set (seeded apart from the training stream)
+  Precision precision = Precision::f32;
+  FftBackend fft = FftBackend::automatic;
+  /// Throws holocl::Error naming the option ("--pupils") for bad values.
+  void validate() const;
+};
+
+struct IterationRecord {
+  std::size_t iteration = 0;
+  double wall_s = 0;        ///< optimization time so far (probe evaluations excluded)
+  double loss = 0;
+  double probe_psnr = NAN;  ///< NaN on iterations without a probe
+};
+
+/// Per-iteration callback: return false to stop after this iteration.
+using ProgressFn = std::function<bool(const IterationRecord&, const std::vector<double>& scale)>;
+
+class Optimizer {
+ public:
+  Optimizer(Device& device, const Optics& optics, TargetSource& scene, OptimizeSettings settings);
+
+  /// Runs until the iteration count, the time budget or the plateau rule stops it, `progress` returns false, or
+  /// `*interrupt` becomes true (Ctrl-C). Returns the number of iterations done in this call.
+  std::size_t run(const ProgressFn& progress = {}, const std::atomic<bool>* interrupt = nullptr);
+
+  std::size_t iteration() const noexcept { return iteration_; }
+  const std::vector<double>& scale() const noexcept { return scale_; }
+  const std::vector<IterationRecord>& history() const noexcept { return history_; }
+  const std::string& stop_reason() const noexcept { return stop_reason_; }
+  /// The phase, wrapped to (−π, π], [channels][rows][cols].
+  std::vector<float> phase() const;
+  boost::compute::buffer& phase_buffer() noexcept { return phase_; }
+  CoherentModel& model() noexcept { return model_; }
+  const OptimizeSettings& settings() const noexcept { return settings_; }
+  /// The pupils the probe PSNR uses.
+  const std::vector<Pupil>& probe_set() const noexcept { return probe_; }
+  /// Mean PSNR over the probe set with the learned scale (linear intensity / target peak, clipped to [0, 1]).
+  double probe_psnr();
+  /// The pupils and targets a method trains on in one iteration (exposed for tests and the Python bindings).
+  std::vector<Pupil> next_pupils();
+
+  /// Checkpoint: phase, scale, both Adam states, the pupil sampler's RNG state, the iteration, the history and
+  /// a fingerprint of the settings and optics; written atomically. resume() refuses a checkpoint whose
+  /// fingerprint differs (other optics, method, B, seed, precision...) and then continues bit for bit.
+  void save_checkpoint(const std::string& path) const;
+  void resume(const std::string& path);
+
+ private:
+  void fill_target(std::size_t j, const Pupil& p, boost::compute::buffer& t);
+  std::string fingerprint() const;
+
+  Device& device_;
+  Optics optics_;
+  TargetSource& scene_;
+  OptimizeSettings settings_;
+  CoherentModel model_;
+  PupilSampler sampler_;
+  DeviceAdam phase_adam_;
+  HostAdam scale_adam_;
+  boost::compute::buffer phase_, grad_, probe_image_, probe_target_;
+  std::vector<double> scale_;
+  std::vector<Pupil> probe_;
+  std::vector<IterationRecord> history_;
+  std::size_t iteration_ = 0, cursor_ = 0;
+  double elapsed_s_ = 0;
+  std::string stop_reason_;
+  std::vector<std::pair<std::size_t, std::size_t>> stft_views_;
+};
+
+}  // namespace holocl

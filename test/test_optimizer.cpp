@@ -1,0 +1,236 @@
+// Adam (T14), the pupil sampler, the optimizer loop and bit-exact checkpoint/resume.
+#define BOOST_TEST_MODULE optimizer
+#include <boost/test/unit_test.hpp>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "support/support.hpp"
+
+namespace bc = boost::compute;
+using namespace holocl;
+using holocl::test::device;
+
+namespace {
+
+// Textbook Adam (Kingma & Ba, Alg. 1 with eps on the bias-corrected root) on f = x² + 10·y², long double.
+std::vector<std::array<long double, 2>> textbook_trajectory(int steps, long double lr) {
+  long double x = 1, y = -2, mx = 0, my = 0, vx = 0, vy = 0;
+  const long double b1 = 0.9L, b2 = 0.999L, eps = 1e-8L;
+  std::vector<std::array<long double, 2>> out;
+  for (int t = 1; t <= steps; ++t) {
+    const long double gx = 2 * x, gy = 20 * y;
+    mx = b1 * mx + (1 - b1) * gx;
+    my = b1 * my + (1 - b1) * gy;
+    vx = b2 * vx + (1 - b2) * gx * gx;
+    vy = b2 * vy + (1 - b2) * gy * gy;
+    const long double mhx = mx / (1 - std::pow(b1, (long double)t)), mhy = my / (1 - std::pow(b1, (long double)t));
+    const long double vhx = vx / (1 - std::pow(b2, (long double)t)), vhy = vy / (1 - std::pow(b2, (long double)t));
+    x -= lr * mhx / (std::sqrt(vhx) + eps);
+    y -= lr * mhy / (std::sqrt(vhy) + eps);
+    out.push_back({x, y});
+  }
+  return out;
+}
+
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(adam_first_step_is_lr_times_sign) {
+  // m̂ = g and v̂ = g² after one step, so the first move is lr·g/(|g| + eps): 0.1 in magnitude to 1e-9.
+  HostAdam a(2, AdamSettings{0.1, 0.9, 0.999, 1e-8});
+  std::vector<double> p{1, -2};
+  a.step(p, {2, -40});
+  BOOST_TEST(std::fabs(p[0] - 0.9) <= 1e-9);
+  BOOST_TEST(std::fabs(p[1] + 1.9) <= 1e-9);
+}
+
+BOOST_AUTO_TEST_CASE(adam_matches_hand_computed_trajectory) {
+  const auto ref = textbook_trajectory(50, 0.1L);
+  HostAdam host(2, AdamSettings{0.1, 0.9, 0.999, 1e-8});
+  std::vector<double> p{1, -2};
+  for (std::size_t t = 0; t < ref.size(); ++t) {
+    host.step(p, {2 * p[0], 20 * p[1]});
+    BOOST_TEST(std::fabs(p[0] - double(ref[t][0])) <= 1e-7);  // T14: 1e-7
+    BOOST_TEST(std::fabs(p[1] - double(ref[t][1])) <= 1e-7);
+  }
+  for (Precision prec : {Precision::f64, Precision::f32}) {
+    DeviceAdam dev(device(), prec, 2, AdamSettings{0.1, 0.9, 0.999, 1e-8});
+    std::vector<double> q{1, -2};
+    bc::buffer param = test::upload_real(q, prec);
+    for (std::size_t t = 0; t < ref.size(); ++t) {
+      q = test::download_real(param, 2, prec);
+      bc::buffer g = test::upload_real({2 * q[0], 20 * q[1]}, prec);
+      dev.step(param, g);
+    }
+    q = test::download_real(param, 2, prec);
+    // double: the same arithmetic as the host (1e-7 is T14's bound); float: 50 steps of fp32 rounding ~1e-6.
+    const double tol = prec == Precision::f64 ? 1e-7 : 1e-5;
+    BOOST_TEST(std::fabs(q[0] - double(ref.back()[0])) <= tol);
+    BOOST_TEST(std::fabs(q[1] - double(ref.back()[1])) <= tol);
+  }
+}
+
+BOOST_AUTO_TEST_CASE(adam_refuses_nonfinite_gradients) {
+  DeviceAdam dev(device(), Precision::f32, 3, AdamSettings{});
+  bc::buffer p = test::upload_real({0, 0, 0}, Precision::f32), g = test::upload_real({1, NAN, 0}, Precision::f32);
+  BOOST_CHECK_THROW(dev.step(p, g), Error);
+  BOOST_TEST(dev.steps() == 0u);
+}
+
+BOOST_AUTO_TEST_CASE(sampler_distribution_and_determinism) {
+  Optics o;
+  SamplerSettings s;
+  PupilSampler a(o, s, 42), b(o, s, 42);
+  const double Eb = o.eyebox_min_mm();
+  double zmin = 1e9, zmax = -1e9, dmin = 1e9, dmax = -1e9;
+  for (int i = 0; i < 2000; ++i) {
+    const Pupil p = a.next(), q = b.next();
+    BOOST_TEST(p.x == q.x);
+    BOOST_TEST(p.z == q.z);
+    BOOST_TEST(std::fabs(p.x) + p.d / 2 <= Eb / 2 + 1e-12);  // the disk stays in the blue eyebox
+    BOOST_TEST(std::fabs(p.y) + p.d / 2 <= Eb / 2 + 1e-12);
+    zmin = std::min(zmin, p.z), zmax = std::max(zmax, p.z), dmin = std::min(dmin, p.d), dmax = std::max(dmax, p.d);
+  }
+  // 2000 uniform draws cover their ranges to within ~0.5 % at both ends.
+  BOOST_TEST(zmin < 0.2);
+  BOOST_TEST(zmax > 19.8);
+  BOOST_TEST(dmin < Eb / 8 * 1.02);
+  BOOST_TEST(dmax > Eb / 2 * 0.99);
+  // The RNG state round-trips.
+  Rng r(7);
+  r.normal();
+  const auto st = r.state();
+  const double x = r.normal(), y = r.uniform();
+  r.set_state(st);
+  BOOST_TEST(r.normal() == x);
+  BOOST_TEST(r.uniform() == y);
+}
+
+namespace {
+
+// A scene whose targets are what a reference phase shows through each pupil: a consistent problem, so the
+// optimizer must drive the loss down.
+class ReferenceScene : public TargetSource {
+ public:
+  ReferenceScene(const Optics& o, Precision p) : model_(device(), o, p) {
+    Rng rng(99);
+    std::vector<double> ph(model_.image_size());
+    for (auto& v : ph) v = M_PI * rng.normal();
+    phase_ = test::upload_real(ph, p);
+    model_.set_phase(phase_);
+  }
+  void refocus(const Pupil& pupil, bc::buffer& t) override { model_.view(pupil, t); }
+  void view(std::size_t i, std::size_t j, bc::buffer& t) override {
+    Pupil p;
+    p.x = (double(j) - 1) * baseline_mm();
+    p.y = (double(i) - 1) * baseline_mm();
+    p.d = baseline_mm();
+    model_.view(p, t);
+  }
+  std::size_t view_rows() const override { return 3; }
+  std::size_t view_cols() const override { return 3; }
+  double baseline_mm() const override { return model_.optics().eyebox_min_mm() / 2; }
+  std::string name() const override { return "reference"; }
+
+ private:
+  CoherentModel model_;
+  bc::buffer phase_;
+};
+
+Optics tiny() {
+  Optics o;
+  o.rows = 32;
+  o.cols = 40;
+  o.wavelengths_nm = {520};
+  o.phase_range_pi = {2};
+  return o;
+}
+
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(every_method_lowers_the_loss) {
+  const Optics o = tiny();
+  for (Method m : {Method::slfh, Method::focal_stack, Method::stft}) {
+    ReferenceScene scene(o, Precision::f32);
+    OptimizeSettings s;
+    s.method = m;
+    s.iterations = 60;
+    s.probe_every = 0;
+    Optimizer opt(device(), o, scene, s);
+    opt.run();
+    const auto& h = opt.history();
+    BOOST_TEST(h.size() == 60u);
+    double first = 0, last = 0;
+    for (int i = 0; i < 5; ++i) first += h[i].loss, last += h[h.size() - 1 - i].loss;
+    BOOST_TEST_MESSAGE(to_string(m) << ": loss " << first / 5 << " -> " << last / 5);
+    BOOST_TEST(last < 0.7 * first);
+    for (const auto& r : h) BOOST_TEST(std::isfinite(r.loss));
+  }
+}
+
+BOOST_AUTO_TEST_CASE(stops_on_plateau_budget_and_callback) {
+  const Optics o = tiny();
+  ReferenceScene scene(o, Precision::f32);
+  OptimizeSettings s;
+  s.iterations = 100000;
+  s.time_budget_s = 0.5;
+  s.probe_every = 0;
+  Optimizer opt(device(), o, scene, s);
+  opt.run();
+  BOOST_TEST(opt.stop_reason() == "time budget");
+  OptimizeSettings c = s;
+  c.time_budget_s = 0;
+  Optimizer opt2(device(), o, scene, c);
+  opt2.run([](const IterationRecord& r, const std::vector<double>&) { return r.iteration < 7; });
+  BOOST_TEST(opt2.iteration() == 7u);
+  std::atomic<bool> stop{true};
+  Optimizer opt3(device(), o, scene, c);
+  opt3.run({}, &stop);
+  BOOST_TEST(opt3.iteration() == 0u);
+  BOOST_TEST(opt3.stop_reason() == "interrupted");
+}
+
+BOOST_AUTO_TEST_CASE(checkpoint_resume_is_bit_exact) {
+  const Optics o = tiny();
+  const std::string ck = (std::filesystem::temp_directory_path() / "holocl_test_ckpt.bin").string();
+  for (Precision p : {Precision::f32, Precision::f64}) {
+    ReferenceScene scene(o, p);
+    OptimizeSettings s;
+    s.precision = p;
+    s.iterations = 20;
+    s.probe_every = 0;
+    Optimizer straight(device(), o, scene, s);
+    straight.run();
+    OptimizeSettings half = s;
+    half.iterations = 9;
+    Optimizer first(device(), o, scene, half);
+    first.run();
+    first.save_checkpoint(ck);
+    Optimizer second(device(), o, scene, s);
+    second.resume(ck);
+    BOOST_TEST(second.iteration() == 9u);
+    second.run();
+    const auto a = straight.phase(), b = second.phase();
+    BOOST_TEST(std::memcmp(a.data(), b.data(), a.size() * 4) == 0);
+    BOOST_TEST(straight.scale() == second.scale());
+    BOOST_TEST(straight.history().back().loss == second.history().back().loss);
+    // Another seed is another run: its checkpoint is refused.
+    OptimizeSettings other = s;
+    other.seed = 2;
+    Optimizer wrong(device(), o, scene, other);
+    BOOST_CHECK_THROW(wrong.resume(ck), Error);
+  }
+  std::filesystem::remove(ck);
+}
+
+BOOST_AUTO_TEST_CASE(bad_settings_are_refused) {
+  const Optics o = tiny();
+  ReferenceScene scene(o, Precision::f32);
+  OptimizeSettings s;
+  s.pupils = 0;
+  BOOST_CHECK_THROW(Optimizer(device(), o, scene, s), Error);
+  s.pupils = 4;
+  s.time_budget_s = -1;
+  BOOST_CHECK_THROW(Optimizer(device(), o, scene, s), Error);
+  BOOST_CHECK_THROW(parse_method("gradient-descent"), Error);
+}
