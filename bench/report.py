@@ -117,7 +117,12 @@ def plot(benches, path):
         axes[0].bar(xs, med, width, yerr=[lo, hi], capsize=2, label=b)
         if host_bw:
             axes[1].bar(xs, frac, width, label=b)
-    labels = [f"{s}\n{p}" for p, s in groups]
+    def busy(g):
+        shares = [r.get("others_cpu_share") for r in rows if (r["precision"], size_label(r)) == g]
+        shares = [x for x in shares if isinstance(x, (int, float))]
+        return f"\nothers' CPU {100 * max(shares):.0f} %" if shares else ""
+
+    labels = [f"{s}\n{p}{busy((p, s))}" for p, s in groups]
     axes[0].set_yscale("log")
     axes[0].set_ylabel("ms per forward+inverse pair (median; bars: min–max)")
     axes[0].set_title("FFT pair time per backend and size")
