@@ -1,0 +1,154 @@
+// bench_iteration: seconds per SLFH iteration (loss, hand-written gradient, Adam on φ and s) at the SLM size,
+// per FFT backend and batch of pupils B, against the FFT floor: the iteration's FFT count × host FFTW's time for
+// one transform of the same size, measured in the same run.
+#include <fftw3.h>
+
+#include "bench_common.hpp"
+
+namespace bc = boost::compute;
+using namespace holocl;
+using namespace holocl::bench;
+
+namespace {
+
+// One host FFTW transform of rows × cols (complex float, in place), threads = hardware threads.
+Stats host_fft_ms(std::size_t rows, std::size_t cols, int reps) {
+  fftwf_init_threads();
+  fftwf_plan_with_nthreads(int(hardware_threads()));
+  fftwf_complex* a = fftwf_alloc_complex(rows * cols);
+  for (std::size_t i = 0; i < rows * cols; ++i) a[i][0] = float(i % 7), a[i][1] = 0;
+  fftwf_plan p = fftwf_plan_dft_2d(int(rows), int(cols), a, a, FFTW_FORWARD, FFTW_MEASURE);
+  fftwf_execute(p);
+  std::vector<double> ms;
+  for (int r = 0; r < reps; ++r) {
+    const double t0 = now_ms();
+    fftwf_execute(p);
+    ms.push_back(now_ms() - t0);
+  }
+  fftwf_destroy_plan(p);
+  fftwf_free(a);
+  return stats(ms);
+}
+
+struct Row {
+  std::string backend;
+  std::size_t pupils;
+  Stats t;
+  std::size_t ffts;
+  double others_cpu;
+};
+
+}  // namespace
+
+int run(int argc, char** argv) {
+  Cli cli("bench_iteration", "Seconds per SLFH iteration (loss + adjoint gradient + Adam) against the FFT floor.");
+  cli.add_common();
+  cli.value("rows", "N", "SLM rows (default 1080; 540 with --quick)");
+  cli.value("cols", "N", "SLM columns (default 1920; 960 with --quick)");
+  cli.value("pupils", "LIST", "pupils per iteration B, comma-separated (default 1,4)");
+  if (!cli.parse(argc, argv)) return 0;
+  Device dev = Device::select(cli.get("device"));
+  if (cli.has("print-slug")) {
+    std::cout << dev.slug() << "\n";
+    return 0;
+  }
+  const bool quick = cli.has("quick");
+  Optics o;
+  o.rows = std::size_t(cli.get_int("rows", quick ? 540 : 1080, 1, 16384));
+  o.cols = std::size_t(cli.get_int("cols", quick ? 960 : 1920, 1, 16384));
+  std::vector<std::size_t> Bs;
+  {
+    std::stringstream ss(cli.get("pupils", "1,4"));
+    std::string item;
+    while (std::getline(ss, item, ',')) Bs.push_back(std::size_t(std::stoul(item)));
+  }
+  const int reps = quick ? 5 : 10;
+  const std::string dir = results_dir(cli, dev);
+  Json m = meta(dev, cli, "iteration");
+  const Stats fftw = host_fft_ms(o.rows, o.cols, 20);
+
+  std::vector<Row> rows;
+  for (FftBackend b : dev.fft().available()) {
+    if (b == FftBackend::clfft && !(clfft_supports_length(o.rows) && clfft_supports_length(o.cols))) continue;
+    CoherentModel model(dev, o, Precision::f32, b);
+    DeviceAdam adam(dev, Precision::f32, model.image_size(), AdamSettings{});
+    HostAdam sadam(o.channels(), AdamSettings{1.0});
+    Rng rng(1);
+    std::vector<float> ph(model.image_size()), tg(model.image_size());
+    for (auto& v : ph) v = float(M_PI * rng.normal());
+    for (auto& v : tg) v = float(0.5 * rng.uniform());
+    bc::buffer phase = model.make_image(), grad = model.make_image(), target = model.make_image();
+    dev.queue().enqueue_write_buffer(phase, 0, ph.size() * 4, ph.data());
+    dev.queue().enqueue_write_buffer(target, 0, tg.size() * 4, tg.data());
+    PupilSampler sampler(o, SamplerSettings{}, 3);
+    std::vector<double> scale(o.channels(), 1.0);
+    // The target is a fixed image copied per pupil: this bench isolates the coherent model and Adam; the
+    // light-field refocus is timed by its own bench.
+    const TargetFn targets = [&](std::size_t, const Pupil&, bc::buffer& t) {
+      dev.queue().enqueue_copy_buffer(target, t, 0, 0, model.image_size() * 4);
+    };
+    for (std::size_t B : Bs) {
+      std::cerr << "bench_iteration: " << to_string(b) << ", B = " << B << "\n";
+      auto step = [&] {
+        LossResult r = model.loss_and_gradient(phase, scale, sampler.sample(B), targets, grad);
+        adam.step(phase, grad);
+        sadam.step(scale, r.grad_scale);
+        dev.queue().finish();
+      };
+      step();  // warm-up: kernels, plans
+      std::vector<double> ms;
+      const auto c0 = cpu_sample();
+      for (int r = 0; r < reps; ++r) {
+        const double t0 = now_ms();
+        step();
+        ms.push_back(now_ms() - t0);
+      }
+      rows.push_back({to_string(b), B, stats(ms), (2 * B + 2) * o.channels(), others_cpu_share(c0, cpu_sample())});
+    }
+  }
+
+  Json jrows = Json::array();
+  MdTable t({"FFT backend", "B", "median s/iteration", "min s", "max s", "runs", "FFTs", "FFT floor s", "× floor",
+             "others' CPU"});
+  for (const Row& r : rows) {
+    const double floor_ms = double(r.ffts) * fftw.median;
+    jrows.push(Json::object()
+                   .set("backend", r.backend)
+                   .set("pupils", r.pupils)
+                   .set("rows", o.rows)
+                   .set("cols", o.cols)
+                   .set("channels", o.channels())
+                   .set("repeats", int(r.t.samples.size()))
+                   .set("median_ms", r.t.median)
+                   .set("min_ms", r.t.min)
+                   .set("max_ms", r.t.max)
+                   .set("ffts", r.ffts)
+                   .set("fft_floor_ms", floor_ms)
+                   .set("ratio_to_floor", r.t.median / floor_ms)
+                   .set("others_cpu_share", r.others_cpu)
+                   .set("time_unit", "ms")
+                   .set("samples_ms", samples_json(r.t)));
+    t.row({r.backend, std::to_string(r.pupils), fmt(r.t.median / 1e3), fmt(r.t.min / 1e3), fmt(r.t.max / 1e3),
+           std::to_string(r.t.samples.size()), std::to_string(r.ffts), fmt(floor_ms / 1e3), fmt(r.t.median / floor_ms),
+           percent(r.others_cpu)});
+  }
+  m.set("host_fftw_single_fft_median_ms", fftw.median);
+  Json root = Json::object();
+  root.set("bench", "iteration").set("schema", 1).set("meta", m).set("rows", jrows);
+  std::ostringstream md;
+  md << "## One SLFH iteration at " << o.rows << "×" << o.cols << "×" << o.channels() << " (bench_iteration)\n\n"
+     << md_device_line(dev) << "\n\n"
+     << "One iteration = loss and hand-written gradient over B random pupils (2B + 2 FFTs per channel, batched "
+     << "over the channels), Adam on φ (device) and s (host), `queue.finish()`. Targets: a fixed image copied per "
+     << "pupil, so the light-field refocus is not in these times. Median of " << reps << " iterations after one "
+     << "warm-up. FFT floor = the iteration's FFT count × host FFTW's median for one " << o.rows << "×" << o.cols
+     << " complex float transform (" << fmt(fftw.median) << " ms, FFTW_MEASURE, " << hardware_threads()
+     << " threads).\n\n"
+     << t.str();
+  atomic_write(dir + "/iteration.json", root.dump(2, true) + "\n");
+  atomic_write(dir + "/iteration.md", md.str());
+  std::cout << md.str() << "\nwrote " << dir << "/iteration.json and iteration.md\n";
+  return 0;
+}
+
+int main(int argc, char** argv) { return guarded_main("bench_iteration", [&] { return run(argc, argv); }); }
