@@ -13,9 +13,10 @@ __kernel void intensity(const int rows, const int cols, const int mrows, const i
 
 // One pupil's share of L = (1/B)·Σ_j mean_{c,x} (s_c·I − T)², with I = |v|²:
 //   r = s·I − T;   v ← coef·s·r·v  (coef = 4/(B·C·N): the adjoint source w = 2·(∂L/∂I)·v), 0 in the padding;
-//   partials[c][y][g] = (Σ r², Σ r·I) over the pixels x ≡ g (mod stride) of row y.
-// Work-item (g, y, c) walks its row with stride `stride`, so neighbouring work-items touch neighbouring pixels
-// (coalesced on GPUs, vectorizable by PoCL). Its sums are Kahan-compensated; the host adds the partials in double.
+//   partials[c][y][g] = (Σ r², Σ r·I) over the pixels of row y that work-item g visits.
+// Work-item (g, y, c) walks its row in steps of stride·HOLOCL_VEC, HOLOCL_VEC neighbouring pixels at a time, so
+// neighbouring work-items touch neighbouring pixels (coalesced on GPUs, vector units on PoCL). Its sums are
+// Kahan-compensated per lane; the host adds the partials in double.
 __kernel void residual_adjoint(const int rows, const int cols, const int mrows, const int mcols, const int channels,
                                const int stride, const real coef, __global const real* scale,
                                __global const real* target, __global real2* v, __global real2* partials) {
@@ -23,16 +24,20 @@ __kernel void residual_adjoint(const int rows, const int cols, const int mrows, 
   if (g >= stride || yc >= mrows * channels) return;
   const int c = yc / mrows, y = yc - c * mrows;
   __global real2* row = v + ((size_t)c * mrows + y) * mcols;
-  real srr = 0, crr = 0, sri = 0, cri = 0;
+  const int step = stride * HOLOCL_VEC;
+  realV srr = 0, crr = 0, sri = 0, cri = 0;
+  const realV zero = 0;
   if (y < rows) {
     const real s = scale[c];
     __global const real* t = target + ((size_t)c * rows + y) * cols;
-    for (int x = g; x < cols; x += stride) {
-      const real2 u = row[x];
-      const real I = cabs2(u);
-      const real r = s * I - t[x];
-      row[x] = (coef * s * r) * u;
-      real a = r * r - crr, b = srr + a;
+    for (int x = g * HOLOCL_VEC; x < cols; x += step) {
+      realV ure, uim;
+      CLOAD(x, row, ure, uim);
+      const realV I = ure * ure + uim * uim;
+      const realV r = s * I - VLOAD(x, t);
+      const realV k = (coef * s) * r;
+      CSTORE(k * ure, k * uim, x, row);
+      realV a = r * r - crr, b = srr + a;
       crr = (b - srr) - a;
       srr = b;
       a = r * I - cri;
@@ -40,9 +45,19 @@ __kernel void residual_adjoint(const int rows, const int cols, const int mrows, 
       cri = (b - sri) - a;
       sri = b;
     }
-    for (int x = cols + g; x < mcols; x += stride) row[x] = (real2)(0, 0);
+    for (int x = cols + g * HOLOCL_VEC; x < mcols; x += step) CSTORE(zero, zero, x, row);
   } else {
-    for (int x = g; x < mcols; x += stride) row[x] = (real2)(0, 0);
+    for (int x = g * HOLOCL_VEC; x < mcols; x += step) CSTORE(zero, zero, x, row);
   }
-  partials[((size_t)c * mrows + y) * stride + g] = (real2)(srr, sri);
+  real rr = 0, ri = 0;
+#if HOLOCL_VEC == 1
+  rr = srr;
+  ri = sri;
+#else
+  for (int lane = 0; lane < HOLOCL_VEC; ++lane) {
+    rr += ((real*)&srr)[lane];
+    ri += ((real*)&sri)[lane];
+  }
+#endif
+  partials[((size_t)c * mrows + y) * stride + g] = (real2)(rr, ri);
 }

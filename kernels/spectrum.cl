@@ -8,48 +8,74 @@
 // cancellation, so float keeps ~1e-7 relative phase accuracy at any z (physics.md fact 5). Evanescent bins
 // (λ²f² ≥ 1) are 0 and the root is never taken of a negative number. The band limit of Matsushima & Shimobaba
 // (|fx| < 1/(λ·sqrt((2·Δfx·z)² + 1)), same for y, Δf = 1/(m·dx)) zeroes the bins where H would alias.
+// Work-item (g, k·c) handles HOLOCL_VEC neighbouring columns of row k: fy is shared, fx differs per lane.
 
 #define PUPIL_DISK 0
 #define PUPIL_HANN 1
 
-inline real pupil_amplitude(const real X, const real Y, const real px, const real py, const real d, const real soft,
-                            const real filter_r, const int kind) {
-  const real dx = X - px, dy = Y - py;
-  real p;
+inline realV cospi_v(const realV x) {
+  realV c;
+  sincos_v(REAL_PI * x, &c);
+  return c;
+}
+
+inline realV pupil_amplitude_v(const realV X, const real Y, const real px, const real py, const real d,
+                               const real soft, const real filter_r, const int kind) {
+  const realV dx = X - px;
+  const real dy = Y - py;
+  realV p;
   if (kind == PUPIL_HANN) {
     const real h = REAL_C(0.5) * d;
-    if (fabs(dx) >= h || fabs(dy) >= h) return 0;
-    const real cx = cospi(dx / d), cy = cospi(dy / d);
-    p = cx * cx * cy * cy;
+    const realV cx = cospi_v(dx / d);
+    const real cy = cos(REAL_PI * dy / d);
+    p = SELECT((realV)0, cx * cx * (cy * cy), fabs(dx) < h);
+    if (fabs(dy) >= h) p = 0;
   } else {
-    const real rho = sqrt(dx * dx + dy * dy), r = REAL_C(0.5) * d;
+    const realV rho = sqrt(dx * dx + dy * dy);
+    const real r = REAL_C(0.5) * d;
     if (soft > 0) {
-      const real t = clamp((rho - (r - REAL_C(0.5) * soft)) / soft, (real)0, (real)1);
-      const real c = cospi(REAL_C(0.5) * t);
+      const realV t = clamp((rho - (r - REAL_C(0.5) * soft)) / soft, (real)0, (real)1);
+      const realV c = cospi_v(REAL_C(0.5) * t);
       p = c * c;
     } else {
-      p = rho <= r ? (real)1 : (real)0;
+      p = SELECT((realV)0, (realV)1, rho <= r);
     }
   }
-  if (filter_r > 0 && X * X + Y * Y > filter_r * filter_r) p = 0;
+  if (filter_r > 0) p = SELECT(p, (realV)0, X * X + Y * Y > filter_r * filter_r);
   return p;
 }
 
-// G = P·H at bin (k, l) for wavelength lambda (all lengths in mm).
-inline real2 pupil_transfer(const int k, const int l, const int mrows, const int mcols, const real lambda,
-                            const real dx_mm, const real f1_mm, const real px, const real py, const real pz,
-                            const real d, const real soft, const real filter_r, const int kind) {
+// G = P·H at bins (k, l0 .. l0 + HOLOCL_VEC − 1) for wavelength lambda (all lengths in mm), split re/im.
+inline void pupil_transfer_v(const int k, const int l0, const int mrows, const int mcols, const real lambda,
+                             const real dx_mm, const real f1_mm, const real px, const real py, const real pz,
+                             const real d, const real soft, const real filter_r, const int kind, realV* gre,
+                             realV* gim) {
   const real fy = (real)fft_signed_index(k, mrows) / ((real)mrows * dx_mm);
-  const real fx = (real)fft_signed_index(l, mcols) / ((real)mcols * dx_mm);
-  const real p = pupil_amplitude(lambda * f1_mm * fx, lambda * f1_mm * fy, px, py, d, soft, filter_r, kind);
-  if (p == 0) return (real2)(0, 0);
-  if (pz == 0) return (real2)(p, 0);
-  const real f2 = fx * fx + fy * fy, q = lambda * lambda * f2;
-  if (q >= 1) return (real2)(0, 0);
-  const real bx = (REAL_C(2.0) * pz / ((real)mcols * dx_mm)), by = (REAL_C(2.0) * pz / ((real)mrows * dx_mm));
-  if (fabs(fx) * lambda * sqrt(bx * bx + 1) >= 1 || fabs(fy) * lambda * sqrt(by * by + 1) >= 1) return (real2)(0, 0);
-  const real phi = -REAL_C(2.0) * REAL_PI * pz * lambda * f2 / (1 + sqrt(1 - q));
-  return p * cexpi(phi);
+  const intV l = (intV)l0 + LANE_OFFSETS;
+  const intV ls = SELECT(l, l - mcols, l >= (mcols + 1) / 2);
+  const realV fx = convert_realV(ls) / ((real)mcols * dx_mm);
+  const realV p = pupil_amplitude_v(lambda * f1_mm * fx, lambda * f1_mm * fy, px, py, d, soft, filter_r, kind);
+  if (pz == 0) {
+    *gre = p;
+    *gim = 0;
+    return;
+  }
+  const realV f2 = fx * fx + fy * fy, q = lambda * lambda * f2;
+  const real bx = REAL_C(2.0) * pz / ((real)mcols * dx_mm), by = REAL_C(2.0) * pz / ((real)mrows * dx_mm);
+  const real lim_x = 1 / (lambda * sqrt(bx * bx + 1)), lim_y = 1 / (lambda * sqrt(by * by + 1));
+  // Vector comparisons give −1/0 and scalar ones 1/0: the row's (scalar) y limit is applied apart.
+  const intV pass = (q < 1) & (fabs(fx) < lim_x);
+  if (!(fabs(fy) < lim_y)) {
+    *gre = 0;
+    *gim = 0;
+    return;
+  }
+  const realV phi = -REAL_C(2.0) * REAL_PI * pz * lambda * f2 / (1 + sqrt(fmax(1 - q, (realV)0)));
+  realV c;
+  const realV s = sincos_v(phi, &c);
+  const realV a = SELECT((realV)0, p, pass);
+  *gre = a * c;
+  *gim = a * s;
 }
 
 #define PUPIL_ARGS                                                                                           \
@@ -57,32 +83,39 @@ inline real2 pupil_transfer(const int k, const int l, const int mrows, const int
       const real f1_mm, const real px, const real py, const real pz, const real d, const real soft,          \
       const real filter_r, const int kind
 
+#define PUPIL_INDEX                                                            \
+  const int l = get_global_id(0) * HOLOCL_VEC, kc = get_global_id(1);         \
+  if (l >= mcols || kc >= mrows * channels) return;                            \
+  const int c = kc / mrows, k = kc - c * mrows;                                \
+  const size_t i = (size_t)kc * mcols + l;                                     \
+  realV gre, gim;                                                              \
+  pupil_transfer_v(k, l, mrows, mcols, lambda_mm[c], dx_mm, f1_mm, px, py, pz, d, soft, filter_r, kind, &gre, &gim)
+
 // out = P·H·in for every channel (the pupil's physical position is the same, its bins differ per λ).
 __kernel void apply_pupil(__global const real2* in, __global real2* out, PUPIL_ARGS) {
-  const int l = get_global_id(0), kc = get_global_id(1);
-  if (l >= mcols || kc >= mrows * channels) return;
-  const int c = kc / mrows, k = kc - c * mrows;
-  const size_t i = (size_t)kc * mcols + l;
-  const real2 g = pupil_transfer(k, l, mrows, mcols, lambda_mm[c], dx_mm, f1_mm, px, py, pz, d, soft, filter_r, kind);
-  out[i] = cmul(g, in[i]);
+  PUPIL_INDEX;
+  realV ure, uim;
+  CLOAD(i, in, ure, uim);
+  CSTORE(gre * ure - gim * uim, gre * uim + gim * ure, i, out);
 }
 
 // acc = (accumulate ? acc : 0) + conj(P·H)·w: the adjoint of apply_pupil, summed over the pupils of an iteration.
 __kernel void accumulate_adjoint(__global const real2* w, __global real2* acc, const int accumulate, PUPIL_ARGS) {
-  const int l = get_global_id(0), kc = get_global_id(1);
-  if (l >= mcols || kc >= mrows * channels) return;
-  const int c = kc / mrows, k = kc - c * mrows;
-  const size_t i = (size_t)kc * mcols + l;
-  const real2 g = pupil_transfer(k, l, mrows, mcols, lambda_mm[c], dx_mm, f1_mm, px, py, pz, d, soft, filter_r, kind);
-  const real2 v = cmul_conj(w[i], g);
-  acc[i] = accumulate ? acc[i] + v : v;
+  PUPIL_INDEX;
+  realV wre, wim;
+  CLOAD(i, w, wre, wim);
+  realV re = gre * wre + gim * wim, im = gre * wim - gim * wre;
+  if (accumulate) {
+    realV are, aim;
+    CLOAD(i, acc, are, aim);
+    re += are;
+    im += aim;
+  }
+  CSTORE(re, im, i, acc);
 }
 
 // The pupil·transfer function itself, for tests and diagnostics.
 __kernel void pupil_gain(__global real2* out, PUPIL_ARGS) {
-  const int l = get_global_id(0), kc = get_global_id(1);
-  if (l >= mcols || kc >= mrows * channels) return;
-  const int c = kc / mrows, k = kc - c * mrows;
-  out[(size_t)kc * mcols + l] =
-      pupil_transfer(k, l, mrows, mcols, lambda_mm[c], dx_mm, f1_mm, px, py, pz, d, soft, filter_r, kind);
+  PUPIL_INDEX;
+  CSTORE(gre, gim, i, out);
 }

@@ -125,8 +125,9 @@ BOOST_AUTO_TEST_CASE(pupil_at_z0_matches_host_reference_and_parseval) {
   BOOST_TEST(test::rel_l2(I, ref) <= 1e-12);
   const double sum = std::accumulate(I.begin(), I.end(), 0.0);
   BOOST_TEST(std::fabs(sum - parseval) / parseval <= 1e-12);
-  // Without a pupil the energy is the SLM's: N unit pixels.
-  const auto I_full = view(m, phase, full_eyebox(o, 5.0));
+  // Without a pupil the energy is the SLM's: N unit pixels (z = 2 mm: below this 40-row grid's band-limit
+  // threshold z* ≈ 4.9 mm, beyond which the outermost rows would be cut).
+  const auto I_full = view(m, phase, full_eyebox(o, 2.0));
   BOOST_TEST(std::fabs(std::accumulate(I_full.begin(), I_full.end(), 0.0) - double(o.rows * o.cols)) <= 1e-9 * o.rows * o.cols);
 }
 
@@ -453,4 +454,35 @@ BOOST_AUTO_TEST_CASE(bad_inputs_are_refused_before_work) {
   bc::buffer small(device().context(), 16);
   BOOST_CHECK_THROW(m.loss_and_gradient(small, g.scale, {g.pupils[0]}, t, gr), Error);
   BOOST_CHECK_THROW(m.loss_and_gradient(ph, g.scale, {}, std::vector<bc::buffer>{}, gr), Error);
+}
+
+// The math-heavy kernels run HOLOCL_VEC neighbouring elements per work-item. Every width must give the same
+// results within float rounding, including column counts that are not a multiple of the width (the model then
+// takes the largest width dividing them).
+BOOST_AUTO_TEST_CASE(vector_widths_agree) {
+  for (std::size_t cols : {std::size_t(40), std::size_t(36), std::size_t(45)}) {
+    GradCase g = make_grad_case(1);
+    g.optics.cols = cols;
+    const std::size_t n = 2 * g.optics.rows * cols;
+    g.phase = random_phase(n, 8);
+    for (auto& t : g.targets) t.resize(n, 0.25);
+    std::vector<double> ref_grad;
+    double ref_loss = 0;
+    for (const char* w : {"1", "2", "4", "8"}) {
+      setenv("HOLOCL_VEC", w, 1);
+      CoherentModel m(device(), g.optics, Precision::f32);
+      std::vector<double> grad;
+      const double loss = eval(m, g, g.phase, g.scale, &grad).loss;
+      BOOST_TEST_MESSAGE("cols " << cols << " HOLOCL_VEC=" << w << " → width " << m.vector_width());
+      if (std::string(w) == "1") {
+        ref_grad = grad;
+        ref_loss = loss;
+        continue;
+      }
+      // Same arithmetic up to the polynomial sincos (≤ 1e-7 abs) and summation order: 1e-5 is 100× that.
+      BOOST_TEST(test::rel_l2(grad, ref_grad) <= 1e-5);
+      BOOST_TEST(std::fabs(loss - ref_loss) <= 1e-5 * ref_loss);
+    }
+    unsetenv("HOLOCL_VEC");
+  }
 }

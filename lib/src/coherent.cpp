@@ -6,6 +6,7 @@
 #include "holocl/error.hpp"
 #include "holocl/launch.hpp"
 #include "holocl/programs.hpp"
+#include "holocl/tuning.hpp"
 
 namespace bc = boost::compute;
 
@@ -36,13 +37,15 @@ CoherentModel::CoherentModel(Device& device, const Optics& optics, Precision pre
     device_.queue().enqueue_write_buffer(lambda_, 0, C * rs, f.data());
   }
   Programs& p = device_.programs();
-  k_field_ = p.kernel("field.cl", "phase_to_field", precision_);
-  k_grad_ = p.kernel("field.cl", "phase_gradient", precision_);
-  k_apply_ = p.kernel("spectrum.cl", "apply_pupil", precision_);
-  k_accumulate_ = p.kernel("spectrum.cl", "accumulate_adjoint", precision_);
-  k_gain_ = p.kernel("spectrum.cl", "pupil_gain", precision_);
+  vec_ = vector_width_for(kernel_params(device_.info()).vec, optics_.cols);
+  const std::string v = vec_define(vec_);
+  k_field_ = p.kernel("field.cl", "phase_to_field", precision_, v);
+  k_grad_ = p.kernel("field.cl", "phase_gradient", precision_, v);
+  k_apply_ = p.kernel("spectrum.cl", "apply_pupil", precision_, v);
+  k_accumulate_ = p.kernel("spectrum.cl", "accumulate_adjoint", precision_, v);
+  k_gain_ = p.kernel("spectrum.cl", "pupil_gain", precision_, v);
   k_intensity_ = p.kernel("intensity.cl", "intensity", precision_);
-  k_residual_ = p.kernel("intensity.cl", "residual_adjoint", precision_);
+  k_residual_ = p.kernel("intensity.cl", "residual_adjoint", precision_, v);
 }
 
 bc::buffer CoherentModel::make_image() const {
@@ -83,7 +86,7 @@ void CoherentModel::set_phase(const bc::buffer& phase) {
   k_field_.set_arg(4, C);
   k_field_.set_arg(5, phase);
   k_field_.set_arg(6, spectrum_);
-  launch_2d(device_.queue(), k_field_, optics_.grid_cols(), optics_.grid_rows() * C);
+  launch_2d(device_.queue(), k_field_, optics_.grid_cols() / vec_, optics_.grid_rows() * C);
   fft_->forward(device_.queue(), spectrum_);
   fft_count_ += C;
   have_phase_ = true;
@@ -97,7 +100,7 @@ void CoherentModel::view(const Pupil& pupil, bc::buffer& intensity) {
   k_apply_.set_arg(0, spectrum_);
   k_apply_.set_arg(1, work_);
   set_pupil_args(k_apply_, 2, pupil);
-  launch_2d(device_.queue(), k_apply_, optics_.grid_cols(), optics_.grid_rows() * C);
+  launch_2d(device_.queue(), k_apply_, optics_.grid_cols() / vec_, optics_.grid_rows() * C);
   fft_->inverse(device_.queue(), work_);
   fft_count_ += C;
   k_intensity_.set_arg(0, int(optics_.rows));
@@ -115,7 +118,7 @@ void CoherentModel::pupil_gain(const Pupil& pupil, bc::buffer& out) {
   if (out.size() < need) throw Error("CoherentModel::pupil_gain(out)", "buffer smaller than the computational grid");
   k_gain_.set_arg(0, out);
   set_pupil_args(k_gain_, 1, pupil);
-  launch_2d(device_.queue(), k_gain_, optics_.grid_cols(), optics_.grid_rows() * optics_.channels());
+  launch_2d(device_.queue(), k_gain_, optics_.grid_cols() / vec_, optics_.grid_rows() * optics_.channels());
 }
 
 LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::vector<double>& scale,
@@ -175,7 +178,7 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
     k_apply_.set_arg(0, spectrum_);
     k_apply_.set_arg(1, work_);
     set_pupil_args(k_apply_, 2, pupils[j]);
-    launch_2d(q, k_apply_, mcols, mrows * C);
+    launch_2d(q, k_apply_, mcols / vec_, mrows * C);
     fft_->inverse(q, work_);
 
     k_residual_.set_arg(0, int(optics_.rows));
@@ -196,7 +199,7 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
     k_accumulate_.set_arg(1, adjoint_);
     k_accumulate_.set_arg(2, int(j > 0));
     set_pupil_args(k_accumulate_, 3, pupils[j]);
-    launch_2d(q, k_accumulate_, mcols, mrows * C);
+    launch_2d(q, k_accumulate_, mcols / vec_, mrows * C);
     fft_count_ += 2 * C;
 
     // The partials are small (C·rows·64 pairs); summing them in double on the host keeps L and ∂L/∂s exact to
@@ -229,7 +232,7 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
   k_grad_.set_arg(5, phase);
   k_grad_.set_arg(6, adjoint_);
   k_grad_.set_arg(7, grad_phase);
-  launch_2d(q, k_grad_, optics_.cols, optics_.rows * C);
+  launch_2d(q, k_grad_, optics_.cols / vec_, optics_.rows * C);
   if (!std::isfinite(out.loss))
     throw Error("CoherentModel::loss_and_gradient", "the loss is not finite (NaN or Inf in the phase, targets or scale)");
   return out;

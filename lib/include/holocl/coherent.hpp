@@ -37,6 +37,8 @@ class CoherentModel {
   Precision precision() const noexcept { return precision_; }
   Device& device() noexcept { return device_; }
   FftBackend fft_backend() const noexcept { return fft_->backend(); }
+  /// Vector width (HOLOCL_VEC) the math-heavy kernels were built with for this optics.
+  int vector_width() const noexcept { return vec_; }
   /// Reals in one image [channels][rows][cols].
   std::size_t image_size() const { return optics_.channels() * optics_.rows * optics_.cols; }
   /// A new device buffer for an image (phase, intensity, target or gradient) of the model's precision.
@@ -73,6 +75,7 @@ class CoherentModel {
   boost::compute::buffer lambda_, spectrum_, work_, adjoint_, target_, scale_, partials_;
   boost::compute::kernel k_field_, k_grad_, k_apply_, k_accumulate_, k_gain_, k_intensity_, k_residual_;
   std::size_t stride_ = 64;
+  int vec_ = 1;
   std::size_t fft_count_ = 0;
   bool have_phase_ = false;
 };
