@@ -18,3 +18,6 @@
 #include "holocl/version.hpp"
 #include "holocl/host_fft.hpp"
 #include "holocl/image.hpp"
+#include "holocl/metrics.hpp"
+#include "holocl/png.hpp"
+#include "holocl/evaluate.hpp"
