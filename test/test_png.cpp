@@ -18,10 +18,19 @@ using namespace holocl;
 
 namespace {
 
+// One scratch directory per test process, removed when the program ends.
+struct ScratchDir {
+  fs::path dir = fs::temp_directory_path() / ("holocl_test_png_" + std::to_string(::getpid()));
+  ~ScratchDir() {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+};
+
 fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("holocl_test_png_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  return dir / name;
+  static ScratchDir s;
+  fs::create_directories(s.dir);
+  return s.dir / name;
 }
 
 std::size_t files_in(const fs::path& dir) {
