@@ -26,6 +26,56 @@ double peak_rss_mib() {
   return double(u.ru_maxrss) / 1024.0;
 }
 
+std::pair<std::size_t, std::size_t> parse_dims(const std::string& text, const std::string& what, bool square,
+                                               long long lo, long long hi) {
+  std::string t = text;
+  for (const std::string sep : {"×", "X"})
+    for (std::size_t k; (k = t.find(sep)) != std::string::npos;) t.replace(k, sep.size(), "x");
+  auto number = [&](const std::string& s) {
+    std::size_t pos = 0;
+    long long v = 0;
+    try {
+      v = std::stoll(s, &pos);
+    } catch (...) {
+      pos = 0;
+    }
+    if (s.empty() || pos != s.size() || s[0] == '-' || s[0] == '+')
+      throw Error(what, "expected " + std::string(square ? "N or RxC" : "HxW") + " with positive integers, got '" +
+                            text + "'");
+    if (v < lo || v > hi)
+      throw Error(what, "expected integers in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" +
+                            text + "'");
+    return std::size_t(v);
+  };
+  const auto x = t.find('x');
+  if (x == std::string::npos) {
+    if (!square) throw Error(what, "expected HxW (e.g. 1080x1920), got '" + text + "'");
+    const std::size_t n = number(t);
+    return {n, n};
+  }
+  return {number(t.substr(0, x)), number(t.substr(x + 1))};
+}
+
+std::pair<double, double> parse_range(const std::string& text, const std::string& what) {
+  const auto colon = text.find(':');
+  auto num = [&](const std::string& s) {
+    std::size_t pos = 0;
+    double v = 0;
+    try {
+      v = std::stod(s, &pos);
+    } catch (...) {
+      pos = 0;
+    }
+    if (s.empty() || pos != s.size() || !std::isfinite(v))
+      throw Error(what, "expected MIN:MAX with finite numbers, got '" + text + "'");
+    return v;
+  };
+  if (colon == std::string::npos) throw Error(what, "expected MIN:MAX, got '" + text + "'");
+  const double a = num(text.substr(0, colon)), b = num(text.substr(colon + 1));
+  if (a > b) throw Error(what, "MIN must not exceed MAX, got '" + text + "'");
+  return {a, b};
+}
+
 Args& Args::option(const std::string& name, const std::string& help, const std::string& fallback) {
   order_.push_back(name);
   opts_[name] = {help, fallback, false, false};

@@ -49,6 +49,12 @@ struct Register {
 };
 #define HOLOCL_VERB(name, summary, fn) static ::holocl::cli::Register holocl_verb_##fn(name, summary, fn)
 
+/// "HxW" (or "H×W"); one number N means N×N when `square` is allowed. Errors name `what`.
+std::pair<std::size_t, std::size_t> parse_dims(const std::string& text, const std::string& what, bool square,
+                                               long long lo, long long hi);
+/// "MIN:MAX" of finite numbers with MIN ≤ MAX.
+std::pair<double, double> parse_range(const std::string& text, const std::string& what);
+
 /// Seconds since an arbitrary epoch (steady clock).
 double now_s();
 /// Peak resident set size of this process in MiB.

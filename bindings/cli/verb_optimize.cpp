@@ -1,0 +1,305 @@
+// holocl optimize: SLFH (or a baseline) on a light field or built-in scene, with every output of a run;
+// holocl evaluate: a phase over the four pupil families.
+#include <unistd.h>
+
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "cli.hpp"
+#include "holocl/holocl.hpp"
+#include "holocl/outputs.hpp"
+#include "holocl/targets.hpp"
+
+namespace bc = boost::compute;
+namespace fs = std::filesystem;
+
+namespace holocl::cli {
+namespace {
+
+std::atomic<bool> g_interrupt{false};
+
+extern "C" void on_signal(int) {
+  // The first Ctrl-C (or SIGTERM) asks for a clean stop with outputs; a second one kills as usual.
+  g_interrupt = true;
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+}
+
+Precision precision_arg(const std::string& s) {
+  if (s == "float") return Precision::f32;
+  if (s == "double") return Precision::f64;
+  throw Error("--precision", "expected float or double, got '" + s + "'");
+}
+
+void scene_options(Args& a) {
+  a.option("lightfield", "light field EXR (multi-part, or a folder of r<i>_c<j>.exr)");
+  a.option("builtin", "built-in scene instead of a file: layers, cards, targets or plane");
+  a.option("views", "views per axis of a built-in scene (N or RxC)", "7");
+  a.option("size", "SLM size HxW for a built-in scene (overrides the optics' rows and cols)");
+  a.option("scene-seed", "seed of a built-in scene", "1");
+  a.option("optics", "optics JSON (default: the light field's stored optics, else the built-in prototype)");
+  a.option("device", "device filter (else $HOLOCL_DEVICE)");
+  a.option("precision", "float or double", "float");
+  a.option("fft", "FFT backend: auto, clfft, vkfft or fftw", "auto");
+  a.option("z-range", "focus range MIN:MAX in mm for sampled pupils and evaluation (default 0:20)");
+  a.option("eval-count", "pupils per evaluation family", "8");
+  a.option("eval-seed", "seed of the random evaluation family", "12345");
+}
+
+struct SceneInput {
+  Optics optics;
+  LightField lf;
+  std::string name;
+};
+
+// Reads or renders the scene and fits it to the optics; no device work.
+SceneInput load_scene(const Args& a) {
+  SceneInput s;
+  if (a.has("lightfield") == a.has("builtin"))
+    throw Error("--lightfield/--builtin", "give exactly one of --lightfield FILE and --builtin NAME");
+  Optics optics;
+  const bool user_optics = a.has("optics");
+  if (user_optics) optics = Optics::load(a.get("optics"));
+  if (a.has("builtin")) {
+    const std::string name = a.get("builtin");
+    const auto names = builtin_scenes();
+    if (std::find(names.begin(), names.end(), name) == names.end()) {
+      std::string list;
+      for (auto& n : names) list += " " + n;
+      throw Error("--builtin", "unknown scene '" + name + "'; built-in scenes:" + list);
+    }
+    if (a.has("size")) {
+      const auto [r, c] = parse_dims(a.get("size"), "--size", false, 16, 16384);
+      optics.rows = r;
+      optics.cols = c;
+    }
+    optics.validate();
+    const auto [vr, vc] = parse_dims(a.get("views"), "--views", true, 2, 64);
+    SceneOptions so;
+    so.rows = optics.rows;
+    so.cols = optics.cols;
+    so.seed = std::uint64_t(a.get_int("scene-seed", 0, (1ll << 62)));
+    so.channels = optics.channels() == 1 ? 1 : 3;
+    if (optics.channels() != 1 && optics.channels() != 3)
+      throw Error("--optics", "built-in scenes are RGB (3 wavelengths) or grey (1); got " +
+                                  std::to_string(optics.channels()));
+    const LightFieldGeometry g = LightFieldGeometry::for_optics(optics, vr, vc);
+    s.lf = render_scene(make_scene(name, so, g), g);
+    s.name = name;
+  } else {
+    const std::string path = a.get("lightfield");
+    ExrAttributes attrs;
+    const Optics prototype;
+    s.lf = read_lightfield(path, user_optics ? &optics : &prototype, &attrs);
+    if (!user_optics && attrs.strings.count("holocl.optics"))
+      optics = Optics::from_json(attrs.strings.at("holocl.optics"), path + " (holocl.optics)");
+    else if (!user_optics) {
+      optics.rows = s.lf.rows();
+      optics.cols = s.lf.cols();
+      if (s.lf.channel_count() == 1) optics.wavelengths_nm = {520.0}, optics.phase_range_pi = {2.0};
+    }
+    optics.validate();
+    s.lf = conform(std::move(s.lf), optics, path);
+    s.name = fs::path(path).stem().string();
+  }
+  s.optics = optics;
+  return s;
+}
+
+EvalSettings eval_settings(const Args& a, double zmin, double zmax) {
+  EvalSettings e;
+  e.count = std::size_t(a.get_int("eval-count", 1, 1000));
+  e.seed = std::uint64_t(a.get_int("eval-seed", 0, (1ll << 62)));
+  e.z_min_mm = zmin;
+  e.z_max_mm = zmax;
+  e.validate();
+  return e;
+}
+
+std::string fmt_time(double s) {
+  char b[32];
+  if (!std::isfinite(s) || s < 0) return "--:--";
+  std::snprintf(b, sizeof b, "%d:%02d", int(s) / 60, int(s) % 60);
+  return b;
+}
+
+int optimize(int argc, char** argv) {
+  Args a("optimize",
+         "(--lightfield LF.exr | --builtin NAME) [--optics OPTICS.json] --method slfh|focal-stack|stft "
+         "--iterations N --pupils B --seed S --out DIR");
+  scene_options(a);
+  a.option("method", "slfh, focal-stack or stft", "slfh");
+  a.option("iterations", "maximum iterations", "500");
+  a.option("pupils", "pupils per iteration B", "4");
+  a.option("seed", "seed of the phase init and the pupil stream", "1");
+  a.required("out", "output folder (created if missing)");
+  a.option("time-budget", "stop after this many seconds of optimization (0 = none)", "0");
+  a.option("plateau", "stop when the mean loss over this many iterations improves by less than --plateau-tol", "0");
+  a.option("plateau-tol", "relative improvement that counts as progress", "0.001");
+  a.option("lr", "Adam learning rate of the phase", "0.1");
+  a.option("lr-scale", "Adam learning rate of the per-channel scale", "1.0");
+  a.option("init-sigma", "standard deviation of the N(0, σ) initial phase, radians", "3.14159265358979");
+  a.option("focal-planes", "focal planes J of the focal-stack method", "8");
+  a.option("probe-every", "probe PSNR every K iterations (0 = never)", "10");
+  a.option("checkpoint", "save phase, scale, Adam and RNG state here (atomically) during and after the run");
+  a.option("checkpoint-every", "iterations between checkpoints", "50");
+  a.option("resume", "continue bit for bit from this checkpoint");
+  a.flag("no-eval", "skip the final evaluation (metrics.json then has no families)");
+  if (!a.parse(argc, argv)) return 0;
+
+  // Every argument is checked before a scene is rendered or a device touched.
+  OptimizeSettings s;
+  s.method = parse_method(a.get("method"));
+  s.iterations = std::size_t(a.get_int("iterations", 1, 100000000));
+  s.pupils = std::size_t(a.get_int("pupils", 1, 64));
+  s.seed = std::uint64_t(a.get_int("seed", 0, (1ll << 62)));
+  s.time_budget_s = a.get_double("time-budget", 0, 1e9);
+  s.plateau = std::size_t(a.get_int("plateau", 0, 1000000));
+  s.plateau_tol = a.get_double("plateau-tol", 1e-12, 1);
+  s.phase_adam.lr = a.get_double("lr", 1e-12, 1e6);
+  s.scale_adam.lr = a.get_double("lr-scale", 1e-12, 1e6);
+  s.init_sigma = a.get_double("init-sigma", 0, 1e3);
+  s.focal_planes = std::size_t(a.get_int("focal-planes", 1, 1000));
+  s.probe_every = std::size_t(a.get_int("probe-every", 0, 100000000));
+  s.precision = precision_arg(a.get("precision"));
+  s.fft = parse_fft_backend(a.get("fft"), "--fft");
+  if (a.has("z-range")) std::tie(s.sampler.z_min_mm, s.sampler.z_max_mm) = parse_range(a.get("z-range"), "--z-range");
+  s.validate();
+  const std::size_t ck_every = std::size_t(a.get_int("checkpoint-every", 1, 100000000));
+  const EvalSettings es = eval_settings(a, s.sampler.z_min_mm, s.sampler.z_max_mm);
+  const std::string out = a.get("out");
+  if (a.has("resume") && !fs::exists(a.get("resume"))) throw Error("--resume", "no such checkpoint: " + a.get("resume"));
+  {
+    std::error_code ec;
+    fs::create_directories(out, ec);
+    if (ec || !fs::is_directory(out)) throw Error("--out", "cannot create the output folder '" + out + "'");
+    if (::access(out.c_str(), W_OK) != 0) throw Error("--out", "the output folder '" + out + "' is not writable");
+  }
+
+  const double t0 = now_s();
+  SceneInput scene = load_scene(a);
+  std::fprintf(stderr, "optimize: %s on scene '%s' (%zux%zu views of %zux%zu, %zu channel(s)), B = %zu, focus %g..%g mm\n",
+               to_string(s.method), scene.name.c_str(), scene.lf.view_rows(), scene.lf.view_cols(), scene.lf.rows(),
+               scene.lf.cols(), scene.optics.channels(), s.pupils, s.sampler.z_min_mm, s.sampler.z_max_mm);
+  Device dev = Device::select(a.get("device"));
+  LightFieldTargets targets(dev, scene.lf, scene.optics, s.precision, scene.name);
+  scene.lf = LightField();
+  Optimizer opt(dev, scene.optics, targets, s);
+  if (a.has("resume")) {
+    opt.resume(a.get("resume"));
+    std::fprintf(stderr, "optimize: resumed at iteration %zu from %s\n", opt.iteration(), a.get("resume").c_str());
+  }
+  std::fprintf(stderr, "optimize: setup %.1f s on %s (FFT %s, vector width %d)\n", now_s() - t0,
+               dev.info().name.c_str(), to_string(opt.model().fft_backend()), opt.model().vector_width());
+
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  const bool tty = ::isatty(2);
+  const std::size_t start_it = opt.iteration();
+  const double start_wall = opt.history().empty() ? 0.0 : opt.history().back().wall_s;
+  double last_psnr = NAN, last_print = 0;
+  const ProgressFn progress = [&](const IterationRecord& r, const std::vector<double>&) {
+    if (std::isfinite(r.probe_psnr)) last_psnr = r.probe_psnr;
+    const double rate = double(r.iteration - start_it) / std::max(1e-9, r.wall_s - start_wall);
+    const double eta = double(s.iterations - r.iteration) / rate;
+    const double now = now_s();
+    if (tty) {
+      const int width = 24, filled = int(width * double(r.iteration) / double(s.iterations));
+      std::fprintf(stderr, "\r[%s%s] %zu/%zu loss %.4e probe %.2f dB %.2f it/s ETA %s   ",
+                   std::string(std::size_t(filled), '#').c_str(), std::string(std::size_t(width - filled), '.').c_str(),
+                   r.iteration, s.iterations, r.loss, last_psnr, rate, fmt_time(eta).c_str());
+    } else if (now - last_print >= 5 || r.iteration == s.iterations || r.iteration == start_it + 1) {
+      std::fprintf(stderr, "iteration %zu/%zu loss %.4e probe %.2f dB %.2f it/s ETA %s\n", r.iteration, s.iterations,
+                   r.loss, last_psnr, rate, fmt_time(eta).c_str());
+      last_print = now;
+    }
+    if (a.has("checkpoint") && r.iteration % ck_every == 0) opt.save_checkpoint(a.get("checkpoint"));
+    return true;
+  };
+  opt.run(progress, &g_interrupt);
+  if (tty) std::fprintf(stderr, "\n");
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  if (a.has("checkpoint")) opt.save_checkpoint(a.get("checkpoint"));
+  const double wall = opt.history().empty() ? 0.0 : opt.history().back().wall_s;
+  std::fprintf(stderr, "optimize: stopped (%s) after %zu iterations, %.1f s of optimization\n",
+               opt.stop_reason().c_str(), opt.iteration(), wall);
+
+  RunFacts f;
+  f.method = to_string(s.method);
+  f.scene = scene.name;
+  f.device = dev.info().platform + " / " + dev.info().name;
+  f.stop_reason = opt.stop_reason();
+  f.fft_backend = to_string(opt.model().fft_backend());
+  f.precision = to_string(s.precision);
+  f.iterations = opt.iteration();
+  f.pupils = s.pupils;
+  f.seed = s.seed;
+  f.wall_s = wall;
+  f.z_min_mm = s.sampler.z_min_mm;
+  f.z_max_mm = s.sampler.z_max_mm;
+  const auto phase = opt.phase();
+  write_phase_exr(out + "/phase.exr", scene.optics, phase, opt.scale(), f);
+  write_slm_pngs(out, scene.optics, phase);
+  write_convergence(out, opt.history());
+  EvalResult ev;
+  if (!a.is_set("no-eval")) {
+    const double te = now_s();
+    ev = evaluate(opt.model(), opt.phase_buffer(), opt.scale(), targets.target_fn(), es);
+    std::fprintf(stderr, "evaluate: %zu pupils in %.1f s\n", ev.pupils.size(), now_s() - te);
+    write_views_png(out + "/views.png", opt.model(), opt.phase_buffer(), opt.scale(), targets, ev);
+  }
+  write_metrics_json(out + "/metrics.json", f, opt.scale(), ev, es);
+  for (const FamilyStats& fs_ : ev.families)
+    std::printf("%-17s psnr %6.2f dB [%6.2f, %6.2f]  ssim %.3f  psnr_ls %6.2f dB  ssim_ls %.3f\n",
+                to_string(fs_.family), fs_.psnr.mean, fs_.psnr.min, fs_.psnr.max, fs_.ssim.mean, fs_.psnr_ls.mean,
+                fs_.ssim_ls.mean);
+  std::printf("wrote %s/{phase.exr, slm_*.png, metrics.json, convergence.csv, convergence.png%s}\n", out.c_str(),
+              a.is_set("no-eval") ? "" : ", views.png");
+  return g_interrupt ? 130 : 0;
+}
+HOLOCL_VERB("optimize", "optimize an SLM phase (slfh, focal-stack or stft) and evaluate it", optimize);
+
+int evaluate_verb(int argc, char** argv) {
+  Args a("evaluate", "--phase DIR/phase.exr (--lightfield LF.exr | --builtin NAME) --out eval.json");
+  scene_options(a);
+  a.required("phase", "phase EXR written by holocl optimize (its optics and scale are used)");
+  a.required("out", "output JSON: families.<family>.<metric>.{mean,min,max}");
+  a.option("views-png", "also write target beside simulated images to this PNG");
+  if (!a.parse(argc, argv)) return 0;
+  const Precision prec = precision_arg(a.get("precision"));
+  const FftBackend fft = parse_fft_backend(a.get("fft"), "--fft");
+  double zmin = 0, zmax = 20;
+  if (a.has("z-range")) std::tie(zmin, zmax) = parse_range(a.get("z-range"), "--z-range");
+  const EvalSettings es = eval_settings(a, zmin, zmax);
+  SceneInput scene = load_scene(a);
+  PhaseFile pf = read_phase_exr(a.get("phase"), &scene.optics);
+  Device dev = Device::select(a.get("device"));
+  LightFieldTargets targets(dev, scene.lf, scene.optics, prec, scene.name);
+  CoherentModel model(dev, scene.optics, prec, fft);
+  bc::buffer phase = model.make_image();
+  if (prec == Precision::f32) {
+    dev.queue().enqueue_write_buffer(phase, 0, pf.phase.size() * 4, pf.phase.data());
+  } else {
+    std::vector<double> d(pf.phase.begin(), pf.phase.end());
+    dev.queue().enqueue_write_buffer(phase, 0, d.size() * 8, d.data());
+  }
+  const double t0 = now_s();
+  EvalResult ev = evaluate(model, phase, pf.scale, targets.target_fn(), es);
+  std::fprintf(stderr, "evaluate: %zu pupils in %.1f s, focus range %g..%g mm\n", ev.pupils.size(), now_s() - t0,
+               zmin, zmax);
+  write_eval_json(a.get("out"), ev, es);
+  if (a.has("views-png")) write_views_png(a.get("views-png"), model, phase, pf.scale, targets, ev);
+  for (const FamilyStats& f : ev.families)
+    std::printf("%-17s psnr %6.2f dB [%6.2f, %6.2f]  ssim %.3f  psnr_ls %6.2f dB  ssim_ls %.3f\n", to_string(f.family),
+                f.psnr.mean, f.psnr.min, f.psnr.max, f.ssim.mean, f.psnr_ls.mean, f.ssim_ls.mean);
+  std::printf("wrote %s\n", a.get("out").c_str());
+  return 0;
+}
+HOLOCL_VERB("evaluate", "PSNR and SSIM of a phase over the four pupil families", evaluate_verb);
+
+}  // namespace
+}  // namespace holocl::cli

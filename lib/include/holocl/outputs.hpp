@@ -1,0 +1,51 @@
+#pragma once
+// The files a run leaves in its output folder (each written atomically, so an interrupted run leaves the last
+// complete file or none):
+//   phase.exr        float32 radians per channel, wrapped to (−π, π]; attributes holocl.optics (JSON), holocl.scale
+//                    (per channel), holocl.method, holocl.scene — readable by `holocl view` and `holocl evaluate`
+//   slm_<ch>.png     8-bit SLM drive image per channel: the phase wrapped to [0, 2π) mapped through the channel's
+//                    phase range (0 → 0, phase_range_pi·π → 255), so 2π reaches 255·2/phase_range_pi
+//   metrics.json     run facts and families.<family>.<metric>.{mean,min,max}
+//   convergence.csv  iteration, wall_s, loss, probe_psnr (empty where no probe was taken)
+//   convergence.png  loss (log axis) and probe PSNR against wall time
+//   views.png        target beside simulated image for a few pupils of each family
+#include <string>
+#include <vector>
+
+#include "holocl/evaluate.hpp"
+#include "holocl/optics.hpp"
+#include "holocl/optimizer.hpp"
+
+namespace holocl {
+
+struct RunFacts {
+  std::string method, scene, device, stop_reason, fft_backend, precision;
+  std::size_t iterations = 0, pupils = 0;
+  std::uint64_t seed = 0;
+  double wall_s = 0;
+  double z_min_mm = 0, z_max_mm = 20;
+};
+
+void write_phase_exr(const std::string& path, const Optics& optics, const std::vector<float>& phase,
+                     const std::vector<double>& scale, const RunFacts& facts);
+/// Reads a phase written by write_phase_exr (or any EXR with one channel per colour): phase, optics (from the
+/// file unless `optics` is given), scale (1 when absent). Size and channel names are checked against the optics.
+struct PhaseFile {
+  Optics optics;
+  std::vector<float> phase;
+  std::vector<double> scale;
+};
+PhaseFile read_phase_exr(const std::string& path, const Optics* optics = nullptr);
+
+void write_slm_pngs(const std::string& dir, const Optics& optics, const std::vector<float>& phase);
+void write_convergence(const std::string& dir, const std::vector<IterationRecord>& history);
+std::string metrics_json(const RunFacts& facts, const std::vector<double>& scale, const EvalResult& eval,
+                         const EvalSettings& settings);
+void write_metrics_json(const std::string& path, const RunFacts& facts, const std::vector<double>& scale,
+                        const EvalResult& eval, const EvalSettings& settings);
+/// views.png: for `per_family` pupils of each evaluated family, [target | simulated (learned scale)].
+void write_views_png(const std::string& path, CoherentModel& model, const boost::compute::buffer& phase,
+                     const std::vector<double>& scale, TargetSource& targets, const EvalResult& eval,
+                     std::size_t per_family = 2);
+
+}  // namespace holocl
