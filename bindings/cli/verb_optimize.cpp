@@ -119,6 +119,14 @@ EvalSettings eval_settings(const Args& a, double zmin, double zmax) {
   return e;
 }
 
+// The output folder is created only when there is a result to put in it, but whether it can be is checked first.
+void check_writable_dir(const std::string& out) {
+  fs::path p = fs::absolute(out);
+  while (!p.empty() && !fs::exists(p) && p != p.parent_path()) p = p.parent_path();
+  if (!fs::is_directory(p)) throw Error("--out", "'" + p.string() + "' is not a folder");
+  if (::access(p.c_str(), W_OK) != 0) throw Error("--out", "'" + p.string() + "' is not writable");
+}
+
 std::string fmt_time(double s) {
   char b[32];
   if (!std::isfinite(s) || s < 0) return "--:--";
@@ -172,12 +180,7 @@ int optimize(int argc, char** argv) {
   const EvalSettings es = eval_settings(a, s.sampler.z_min_mm, s.sampler.z_max_mm);
   const std::string out = a.get("out");
   if (a.has("resume") && !fs::exists(a.get("resume"))) throw Error("--resume", "no such checkpoint: " + a.get("resume"));
-  {
-    std::error_code ec;
-    fs::create_directories(out, ec);
-    if (ec || !fs::is_directory(out)) throw Error("--out", "cannot create the output folder '" + out + "'");
-    if (::access(out.c_str(), W_OK) != 0) throw Error("--out", "the output folder '" + out + "' is not writable");
-  }
+  check_writable_dir(out);
 
   const double t0 = now_s();
   SceneInput scene = load_scene(a);
@@ -241,6 +244,11 @@ int optimize(int argc, char** argv) {
   f.wall_s = wall;
   f.z_min_mm = s.sampler.z_min_mm;
   f.z_max_mm = s.sampler.z_max_mm;
+  {
+    std::error_code ec;
+    fs::create_directories(out, ec);
+    if (ec || !fs::is_directory(out)) throw Error("--out", "cannot create the output folder '" + out + "'");
+  }
   const auto phase = opt.phase();
   write_phase_exr(out + "/phase.exr", scene.optics, phase, opt.scale(), f);
   write_slm_pngs(out, scene.optics, phase);

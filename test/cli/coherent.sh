@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# holocl phase / view / optimize / evaluate from the command line: outputs, resume, exit codes, errors that name
+# the bad input, and no output after a failure. Usage: coherent.sh HOLOCL WORKDIR
+set -u
+holocl=$1
+work=$2
+rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
+source "$(dirname "${BASH_SOURCE[0]}")/lib.bash"
+
+cat > optics.json <<'JSON'
+{"slm": {"rows": 48, "cols": 64, "pitch_um": 8.0}}
+JSON
+cat > other.json <<'JSON'
+{"slm": {"rows": 40, "cols": 64}}
+JSON
+echo '{"slm": {"rows": 48}, "focal_mm": 400}' > unknown.json
+
+ok phase phase.exr "$holocl" phase --optics optics.json --seed 2 --out phase.exr
+ok view img.exr "$holocl" view --phase phase.exr --pupil x=2,y=-1,z=10,d=6 --out img.exr
+grep -q "ms" view.err || fail "view does not print its time"
+ok view_double imgd.exr "$holocl" view --phase phase.exr --pupil x=0,y=0,z=-5,d=4 --precision double --out imgd.exr
+
+bad view_d0 "d must be > 0" o.exr "$holocl" view --phase phase.exr --pupil x=0,y=0,z=0,d=0 --out o.exr
+bad view_outside "outside every colour's eyebox" o.exr "$holocl" view --phase phase.exr --pupil x=80,y=0,z=0,d=2 --out o.exr
+bad view_key "unknown key 'w'" o.exr "$holocl" view --phase phase.exr --pupil x=0,w=1,d=2 --out o.exr
+bad view_size "optics' SLM is 40×64" o.exr "$holocl" view --phase phase.exr --optics other.json --pupil d=2 --out o.exr
+bad view_missing "no such file" o.exr "$holocl" view --phase nothere.exr --pupil d=2 --out o.exr
+bad view_optics_key "unknown key" o.exr "$holocl" view --phase phase.exr --optics unknown.json --pupil d=2 --out o.exr
+bad view_notexr "cannot read EXR" o.exr "$holocl" view --phase optics.json --pupil d=2 --out o.exr
+
+# A small run writes every output; resume continues; evaluate reads the phase back.
+ok optimize run/metrics.json "$holocl" optimize --builtin layers --size 48x64 --views 3 --iterations 12 --pupils 2 \
+  --probe-every 4 --eval-count 2 --checkpoint ck.bin --out run
+for f in phase.exr slm_R.png slm_G.png slm_B.png metrics.json convergence.csv convergence.png views.png; do
+  [ -s "run/$f" ] || fail "optimize wrote no run/$f"
+done
+for key in '"method"' '"scene"' '"iterations"' '"wall_s"' '"device"' '"varying_aperture"' '"focal_stack"' \
+  '"light_field"' '"random"' '"psnr_ls"' '"ssim_ls"'; do
+  grep -q "$key" run/metrics.json || fail "metrics.json lacks $key"
+done
+[ "$(wc -l < run/convergence.csv)" -eq 13 ] || fail "convergence.csv should have a header and 12 rows"
+ok resume run2/metrics.json "$holocl" optimize --builtin layers --size 48x64 --views 3 --iterations 16 --pupils 2 \
+  --probe-every 4 --eval-count 2 --resume ck.bin --out run2
+grep -q "resumed at iteration 12" resume.err || fail "resume did not start at iteration 12"
+bad resume_other "other settings" r3 "$holocl" optimize --builtin layers --size 48x64 --views 3 --iterations 16 \
+  --pupils 3 --resume ck.bin --out r3
+ok evaluate eval.json "$holocl" evaluate --phase run/phase.exr --builtin layers --size 48x64 --views 3 --eval-count 2 --out eval.json
+ok view_result v.exr "$holocl" view --phase run/phase.exr --pupil x=1,y=1,z=5,d=8 --out v.exr
+
+bad method "unknown method 'sgd'" m "$holocl" optimize --builtin layers --size 48x64 --method sgd --out m
+bad scene "unknown scene 'forest'" m "$holocl" optimize --builtin forest --size 48x64 --out m
+bad pupils0 "--pupils" m "$holocl" optimize --builtin layers --size 48x64 --pupils 0 --out m
+bad budget "--time-budget" m "$holocl" optimize --builtin layers --size 48x64 --time-budget -5 --out m
+bad both "exactly one of" m "$holocl" optimize --builtin layers --lightfield x.exr --out m
+ok scene lf.exr "$holocl" scene --builtin layers --views 3 --size 48x64 --out lf.exr
+bad geometry "lf.exr" m "$holocl" optimize --lightfield lf.exr --optics other.json --out m
+bad notlf "run/phase.exr" m "$holocl" optimize --lightfield run/phase.exr --out m
+bad notafolder "is not a folder" optics.json/m "$holocl" optimize --builtin layers --size 48x64 --out optics.json/m
+
+finish
