@@ -1,0 +1,202 @@
+// bench_kernels: each kernel of an SLFH iteration on its own, at the SLM size, float and double, at vector width 1
+// (the plain form) and at the device's width (the explicit-vector form): time, bytes it must move, GB/s and the
+// fraction of the device bandwidth measured in the same run (OpenCL triad).
+#include "bench_common.hpp"
+
+namespace bc = boost::compute;
+using namespace holocl;
+using namespace holocl::bench;
+
+namespace {
+
+struct Row {
+  std::string kernel, precision;
+  int width;
+  Stats t;
+  double bytes;
+};
+
+template <class F>
+Stats time_it(Device& dev, int reps, F&& f) {
+  f();
+  dev.queue().finish();
+  std::vector<double> ms;
+  for (int r = 0; r < reps; ++r) {
+    const double t0 = now_ms();
+    f();
+    dev.queue().finish();
+    ms.push_back(now_ms() - t0);
+  }
+  return stats(ms);
+}
+
+}  // namespace
+
+int run(int argc, char** argv) {
+  Cli cli("bench_kernels", "Each SLFH kernel alone: time, GB/s and fraction of the measured device bandwidth.");
+  cli.add_common();
+  cli.value("rows", "N", "SLM rows (default 1080; 540 with --quick)");
+  cli.value("cols", "N", "SLM columns (default 1920; 960 with --quick)");
+  if (!cli.parse(argc, argv)) return 0;
+  Device dev = Device::select(cli.get("device"));
+  if (cli.has("print-slug")) {
+    std::cout << dev.slug() << "\n";
+    return 0;
+  }
+  const bool quick = cli.has("quick");
+  Optics o;
+  o.rows = std::size_t(cli.get_int("rows", quick ? 540 : 1080, 16, 16384));
+  o.cols = std::size_t(cli.get_int("cols", quick ? 960 : 1920, 16, 16384));
+  const int reps = repeats(cli);
+  const std::size_t C = o.channels(), N = o.rows * o.cols, n = C * N;
+  const std::string dir = results_dir(cli, dev);
+  Json m = meta(dev, cli, "kernels");
+  const int best = kernel_params(dev.info()).vec;
+
+  // The device bandwidth in this run: triad over three arrays larger than the last-level cache's share.
+  double bw_gb_s = 0;
+  {
+    const std::size_t tn = std::size_t(1) << 25;
+    bc::buffer x(dev.context(), tn * 4), y(dev.context(), tn * 4), z(dev.context(), tn * 4);
+    const float one = 1;
+    dev.queue().enqueue_fill_buffer(x, &one, 4, 0, tn * 4);
+    dev.queue().enqueue_fill_buffer(y, &one, 4, 0, tn * 4);
+    bc::kernel k = dev.programs().kernel("blas.cl", "triad", Precision::f32);
+    k.set_arg(0, int(tn));
+    k.set_arg(1, 2.0f);
+    k.set_arg(2, x);
+    k.set_arg(3, y);
+    k.set_arg(4, z);
+    const Stats s = time_it(dev, reps, [&] { launch_1d(dev.queue(), k, tn); });
+    bw_gb_s = 3.0 * double(tn) * 4 / (s.median * 1e-3) / 1e9;
+    m.set("triad_gb_s", bw_gb_s);
+  }
+
+  std::vector<Row> rows;
+  std::vector<Precision> precs{Precision::f32};
+  if (!quick && dev.info().fp64) precs.push_back(Precision::f64);
+  for (Precision p : precs) {
+    const double rs = double(real_size(p));
+    bc::buffer phase(dev.context(), n * std::size_t(rs)), grad(dev.context(), n * std::size_t(rs)),
+        target(dev.context(), n * std::size_t(rs)), U(dev.context(), n * 2 * std::size_t(rs)),
+        V(dev.context(), n * 2 * std::size_t(rs)), A(dev.context(), n * 2 * std::size_t(rs)),
+        lam(dev.context(), C * std::size_t(rs)), scale(dev.context(), C * std::size_t(rs)),
+        partials(dev.context(), C * o.rows * 64 * 2 * std::size_t(rs)), am(dev.context(), n * std::size_t(rs)),
+        av(dev.context(), n * std::size_t(rs));
+    const int zero = 0;
+    for (auto* b : {&phase, &grad, &target, &U, &V, &A, &am, &av}) dev.queue().enqueue_fill_buffer(*b, &zero, 1, 0, b->size());
+    std::vector<double> lv{o.wavelength_mm(0), o.wavelength_mm(1), o.wavelength_mm(2)}, sv(C, 1.0);
+    if (p == Precision::f32) {
+      std::vector<float> lf(lv.begin(), lv.end()), sf(sv.begin(), sv.end());
+      dev.queue().enqueue_write_buffer(lam, 0, C * 4, lf.data());
+      dev.queue().enqueue_write_buffer(scale, 0, C * 4, sf.data());
+    } else {
+      dev.queue().enqueue_write_buffer(lam, 0, C * 8, lv.data());
+      dev.queue().enqueue_write_buffer(scale, 0, C * 8, sv.data());
+    }
+    for (int w : std::vector<int>{1, best}) {
+      if (w == 1 && best == 1 && !rows.empty() && rows.back().precision == to_string(p)) continue;
+      const int width = vector_width_for(w, o.cols);
+      const std::string def = vec_define(width);
+      Programs& pr = dev.programs();
+      auto field = pr.kernel("field.cl", "phase_to_field", p, def);
+      auto gradk = pr.kernel("field.cl", "phase_gradient", p, def);
+      auto apply = pr.kernel("spectrum.cl", "apply_pupil", p, def);
+      auto acc = pr.kernel("spectrum.cl", "accumulate_adjoint", p, def);
+      auto res = pr.kernel("intensity.cl", "residual_adjoint", p, def);
+      const int R = int(o.rows), Cc = int(o.cols);
+      for (int i : {0, 2}) field.set_arg(unsigned(i), R);
+      for (int i : {1, 3}) field.set_arg(unsigned(i), Cc);
+      field.set_arg(4, int(C));
+      field.set_arg(5, phase);
+      field.set_arg(6, U);
+      for (int i : {0, 2}) gradk.set_arg(unsigned(i), R);
+      for (int i : {1, 3}) gradk.set_arg(unsigned(i), Cc);
+      gradk.set_arg(4, int(C));
+      gradk.set_arg(5, phase);
+      gradk.set_arg(6, A);
+      gradk.set_arg(7, grad);
+      auto pupil_args = [&](bc::kernel& k, unsigned i) {
+        k.set_arg(i++, R);
+        k.set_arg(i++, Cc);
+        k.set_arg(i++, int(C));
+        k.set_arg(i++, lam);
+        for (double v : {o.pitch_mm(), o.f1_mm, 2.0, -1.0, 10.0, 0.25 * o.eyebox_min_mm(), 0.0, 0.0})
+          set_real_arg(k, i++, v, p);
+        k.set_arg(i++, 0);
+      };
+      apply.set_arg(0, U);
+      apply.set_arg(1, V);
+      pupil_args(apply, 2);
+      acc.set_arg(0, V);
+      acc.set_arg(1, A);
+      acc.set_arg(2, 1);
+      pupil_args(acc, 3);
+      for (int i : {0, 2}) res.set_arg(unsigned(i), R);
+      for (int i : {1, 3}) res.set_arg(unsigned(i), Cc);
+      res.set_arg(4, int(C));
+      res.set_arg(5, 64);
+      set_real_arg(res, 6, 1e-6, p);
+      res.set_arg(7, scale);
+      res.set_arg(8, target);
+      res.set_arg(9, V);
+      res.set_arg(10, partials);
+      auto add = [&](const char* name, double bytes_per_elem, auto launch) {
+        std::cerr << "bench_kernels: " << name << " " << to_string(p) << " width " << width << "\n";
+        rows.push_back({name, to_string(p), width, time_it(dev, reps, launch), bytes_per_elem * double(n)});
+      };
+      add("phase_to_field", rs + 2 * rs, [&] { launch_2d(dev.queue(), field, o.cols / width, o.rows * C); });
+      add("apply_pupil (P·H·U)", 4 * rs, [&] { launch_2d(dev.queue(), apply, o.cols / width, o.rows * C); });
+      add("residual_adjoint", 5 * rs, [&] { launch_2d(dev.queue(), res, 64, o.rows * C); });
+      add("accumulate_adjoint", 6 * rs, [&] { launch_2d(dev.queue(), acc, o.cols / width, o.rows * C); });
+      add("phase_gradient", 4 * rs, [&] { launch_2d(dev.queue(), gradk, o.cols / width, o.rows * C); });
+      if (w == best) {
+        DeviceAdam adam(dev, p, n, AdamSettings{});
+        add("adam_step (+ NaN guard)", 8 * rs, [&] { adam.step(phase, grad); });
+      }
+    }
+  }
+
+  Json jrows = Json::array();
+  MdTable t({"kernel", "precision", "width", "median ms", "min ms", "max ms", "runs", "MB moved", "GB/s",
+             "of triad"});
+  for (const Row& r : rows) {
+    const double gbs = r.bytes / (r.t.median * 1e-3) / 1e9;
+    jrows.push(Json::object()
+                   .set("kernel", r.kernel)
+                   .set("precision", r.precision)
+                   .set("vector_width", r.width)
+                   .set("elements", n)
+                   .set("bytes_moved", r.bytes)
+                   .set("repeats", int(r.t.samples.size()))
+                   .set("median_ms", r.t.median)
+                   .set("min_ms", r.t.min)
+                   .set("max_ms", r.t.max)
+                   .set("gb_s", gbs)
+                   .set("fraction_of_triad", gbs / bw_gb_s)
+                   .set("time_unit", "ms")
+                   .set("bandwidth_unit", "GB/s (1e9 bytes/s)")
+                   .set("samples_ms", samples_json(r.t)));
+    t.row({r.kernel, r.precision, std::to_string(r.width), fmt(r.t.median), fmt(r.t.min), fmt(r.t.max),
+           std::to_string(r.t.samples.size()), fmt(r.bytes / 1e6), fmt(gbs), percent(gbs / bw_gb_s)});
+  }
+  Json root = Json::object();
+  root.set("bench", "kernels").set("schema", 1).set("meta", m).set("rows", jrows);
+  std::ostringstream md;
+  md << "## SLFH kernels one by one at " << o.rows << "×" << o.cols << "×" << C << " (bench_kernels)\n\n"
+     << md_device_line(dev) << "\n\n"
+     << "Each kernel alone, `queue.finish()` around each launch, median of " << reps << " after one warm-up. "
+     << "Width 1 is the plain form, width " << best << " the explicit-vector form this device uses "
+     << "(lib/src/tuning.cpp). MB moved = the bytes the kernel must read and write (e.g. apply_pupil reads U and "
+     << "writes V: 16 B per float bin); GB/s = that / median; `of triad` = GB/s over the OpenCL triad measured in this "
+     << "run (" << fmt(bw_gb_s) << " GB/s). The pupil is a disk of d = E_b/4 at z = 10 mm. The refocus kernel and "
+     << "SSIM have their own benches. Fractions above 100 % mean the arrays stayed in the last-level cache (the "
+     << "--quick size is small enough for that on CPUs with a large L3); the full size is the one to judge.\n\n"
+     << t.str();
+  atomic_write(dir + "/kernels.json", root.dump(2, true) + "\n");
+  atomic_write(dir + "/kernels.md", md.str());
+  std::cout << md.str() << "\nwrote " << dir << "/kernels.json and kernels.md\n";
+  return 0;
+}
+
+int main(int argc, char** argv) { return guarded_main("bench_kernels", [&] { return run(argc, argv); }); }
