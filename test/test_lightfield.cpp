@@ -544,6 +544,20 @@ BOOST_AUTO_TEST_CASE(refocus_scales_with_pupil_area_and_is_never_normalized) {
   }
 }
 
+// The rvalue constructor takes the views (wrapping them on host-memory devices) and must give the same targets.
+BOOST_AUTO_TEST_CASE(refocuser_taking_the_views_gives_the_same_targets) {
+  const auto g = geom(3, 4, 2.5);
+  LightField lf = random_lf(g, 21, 30, 3, 6);
+  Refocuser copy(device(), lf, Precision::f32);
+  const Pupil p = pupil(0.7, -0.4, 6.0, 3.5);
+  const auto a = device_refocus(copy, p);
+  Refocuser taken(device(), std::move(lf), Precision::f32);
+  BOOST_TEST(lf.data().empty());
+  Refocuser moved = std::move(taken);
+  const auto b = device_refocus(moved, p);
+  BOOST_TEST(a == b);
+}
+
 BOOST_AUTO_TEST_CASE(refocus_errors_come_before_device_work) {
   const auto g = geom(3, 3, 2.0);
   const LightField lf = random_lf(g, 8, 8, 3, 1);

@@ -162,9 +162,8 @@ int refocus(int argc, char** argv) {
   RefocusOptions ro;
   ro.border = border;
   ro.channels = optics.channels();
-  Refocuser refocuser(dev, lf, prec, ro);
   const bool replicated = lf.channel_count() == 1 && optics.channels() > 1;
-  lf = LightField();  // the device holds the views now
+  Refocuser refocuser(dev, std::move(lf), prec, ro);  // takes the views: one copy in memory, not two
   const double t3 = now_s();
   Image img = refocuser.refocus_image(pupil);
   const double t4 = now_s();

@@ -20,6 +20,7 @@
 #include <map>
 #include <optional>
 #include <regex>
+#include <exception>
 #include <thread>
 
 #include "holocl/error.hpp"
@@ -427,16 +428,35 @@ LightField read_lightfield(const std::string& path, const Optics* defaults, ExrA
   if (attributes) *attributes = s.info.attributes;
   LightField lf(s.info.geometry, s.info.rows, s.info.cols, s.info.channels);
   const auto& g = s.info.geometry;
-  for (std::size_t i = 0; i < g.view_rows; ++i)
-    for (std::size_t j = 0; j < g.view_cols; ++j) {
-      const std::size_t slot = s.slot_of_view[i * g.view_cols + j];
-      if (s.folder) {
-        auto in = open_exr(s.files[slot]);
-        read_part(*in, 0, s.files[slot], s.labels[slot], s.info, lf.view(i, j));
-      } else {
-        read_part(*s.multi, s.part[slot], path, s.labels[slot], s.info, lf.view(i, j));
+  // Parts are read concurrently, one open file per worker (an Imf file object is not shared between threads):
+  // uncompressed parts are a copy and a finiteness scan each, which one core does at a fraction of the disk's rate.
+  // The error reported is that of the first bad part in file order, whatever finished first.
+  const std::size_t n = g.views();
+  std::vector<std::exception_ptr> errors(n);
+  const std::size_t workers = std::max<std::size_t>(1, std::min<std::size_t>(n, std::thread::hardware_concurrency()));
+  auto work = [&](std::size_t w) {
+    std::unique_ptr<Imf::MultiPartInputFile> own;
+    for (std::size_t v = w; v < n; v += workers) {
+      const std::size_t slot = s.slot_of_view[v];
+      try {
+        if (s.folder) {
+          auto in = open_exr(s.files[slot]);
+          read_part(*in, 0, s.files[slot], s.labels[slot], s.info, lf.view(v / g.view_cols, v % g.view_cols));
+        } else {
+          if (!own) own = w == 0 ? std::move(s.multi) : open_exr(path);
+          read_part(*own, s.part[slot], path, s.labels[slot], s.info, lf.view(v / g.view_cols, v % g.view_cols));
+        }
+      } catch (...) {
+        errors[slot] = std::current_exception();
       }
     }
+  };
+  std::vector<std::thread> pool;
+  for (std::size_t w = 1; w < workers; ++w) pool.emplace_back(work, w);
+  work(0);
+  for (auto& t : pool) t.join();
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
   return lf;
 }
 

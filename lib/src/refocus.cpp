@@ -162,18 +162,36 @@ std::vector<ViewWeight> view_weights(const LightFieldGeometry& g, const Pupil& p
 }
 
 Refocuser::Refocuser(Device& device, const LightField& lf, Precision precision, RefocusOptions options)
-    : device_(&device),
-      precision_(precision),
-      border_(options.border),
-      geometry_(lf.geometry()),
-      rows_(lf.rows()),
-      cols_(lf.cols()),
-      lf_channels_(lf.channel_count()),
-      channels_(options.channels ? options.channels : lf.channel_count()),
-      vec_(options.vector_width ? options.vector_width : (device.info().gpu ? 1 : 8)),
-      per_row_(options.kernel == RefocusOptions::Kernel::automatic ? !device.info().gpu
-                                                                   : options.kernel == RefocusOptions::Kernel::per_row) {
-  device.require(precision, "refocus");
+    : device_(&device), precision_(precision) {
+  init(device, lf, options);
+  lf_ = lf.upload(device);
+}
+
+Refocuser::Refocuser(Device& device, LightField&& lf, Precision precision, RefocusOptions options)
+    : device_(&device), precision_(precision) {
+  init(device, lf, options);
+  if (device.info().host_unified_memory) {
+    host_ = std::move(lf.data());
+    lf = LightField();
+    lf_ = bc::buffer(device.context(), host_.size() * sizeof(float), bc::buffer::read_only | bc::buffer::use_host_ptr,
+                     host_.data());
+  } else {
+    lf_ = lf.upload(device);
+    lf = LightField();
+  }
+}
+
+void Refocuser::init(Device& device, const LightField& lf, RefocusOptions options) {
+  border_ = options.border;
+  geometry_ = lf.geometry();
+  rows_ = lf.rows();
+  cols_ = lf.cols();
+  lf_channels_ = lf.channel_count();
+  channels_ = options.channels ? options.channels : lf.channel_count();
+  vec_ = options.vector_width ? options.vector_width : (device.info().gpu ? 1 : 8);
+  per_row_ = options.kernel == RefocusOptions::Kernel::automatic ? !device.info().gpu
+                                                                 : options.kernel == RefocusOptions::Kernel::per_row;
+  device.require(precision_, "refocus");
   if (vec_ != 1 && vec_ != 2 && vec_ != 4 && vec_ != 8 && vec_ != 16)
     throw Error("refocus vector width", "expected 1, 2, 4, 8 or 16, got " + std::to_string(vec_));
   defines_ = "-DRF_VEC=" + std::to_string(vec_) + " -DRF_SEG=" + std::to_string(kRowSegment);
@@ -184,6 +202,11 @@ Refocuser::Refocuser(Device& device, const LightField& lf, Precision precision, 
                                std::to_string(channels_) + " target channels; only a single-channel one is replicated");
   if (channels_ > 64) throw Error("refocus", "at most 64 target channels");
   if (rows_ * cols_ > (std::size_t(1) << 31)) throw Error("light field", "views above 2^31 pixels are not supported");
+  const std::size_t bytes = lf.data().size() * sizeof(float);
+  if (bytes > device.info().max_alloc_bytes)
+    throw Error("light field", "needs " + std::to_string(bytes >> 20) + " MiB on the device, more than its largest "
+                               "allocation of " + std::to_string(device.info().max_alloc_bytes >> 20) + " MiB");
+  names_.clear();
   if (channels_ == lf_channels_)
     names_ = lf.channels();
   else if (channels_ == 3)
@@ -194,7 +217,6 @@ Refocuser::Refocuser(Device& device, const LightField& lf, Precision precision, 
     for (std::size_t c = 0; c < channels_; ++c) names_.push_back("C" + std::to_string(c));
   // Build (or load from cache) before the large upload, so a compile error surfaces first.
   device.programs().kernel("refocus.cl", per_row_ ? "refocus_rows" : "refocus", precision_, defines_);
-  lf_ = lf.upload(device);
   const std::size_t n = geometry_.views();
   taps_ = bc::buffer(device.context(), n * sizeof(cl_int4), bc::buffer::read_only);
   tap_weights_ = bc::buffer(device.context(), n * 4 * real_size(precision_), bc::buffer::read_only);

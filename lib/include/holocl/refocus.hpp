@@ -66,6 +66,14 @@ class Refocuser {
   /// Uploads `lf` (float32) to `device`; builds kernels/refocus.cl for `precision`. The light field need not
   /// outlive the Refocuser.
   Refocuser(Device& device, const LightField& lf, Precision precision, RefocusOptions options = {});
+  /// Takes the views instead of copying them: where device buffers live in host memory (PoCL on a CPU) the device
+  /// buffer wraps the light field's own storage (CL_MEM_USE_HOST_PTR: no copy, half the memory); elsewhere they are
+  /// uploaded and the host copy is freed. `lf` is left empty.
+  Refocuser(Device& device, LightField&& lf, Precision precision, RefocusOptions options = {});
+  Refocuser(const Refocuser&) = delete;  // the device buffer may wrap this object's host storage
+  Refocuser& operator=(const Refocuser&) = delete;
+  Refocuser(Refocuser&&) = default;  // moving a vector keeps its heap block, so the wrapped pointer stays valid
+  Refocuser& operator=(Refocuser&&) = default;
 
   /// view_weights() for this light field.
   std::vector<ViewWeight> weights(const Pupil& pupil) const;
@@ -94,10 +102,10 @@ class Refocuser {
  private:
   Device* device_;
   Precision precision_;
-  Border border_;
+  Border border_ = Border::clamp;
   LightFieldGeometry geometry_;
-  std::size_t rows_, cols_, lf_channels_, channels_, vec_;
-  bool per_row_;
+  std::size_t rows_ = 0, cols_ = 0, lf_channels_ = 0, channels_ = 0, vec_ = 1;
+  bool per_row_ = false;
   std::string defines_;
   std::vector<std::string> names_;
   boost::compute::buffer lf_, taps_, tap_weights_;
@@ -107,6 +115,9 @@ class Refocuser {
     long dx, dy;
     double w00, w01, w10, w11;
   };
+  std::vector<float> host_;  ///< the views, when lf_ wraps them (rvalue constructor on host-memory devices)
+
+  void init(Device& device, const LightField& lf, RefocusOptions options);
   void check_target(const boost::compute::buffer& target, std::size_t offset) const;
   void run(const std::vector<Tap>& taps, const boost::compute::buffer& target, std::size_t offset);
 };
