@@ -12,6 +12,8 @@ add_custom_command(
 
 configure_file(include/holocl/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/holocl/version.hpp @ONLY)
 
+find_package(JPEG REQUIRED)  # libjpeg-turbo on Debian: view images of `holocl import`
+
 add_library(holocl SHARED ${HOLOCL_SOURCES} ${HOLOCL_EMBEDDED})
 add_library(holocl::holocl ALIAS holocl)
 set_target_properties(holocl PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
@@ -28,7 +30,7 @@ target_compile_definitions(holocl PRIVATE VKFFT_BACKEND=3)
 target_compile_features(holocl PUBLIC cxx_std_17)
 target_compile_options(holocl PRIVATE -Wall -Wextra)
 target_link_libraries(holocl PUBLIC OpenCL::OpenCL Boost::headers
-  PRIVATE clFFT OpenEXR::OpenEXR PNG::PNG PkgConfig::FFTW3 fftw3_threads fftw3f_threads Threads::Threads)
+  PRIVATE clFFT OpenEXR::OpenEXR PNG::PNG JPEG::JPEG PkgConfig::FFTW3 fftw3_threads fftw3f_threads Threads::Threads)
 
 install(TARGETS holocl EXPORT holoclTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

@@ -11,6 +11,7 @@ PACKAGES=(
   libopenexr-dev
   libfftw3-dev
   libpng-dev
+  libjpeg-dev
   nlohmann-json3-dev
 )
 

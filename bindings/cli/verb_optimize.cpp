@@ -10,6 +10,7 @@
 
 #include "cli.hpp"
 #include "holocl/holocl.hpp"
+#include "holocl/import.hpp"
 #include "holocl/outputs.hpp"
 #include "holocl/targets.hpp"
 
@@ -44,7 +45,8 @@ void scene_options(Args& a) {
   a.option("device", "device filter (else $HOLOCL_DEVICE)");
   a.option("precision", "float or double", "float");
   a.option("fft", "FFT backend: auto, clfft, vkfft or fftw", "auto");
-  a.option("z-range", "focus range MIN:MAX in mm for sampled pupils and evaluation (default 0:20)");
+  a.option("z-range", "focus range MIN:MAX in mm for sampled pupils and evaluation (default: the light field's "
+                        "lightfield.depth_range_mm, else 0:20)");
   a.option("eval-count", "pupils per evaluation family", "8");
   a.option("eval-seed", "seed of the random evaluation family", "12345");
 }
@@ -53,7 +55,22 @@ struct SceneInput {
   Optics optics;
   LightField lf;
   std::string name;
+  std::optional<std::pair<double, double>> depth_range;  ///< lightfield.depth_range_mm, when the file has one
 };
+
+// The focus range of sampled pupils and evaluation: --z-range, else the scene's depth range, else 0..20 mm.
+const char* focus_range(const Args& a, const SceneInput& s, double* zmin, double* zmax) {
+  if (a.has("z-range")) {
+    std::tie(*zmin, *zmax) = parse_range(a.get("z-range"), "--z-range");
+    return "--z-range";
+  }
+  if (s.depth_range) {
+    std::tie(*zmin, *zmax) = *s.depth_range;
+    return "the light field's depth range";
+  }
+  *zmin = 0, *zmax = 20;
+  return "default";
+}
 
 // Reads or renders the scene and fits it to the optics; no device work.
 SceneInput load_scene(const Args& a) {
@@ -102,6 +119,7 @@ SceneInput load_scene(const Args& a) {
       if (s.lf.channel_count() == 1) optics.wavelengths_nm = {520.0}, optics.phase_range_pi = {2.0};
     }
     optics.validate();
+    s.depth_range = read_depth_range(path);
     s.lf = conform(std::move(s.lf), optics, path);
     s.name = fs::path(path).stem().string();
   }
@@ -177,16 +195,19 @@ int optimize(int argc, char** argv) {
   if (a.has("z-range")) std::tie(s.sampler.z_min_mm, s.sampler.z_max_mm) = parse_range(a.get("z-range"), "--z-range");
   s.validate();
   const std::size_t ck_every = std::size_t(a.get_int("checkpoint-every", 1, 100000000));
-  const EvalSettings es = eval_settings(a, s.sampler.z_min_mm, s.sampler.z_max_mm);
+  EvalSettings es = eval_settings(a, s.sampler.z_min_mm, s.sampler.z_max_mm);
   const std::string out = a.get("out");
   if (a.has("resume") && !fs::exists(a.get("resume"))) throw Error("--resume", "no such checkpoint: " + a.get("resume"));
   check_writable_dir(out);
 
   const double t0 = now_s();
   SceneInput scene = load_scene(a);
-  std::fprintf(stderr, "optimize: %s on scene '%s' (%zux%zu views of %zux%zu, %zu channel(s)), B = %zu, focus %g..%g mm\n",
+  const char* range_source = focus_range(a, scene, &s.sampler.z_min_mm, &s.sampler.z_max_mm);
+  s.validate();
+  es = eval_settings(a, s.sampler.z_min_mm, s.sampler.z_max_mm);
+  std::fprintf(stderr, "optimize: %s on scene '%s' (%zux%zu views of %zux%zu, %zu channel(s)), B = %zu, focus %g..%g mm (%s)\n",
                to_string(s.method), scene.name.c_str(), scene.lf.view_rows(), scene.lf.view_cols(), scene.lf.rows(),
-               scene.lf.cols(), scene.optics.channels(), s.pupils, s.sampler.z_min_mm, s.sampler.z_max_mm);
+               scene.lf.cols(), scene.optics.channels(), s.pupils, s.sampler.z_min_mm, s.sampler.z_max_mm, range_source);
   Device dev = Device::select(a.get("device"));
   LightFieldTargets targets(dev, scene.lf, scene.optics, s.precision, scene.name);
   scene.lf = LightField();
@@ -282,8 +303,11 @@ int evaluate_verb(int argc, char** argv) {
   const FftBackend fft = parse_fft_backend(a.get("fft"), "--fft");
   double zmin = 0, zmax = 20;
   if (a.has("z-range")) std::tie(zmin, zmax) = parse_range(a.get("z-range"), "--z-range");
-  const EvalSettings es = eval_settings(a, zmin, zmax);
+  (void)eval_settings(a, zmin, zmax);  // the options are checked before the scene is read
   SceneInput scene = load_scene(a);
+  const char* range_source = focus_range(a, scene, &zmin, &zmax);
+  const EvalSettings es = eval_settings(a, zmin, zmax);
+  std::fprintf(stderr, "evaluate: focus range %g..%g mm (%s)\n", zmin, zmax, range_source);
   PhaseFile pf = read_phase_exr(a.get("phase"), &scene.optics);
   Device dev = Device::select(a.get("device"));
   LightFieldTargets targets(dev, scene.lf, scene.optics, prec, scene.name);
