@@ -12,6 +12,7 @@ endif()
 option(HOLOCL_BUILD_TESTS "Build the Boost.Test suites" ON)
 option(HOLOCL_BUILD_CLI "Build the holocl command-line tool" ON)
 option(HOLOCL_BUILD_BENCH "Build the benchmark programs" ON)
+option(HOLOCL_BUILD_PYTHON "Build the Python extension (bindings/python; pyproject.toml turns it on)" OFF)
 
 include(GNUInstallDirs)
 
@@ -36,6 +37,9 @@ endif()
 if(HOLOCL_BUILD_TESTS)
   enable_testing()
   add_subdirectory(test)
+endif()
+if(HOLOCL_BUILD_PYTHON)
+  add_subdirectory(bindings/python)
 endif()
 
 # --- package export: find_package(holocl CONFIG) + holocl::holocl -------------------------------

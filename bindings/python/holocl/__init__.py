@@ -1,0 +1,390 @@
+"""holocl: portable OpenCL kernels for Stochastic Light Field Holography, from Python.
+
+The names and units are those of the C++ library (lib/include/holocl): SLM pitch in µm, f1 in mm, wavelengths in
+nm, Fourier-plane pupil positions and diameters in mm, focus z in mm of SLM-space propagation. Images are
+[channels, rows, cols]; light fields [view_rows, view_cols, channels, rows, cols].
+
+Arrays go in as numpy arrays or DLPack tensors (torch CPU tensors), float32 or float64, C-contiguous; the dtype
+chooses the precision of the computation. Results come back as numpy arrays (no copy), or as torch tensors
+(torch.from_dlpack, no copy) when the main input was one.
+
+Every function takes ``device=None``: the default device (``default_device()``: $HOLOCL_DEVICE, else the first
+GPU, else the first CPU device), a ``Device``, or a filter string. Device work runs with the GIL released.
+"""
+from __future__ import annotations
+
+import copy as _copy
+import dataclasses as _dataclasses
+import threading as _threading
+from typing import Any, Callable, List, Optional, Sequence, Union
+
+from . import _holocl
+from ._holocl import (  # noqa: F401  (re-exported API)
+    AdamSettings,
+    ArgumentError,
+    Device,
+    Error,
+    EvalResult,
+    EvalSettings,
+    FamilyStats,
+    Image,
+    ImageMetrics,
+    IterationRecord,
+    LightField,
+    LightFieldGeometry,
+    LossResult,
+    OptimizeSettings,
+    Optics,
+    Pupil,
+    PupilResult,
+    SamplerSettings,
+    Scene,
+    SceneLayer,
+    Stat,
+    ViewWeight,
+    all_families,
+    builtin_scenes,
+    conform,
+    describe_devices,
+    family_pupils,
+    make_scene,
+    parse_pupil,
+    psnr_cap_db,
+    psnr_from_mse,
+    read_exr,
+    read_lightfield,
+    read_lightfield_info,
+    render_scene,
+    resample_pixels,
+    resample_views,
+    view_name,
+    view_weights,
+)
+
+__version__ = _holocl.__version__
+
+# --- devices ---------------------------------------------------------------------------------------------------
+
+_default_device: Optional[Device] = None
+_default_lock = _threading.Lock()
+
+
+def devices() -> List[Device]:
+    """Every OpenCL device of every platform, in platform order."""
+    return _holocl._devices()
+
+
+def default_device() -> Device:
+    """The device used when a call gets ``device=None`` (selected once: $HOLOCL_DEVICE, else GPU, else CPU)."""
+    global _default_device
+    with _default_lock:
+        if _default_device is None:
+            _default_device = Device.select("")
+        return _default_device
+
+
+def set_default_device(device: Union[Device, str, None]) -> None:
+    """Sets the default device: a Device, a filter string, or None (select again on next use)."""
+    global _default_device
+    if device is not None and not isinstance(device, (Device, str)):
+        raise TypeError(f"device: expected a holocl.Device, a filter string or None, got {type(device).__name__}")
+    with _default_lock:
+        _default_device = Device.select(device) if isinstance(device, str) else device
+
+
+def _device(device: Union[Device, str, None]) -> Device:
+    if device is None:
+        return default_device()
+    if isinstance(device, Device):
+        return device
+    if isinstance(device, str):
+        return Device.select(device)
+    raise TypeError(f"device: expected a holocl.Device, a filter string or None, got {type(device).__name__}")
+
+
+# --- argument normalization -------------------------------------------------------------------------------------
+
+
+def _is_torch(x: Any) -> bool:
+    return type(x).__module__.split(".")[0] == "torch"
+
+
+def _array(x: Any, name: str) -> Any:
+    if _is_torch(x) and getattr(x, "requires_grad", False):
+        raise ValueError(f"{name}: the tensor requires grad; pass {name}.detach()")
+    return x
+
+
+def _like(out: Any, like: Any) -> Any:
+    """Returns numpy results as torch tensors (sharing memory) when the input was a torch tensor."""
+    if _is_torch(like):
+        import torch
+
+        return torch.from_dlpack(out)
+    return out
+
+
+def _pupils(p: Any, name: str):
+    """(list of Pupil, single): one Pupil or 'x=..,d=..' string, or a sequence of them."""
+    if isinstance(p, Pupil):
+        return [p], True
+    if isinstance(p, str):
+        return [parse_pupil(p, name)], True
+    try:
+        items = list(p)
+    except TypeError:
+        raise TypeError(
+            f"{name}: expected a holocl.Pupil, a 'x=MM,y=MM,z=MM,d=MM' string or a sequence of them, "
+            f"got {type(p).__name__}"
+        ) from None
+    out = []
+    for i, q in enumerate(items):
+        if isinstance(q, Pupil):
+            out.append(q)
+        elif isinstance(q, str):
+            out.append(parse_pupil(q, f"{name}[{i}]"))
+        else:
+            raise TypeError(f"{name}[{i}]: expected a holocl.Pupil or a pupil string, got {type(q).__name__}")
+    return out, False
+
+
+def _scale(s: Any, name: str = "scale") -> List[float]:
+    if hasattr(s, "tolist"):
+        s = s.tolist()
+    try:
+        return [float(v) for v in s]
+    except (TypeError, ValueError):
+        raise TypeError(f"{name}: expected a sequence of floats, one per channel, got {type(s).__name__}") from None
+
+
+def _optics(optics: Optional[Optics], name: str = "optics") -> Optics:
+    if optics is None:
+        return Optics()
+    if not isinstance(optics, Optics):
+        raise TypeError(f"{name}: expected a holocl.Optics or None, got {type(optics).__name__}")
+    return optics
+
+
+def _lightfield(lf: Any, name: str = "lightfield") -> LightField:
+    if isinstance(lf, LightField):
+        return lf
+    if isinstance(lf, str):
+        return LightField.read(lf)
+    raise TypeError(f"{name}: expected a holocl.LightField or a path, got {type(lf).__name__}")
+
+
+# --- the coherent model -----------------------------------------------------------------------------------------
+
+
+def view(phase, pupil, optics: Optional[Optics] = None, *, fft: str = "auto", device=None):
+    """I = |IFFT(P·H·FFT(e^{iφ}))|² seen through `pupil` (one Pupil → [C, H, W]; a list of B → [B, C, H, W]).
+
+    phase: [channels, rows, cols] radians, float32 or float64 (the precision of the computation).
+    optics: default holocl.Optics() (the C++ defaults).
+    """
+    o = _optics(optics)
+    ps, single = _pupils(pupil, "pupil")
+    out = _holocl._view(_device(device), _array(phase, "phase"), ps, single, o, fft)
+    return _like(out, phase)
+
+
+def loss_and_gradient(phase, scale, pupils, targets, optics: Optional[Optics] = None, *, fft: str = "auto",
+                      device=None) -> LossResult:
+    """L = (1/B)·Σ_j mean_{c,x} (s_c·I_j − T_j)², ∂L/∂s and ∂L/∂φ (hand-written adjoint, 2B + 2 FFTs per channel).
+
+    targets: [B, C, H, W] or a sequence of B [C, H, W] arrays, of the phase's dtype. Returns a LossResult whose
+    grad_phase is a numpy array (a torch tensor when phase is one).
+    """
+    o = _optics(optics)
+    ps, _ = _pupils(pupils, "pupils")
+    if isinstance(targets, (list, tuple)):
+        targets = [_array(t, f"targets[{j}]") for j, t in enumerate(targets)]
+    else:
+        targets = _array(targets, "targets")
+    r = _holocl._loss_and_gradient(_device(device), _array(phase, "phase"), _scale(scale), ps, targets, o, fft)
+    if _is_torch(phase):
+        return _TorchLossResult(r.loss, list(r.grad_scale), list(r.pupil_loss), _like(r.grad_phase, phase),
+                                r.pruned_pupils)
+    return r
+
+
+@_dataclasses.dataclass
+class _TorchLossResult:
+    loss: float
+    grad_scale: List[float]
+    pupil_loss: List[float]
+    grad_phase: Any
+    pruned_pupils: int = 0
+
+
+class Model(_holocl.Model):
+    """The coherent model on one device for repeated use (C++ CoherentModel): set_phase(), then view(pupil)."""
+
+    def __init__(self, optics: Optional[Optics] = None, precision: str = "float", fft: str = "auto", device=None):
+        super().__init__(_optics(optics), precision, fft, _device(device))
+
+
+# --- light fields -----------------------------------------------------------------------------------------------
+
+
+class Refocuser(_holocl.Refocuser):
+    """Pupil-weighted shift-and-add refocusing of one light field kept on the device (C++ Refocuser).
+
+    optics: fit the light field to them (holocl.conform) and fill one channel per wavelength.
+    """
+
+    def __init__(self, lightfield, optics: Optional[Optics] = None, precision: str = "float",
+                 border: str = "clamp", channels: int = 0, device=None):
+        super().__init__(_lightfield(lightfield), optics, precision, border, channels, _device(device))
+
+
+def refocus(lightfield, pupil, optics: Optional[Optics] = None, *, border: str = "clamp",
+            precision: str = "float", device=None):
+    """The target a pupil sees in a light field, as `holocl refocus` computes it ([C, H, W]; [B, C, H, W] for a list).
+
+    optics: default the light field's own (the holocl.optics stored by `holocl scene`, else its grid, pitch and f1
+    with the prototype's wavelengths); the light field is fitted to them (holocl.conform) first.
+    """
+    lf = _lightfield(lightfield)
+    ps, single = _pupils(pupil, "pupil")
+    if optics is not None and not isinstance(optics, Optics):
+        raise TypeError(f"optics: expected a holocl.Optics or None, got {type(optics).__name__}")
+    return _holocl._refocus(_device(device), lf, ps, single, optics, border, precision)
+
+
+def scene(builtin: str, views, size=None, optics: Optional[Optics] = None, *, seed: int = 1,
+          depth: float = 5.0) -> LightField:
+    """A built-in procedural light field, as `holocl scene --builtin NAME --views N --size HxW` makes it.
+
+    views: N (N×N) or (R, C). size: (rows, cols) of the light field; default the optics' SLM size.
+    optics: default holocl.Optics(); its pitch, f1 and blue eyebox set the geometry. depth: z (mm) of 'plane'.
+    The light field carries holocl.scene and holocl.optics attributes, as the CLI's file does.
+    """
+    if isinstance(views, int):
+        vr = vc = views
+    else:
+        vr, vc = views
+    if size is not None:
+        size = (int(size[0]), int(size[1]))
+    return _holocl.scene(builtin, vr, vc, size, optics, seed, float(depth))
+
+
+def write_lightfield(path: str, lightfield: LightField, attributes: Optional[dict] = None,
+                     compression: str = "none") -> None:
+    """Writes a multi-part light-field EXR atomically (its attributes plus `attributes`)."""
+    _lightfield(lightfield).write(path, attributes, compression)
+
+
+def write_exr(path: str, image, channels: Optional[Sequence[str]] = None, attributes: Optional[dict] = None) -> None:
+    """Writes a float32 EXR atomically: a holocl.Image, or an array [channels, rows, cols] with channel names
+    (default R, G, B / Y / C<i>). attributes: str → str, float or list[float], added to the header."""
+    if isinstance(image, Image):
+        if channels is not None:
+            raise ValueError("channels: a holocl.Image carries its own channel names")
+        if attributes is not None:
+            image = Image(image.data, image.channels, {**image.attributes, **attributes})
+    else:
+        image = Image(_array(image, "image"), list(channels) if channels is not None else None, attributes)
+    _holocl._write_exr(path, image)
+
+
+# --- optimization and evaluation --------------------------------------------------------------------------------
+
+_FLAT_SETTINGS = {
+    "lr": ("phase_adam", "lr"),
+    "lr_scale": ("scale_adam", "lr"),
+    "d_min_frac": ("sampler", "d_min_frac"),
+    "d_max_frac": ("sampler", "d_max_frac"),
+    "z_min_mm": ("sampler", "z_min_mm"),
+    "z_max_mm": ("sampler", "z_max_mm"),
+}
+
+
+def _settings(settings, kwargs: dict, cls, name: str):
+    s = _copy.copy(settings) if settings is not None else cls()
+    if not isinstance(s, cls):
+        raise TypeError(f"settings: expected a holocl.{cls.__name__} or None, got {type(settings).__name__}")
+    for key, value in kwargs.items():
+        if cls is OptimizeSettings and key in _FLAT_SETTINGS:
+            group, field = _FLAT_SETTINGS[key]
+            sub = _copy.copy(getattr(s, group))
+            setattr(sub, field, value)
+            setattr(s, group, sub)
+        elif not key.startswith("_") and hasattr(s, key) and not callable(getattr(s, key)):
+            setattr(s, key, value)
+        else:
+            raise TypeError(f"{name}() got an unexpected keyword argument '{key}'")
+    s.validate()
+    return s
+
+
+class Optimizer(_holocl.Optimizer):
+    """SLFH (or the focal-stack / STFT baseline) on a light field (C++ Optimizer).
+
+    run(callback=None) runs until the settings stop it, the callback returns False, or Ctrl-C (which stops
+    cleanly: the state reached is kept and stop_reason is 'interrupted'). callback(record, scale) gets an
+    IterationRecord (iteration, wall_s, loss, probe_psnr) and the per-channel scale after each iteration.
+    """
+
+    def __init__(self, lightfield, optics: Optional[Optics] = None, settings: Optional[OptimizeSettings] = None,
+                 *, border: str = "clamp", device=None, **kwargs):
+        s = _settings(settings, kwargs, OptimizeSettings, "Optimizer")
+        super().__init__(_lightfield(lightfield), optics, s, border, _device(device))
+
+
+@_dataclasses.dataclass
+class OptimizeResult:
+    """What holocl.optimize returns."""
+
+    phase: Any                  #: [channels, rows, cols] float32, wrapped to (−π, π]
+    scale: List[float]          #: learned per-channel intensity scale
+    history: List[IterationRecord]
+    stop_reason: str            #: 'iterations', 'time budget', 'plateau', 'callback' or 'interrupted'
+    iterations: int             #: iterations done
+    optimizer: Optimizer        #: to continue (run again), view, checkpoint
+
+
+def optimize(lightfield, optics: Optional[Optics] = None, settings: Optional[OptimizeSettings] = None, *,
+             callback: Optional[Callable[[IterationRecord, List[float]], Optional[bool]]] = None,
+             border: str = "clamp", device=None, **kwargs) -> OptimizeResult:
+    """Optimizes an SLM phase for a light field (a LightField or a path), as the C++ Optimizer does.
+
+    settings: OptimizeSettings; keyword arguments set its fields (method, iterations, pupils, seed, init_sigma,
+    focal_planes, stft_filter_frac, time_budget_s, plateau, plateau_tol, probe_every, probe_pupils, precision,
+    fft) and the shorthands lr, lr_scale, d_min_frac, d_max_frac, z_min_mm, z_max_mm.
+    optics: default the light field's own (see refocus). callback(record, scale) is called after each iteration;
+    returning False stops. Ctrl-C stops cleanly and the result so far is returned (stop_reason 'interrupted').
+    """
+    opt = Optimizer(lightfield, optics, settings, border=border, device=device, **kwargs)
+    opt.run(callback)
+    return OptimizeResult(opt.phase(), list(opt.scale), list(opt.history), opt.stop_reason, opt.iteration, opt)
+
+
+def evaluate(phase, scale, lightfield, optics: Optional[Optics] = None, settings: Optional[EvalSettings] = None,
+             *, border: str = "clamp", fft: str = "auto", device=None, **kwargs) -> EvalResult:
+    """PSNR/SSIM of the phase's views against the light field's refocused targets over the pupil families
+    (varying_aperture, focal_stack, light_field, random), with the learned scale and the least-squares one.
+
+    settings: EvalSettings; keyword arguments set its fields. Soft-edged evaluation pupils (soft_mm > 0) are
+    compared with the target of the binary disk of the same centre, focus and diameter.
+    """
+    s = _settings(settings, kwargs, EvalSettings, "evaluate")
+    lf = _lightfield(lightfield)
+    if optics is not None and not isinstance(optics, Optics):
+        raise TypeError(f"optics: expected a holocl.Optics or None, got {type(optics).__name__}")
+    return _holocl._evaluate(_device(device), _array(phase, "phase"), _scale(scale), lf, optics, s, border, fft)
+
+
+def compare(intensity, target, scale, *, device=None) -> ImageMetrics:
+    """PSNR and SSIM of scale_c·intensity against target ([C, H, W], same dtype), both divided by the target's
+    peak and clipped to [0, 1] (C++ Metrics::compare)."""
+    return _holocl._compare(_device(device), _array(intensity, "intensity"), _array(target, "target"), _scale(scale))
+
+
+def least_squares_scale(intensity, target, *, device=None) -> List[float]:
+    """Per-channel s*_c = Σ I·T / Σ I² (0 for a black channel)."""
+    return _holocl._least_squares_scale(_device(device), _array(intensity, "intensity"), _array(target, "target"))
+
+
+__all__ = [n for n in dir() if not n.startswith("_") and n not in {"annotations", "Any", "Callable", "List",
+                                                                     "Optional", "Sequence", "Union"}]

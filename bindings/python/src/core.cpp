@@ -1,0 +1,458 @@
+// Optics, pupils and the coherent model: view() and loss_and_gradient(), as a reusable Model and as functions that
+// keep a few models per device.
+#include <complex>
+#include <functional>
+#include <nanobind/stl/complex.h>
+#include <sstream>
+#include <nanobind/stl/optional.h>
+
+#include "common.hpp"
+
+namespace holocl::py {
+
+namespace {
+
+std::string image_hint(const Optics& o) {
+  return "(channels, rows, cols) for the optics' " + std::to_string(o.channels()) + " channel(s) and " +
+         std::to_string(o.rows) + "×" + std::to_string(o.cols) + " SLM";
+}
+
+std::vector<long> image_shape(const Optics& o) { return {long(o.channels()), long(o.rows), long(o.cols)}; }
+
+std::vector<std::size_t> image_dims(const Optics& o) { return {o.channels(), o.rows, o.cols}; }
+
+void validate_pupils(const std::vector<Pupil>& pupils, const Optics& optics, const char* name, bool allow_empty = false) {
+  if (pupils.empty() && !allow_empty) value_error(std::string(name) + ": expected at least one pupil");
+  for (std::size_t j = 0; j < pupils.size(); ++j)
+    check_args([&] { pupils[j].validate(optics, std::string(name) + "[" + std::to_string(j) + "]"); });
+}
+
+std::vector<double> check_scale(const std::vector<double>& scale, const Optics& optics) {
+  if (scale.size() != optics.channels())
+    value_error("scale: expected " + std::to_string(optics.channels()) + " value(s), one per channel, got " +
+                std::to_string(scale.size()));
+  for (double s : scale)
+    if (!std::isfinite(s)) value_error("scale: every value must be finite");
+  return scale;
+}
+
+/// Targets: one array [B, C, H, W] or a sequence of B arrays [C, H, W], all of the phase's dtype.
+std::vector<RealArray> target_arrays(nb::handle targets, std::size_t B, const Optics& optics, Precision p) {
+  std::vector<RealArray> out;
+  const auto shape = image_shape(optics);
+  if (nb::isinstance<nb::list>(targets) || nb::isinstance<nb::tuple>(targets)) {
+    const std::size_t n = nb::len(targets);
+    if (n != B)
+      value_error("targets: expected " + std::to_string(B) + " target image(s), one per pupil, got " + std::to_string(n));
+    for (std::size_t j = 0; j < n; ++j) {
+      const std::string name = "targets[" + std::to_string(j) + "]";
+      out.push_back(real_array(targets[j], name.c_str(), shape, p, image_hint(optics)));
+    }
+    return out;
+  }
+  std::vector<long> full = {long(B)};
+  full.insert(full.end(), shape.begin(), shape.end());
+  out.push_back(real_array(targets, "targets", full, p,
+                           "(pupils, channels, rows, cols) for " + std::to_string(B) + " pupil(s) and the optics"));
+  return out;
+}
+
+struct PyLossResult {
+  double loss = 0;
+  std::size_t pruned_pupils = 0;
+  std::vector<double> grad_scale, pupil_loss;
+  nb::object grad_phase;
+};
+
+/// Runs the model on a validated phase; targets as above. Called with the GIL held.
+/// `get_model` runs under the device lock: a cached model may be evicted by another thread as soon as it is released.
+using ModelFn = std::function<CoherentModel&()>;
+
+PyLossResult loss_and_gradient_impl(DeviceHandle& d, const ModelFn& get_model, const Optics& o, Precision p,
+                                    const RealArray& phase, const std::vector<double>& scale,
+                                    const std::vector<Pupil>& pupils, const std::vector<RealArray>& targets) {
+  const std::size_t n = o.channels() * o.rows * o.cols, rs = real_size(p);
+  std::vector<float> gf(p == Precision::f32 ? n : 0);
+  std::vector<double> gd(p == Precision::f64 ? n : 0);
+  LossResult r = on_device(d, [&] {
+    CoherentModel& model = get_model();
+    Device& dev = d.device;
+    bc::buffer phase_buf = upload(dev, phase);
+    std::vector<bc::buffer> tb;
+    if (targets.size() == pupils.size()) {
+      for (const auto& t : targets) tb.push_back(upload(dev, t));
+    } else {  // one [B, C, H, W] array: upload each pupil's slice
+      const auto* base = static_cast<const unsigned char*>(targets[0].data());
+      for (std::size_t j = 0; j < pupils.size(); ++j) {
+        tb.emplace_back(dev.context(), n * rs);
+        dev.queue().enqueue_write_buffer(tb.back(), 0, n * rs, base + j * n * rs);
+      }
+    }
+    bc::buffer grad = model.make_image();
+    LossResult res = model.loss_and_gradient(phase_buf, scale, pupils, tb, grad);
+    read_buffer(dev, grad, n * rs, p == Precision::f64 ? static_cast<void*>(gd.data()) : gf.data());
+    return res;
+  });
+  PyLossResult out;
+  out.loss = r.loss;
+  out.grad_scale = r.grad_scale;
+  out.pupil_loss = r.pupil_loss;
+  out.pruned_pupils = r.pruned_pupils;
+  out.grad_phase = p == Precision::f64 ? to_numpy(std::move(gd), image_dims(o)) : to_numpy(std::move(gf), image_dims(o));
+  return out;
+}
+
+/// Views of a validated phase through every pupil, [B, C, H, W] (or [C, H, W] when `single`).
+nb::object view_impl(DeviceHandle& d, const ModelFn& get_model, const Optics& o, Precision p, const RealArray* phase,
+                     const std::vector<Pupil>& pupils, bool single) {
+  const std::size_t n = o.channels() * o.rows * o.cols, rs = real_size(p);
+  std::vector<float> f(p == Precision::f32 ? n * pupils.size() : 0);
+  std::vector<double> g(p == Precision::f64 ? n * pupils.size() : 0);
+  on_device(d, [&] {
+    CoherentModel& model = get_model();
+    Device& dev = d.device;
+    bc::buffer phase_buf;
+    if (phase) {
+      phase_buf = upload(dev, *phase);
+      model.set_phase(phase_buf);
+    }
+    bc::buffer img = model.make_image();
+    for (std::size_t j = 0; j < pupils.size(); ++j) {
+      model.view(pupils[j], img);
+      void* out = p == Precision::f64 ? static_cast<void*>(g.data() + j * n) : f.data() + j * n;
+      read_buffer(dev, img, n * rs, out);
+    }
+  });
+  std::vector<std::size_t> shape = image_dims(o);
+  if (!single) shape.insert(shape.begin(), pupils.size());
+  return p == Precision::f64 ? to_numpy(std::move(g), shape) : to_numpy(std::move(f), shape);
+}
+
+/// A CoherentModel owned by Python, holding its device.
+struct PyModel {
+  PyModel(DevicePtr d, const Optics& optics, Precision p, FftBackend fft) : device(std::move(d)) {
+    check_args([&] { optics.validate(); });
+    if (!device->device.supports(p))
+      value_error("precision: double requested but device '" + device->device.info().name + "' has no cl_khr_fp64");
+    on_device(*device, [&] { model = std::make_unique<CoherentModel>(device->device, optics, p, fft); });
+  }
+  ModelFn get() {
+    return [this]() -> CoherentModel& { return *model; };
+  }
+  DevicePtr device;
+  std::unique_ptr<CoherentModel> model;
+  bool have_phase = false;
+};
+
+Optics make_optics(std::size_t rows, std::size_t cols, double pitch_um, double f1_mm,
+                   const std::optional<std::vector<double>>& wavelengths_nm,
+                   const std::optional<std::vector<double>>& phase_range_pi, int padding) {
+  Optics o;
+  o.rows = rows;
+  o.cols = cols;
+  o.pitch_um = pitch_um;
+  o.f1_mm = f1_mm;
+  o.padding = padding;
+  if (wavelengths_nm) o.wavelengths_nm = *wavelengths_nm;
+  if (phase_range_pi)
+    o.phase_range_pi = *phase_range_pi;
+  else if (wavelengths_nm && wavelengths_nm->size() != 3)
+    o.phase_range_pi.assign(wavelengths_nm->size(), 2.0);  // as Optics::from_json: the 2π a phase-only SLM needs
+  check_args([&] { o.validate(); });
+  return o;
+}
+
+Pupil make_pupil(double x, double y, double z, double d, const std::string& kind, double soft_mm,
+                 double filter_radius_mm) {
+  Pupil p;
+  p.x = x, p.y = y, p.z = z, p.d = d;
+  if (kind == "disk")
+    p.kind = PupilKind::disk;
+  else if (kind == "hann")
+    p.kind = PupilKind::hann;
+  else
+    value_error("kind: expected 'disk' or 'hann', got '" + kind + "'");
+  p.soft_mm = soft_mm;
+  p.filter_radius_mm = filter_radius_mm;
+  for (double v : {x, y, z, d, soft_mm, filter_radius_mm})
+    if (!std::isfinite(v)) value_error("Pupil: x, y, z, d, soft_mm and filter_radius_mm must be finite (mm)");
+  if (d <= 0) value_error("Pupil: the diameter d must be > 0 mm, got " + std::to_string(d));
+  return p;
+}
+
+}  // namespace
+
+void bind_core(nb::module_& m) {
+  const Optics def;
+  nb::class_<Optics>(m, "Optics",
+                     "The display's optics. Units: SLM pitch in µm, f1 in mm, wavelengths in nm, phase range per "
+                     "channel in units of π; padding 1 (circular) or 2 (zero-padded linear convolution).")
+      .def(nb::new_(&make_optics), nb::arg("rows") = def.rows, nb::arg("cols") = def.cols,
+           nb::arg("pitch_um") = def.pitch_um, nb::arg("f1_mm") = def.f1_mm,
+           nb::arg("wavelengths_nm") = nb::none(), nb::arg("phase_range_pi") = nb::none(),
+           nb::arg("padding") = def.padding,
+           "Defaults as in C++ (the 1080×1920, 8 µm, f1 = 400 mm, 660/520/440 nm prototype). Wavelengths other than "
+           "three given without phase_range_pi get 2 (π) each, as Optics.from_json does. Validated: "
+           "holocl.ArgumentError names the key.")
+      .def_rw("rows", &Optics::rows)
+      .def_rw("cols", &Optics::cols)
+      .def_rw("pitch_um", &Optics::pitch_um)
+      .def_rw("f1_mm", &Optics::f1_mm)
+      .def_rw("wavelengths_nm", &Optics::wavelengths_nm)
+      .def_rw("phase_range_pi", &Optics::phase_range_pi)
+      .def_rw("padding", &Optics::padding)
+      .def_prop_ro("channels", &Optics::channels)
+      .def_prop_ro("channel_names",
+                   [](const Optics& o) {
+                     std::vector<std::string> v;
+                     for (std::size_t c = 0; c < o.channels(); ++c) v.push_back(o.channel_name(c));
+                     return v;
+                   })
+      .def("channel_name", &Optics::channel_name, nb::arg("c"))
+      .def_prop_ro("grid_rows", &Optics::grid_rows)
+      .def_prop_ro("grid_cols", &Optics::grid_cols)
+      .def_prop_ro("pitch_mm", &Optics::pitch_mm)
+      .def("wavelength_mm", &Optics::wavelength_mm, nb::arg("c"))
+      .def("eyebox_mm", &Optics::eyebox_mm, nb::arg("c"), "E(λ_c) = λ·f1/pitch in mm")
+      .def_prop_ro("eyebox_min_mm", &Optics::eyebox_min_mm, "The eyebox every colour shares (shortest λ), mm")
+      .def_prop_ro("shortest_channel", &Optics::shortest_channel)
+      .def("validate", [](const Optics& o) { check_args([&] { o.validate(); }); })
+      .def_static(
+          "from_json",
+          [](const std::string& text, const std::string& source) {
+            return check_args([&] { return Optics::from_json(text, source); });
+          },
+          nb::arg("text"), nb::arg("source") = "optics")
+      .def_static("load", &Optics::load, nb::arg("path"))
+      .def("to_json", &Optics::to_json)
+      .def("__eq__", [](const Optics& a, const Optics& b) { return a.to_json() == b.to_json(); })
+      .def("__copy__", [](const Optics& o) { return o; })
+      .def("__deepcopy__", [](const Optics& o, nb::handle) { return o; }, nb::arg("memo"))
+      .def("__repr__", [](const Optics& o) {
+        std::ostringstream s;
+        s.precision(10);
+        s << "holocl.Optics(rows=" << o.rows << ", cols=" << o.cols << ", pitch_um=" << o.pitch_um
+          << ", f1_mm=" << o.f1_mm << ", wavelengths_nm=[";
+        for (std::size_t i = 0; i < o.wavelengths_nm.size(); ++i) s << (i ? ", " : "") << o.wavelengths_nm[i];
+        s << "], phase_range_pi=[";
+        for (std::size_t i = 0; i < o.phase_range_pi.size(); ++i) s << (i ? ", " : "") << o.phase_range_pi[i];
+        s << "], padding=" << o.padding << ")";
+        return s.str();
+      });
+
+  nb::class_<Pupil>(m, "Pupil",
+                    "An eye pupil in the Fourier plane, mm: centre (x, y) from the optical axis (x along image "
+                    "columns, y along rows), focus z of SLM-space propagation (z > 0 toward the viewer), diameter d.")
+      .def(nb::new_(&make_pupil), nb::arg("x") = 0.0, nb::arg("y") = 0.0, nb::arg("z") = 0.0, nb::arg("d") = 1.0,
+           nb::arg("kind") = "disk", nb::arg("soft_mm") = 0.0, nb::arg("filter_radius_mm") = 0.0)
+      .def_rw("x", &Pupil::x)
+      .def_rw("y", &Pupil::y)
+      .def_rw("z", &Pupil::z)
+      .def_rw("d", &Pupil::d)
+      .def_prop_rw(
+          "kind", [](const Pupil& p) { return p.kind == PupilKind::hann ? "hann" : "disk"; },
+          [](Pupil& p, const std::string& k) {
+            if (k != "disk" && k != "hann") value_error("kind: expected 'disk' or 'hann', got '" + k + "'");
+            p.kind = k == "hann" ? PupilKind::hann : PupilKind::disk;
+          })
+      .def_rw("soft_mm", &Pupil::soft_mm)
+      .def_rw("filter_radius_mm", &Pupil::filter_radius_mm)
+      .def_static(
+          "parse",
+          [](const std::string& text, const std::string& what) {
+            return check_args([&] { return parse_pupil(text, what); });
+          },
+          nb::arg("text"), nb::arg("what") = "pupil", "Parses 'x=MM,y=MM,z=MM,d=MM[,soft=MM,filter=MM,kind=disk|hann]'")
+      .def(
+          "validate",
+          [](const Pupil& p, const Optics& o, const std::string& what) { check_args([&] { p.validate(o, what); }); },
+          nb::arg("optics"), nb::arg("what") = "pupil")
+      .def("overlaps_eyebox", &Pupil::overlaps_eyebox, nb::arg("optics"), nb::arg("c"))
+      .def("to_string", &Pupil::to_string)
+      .def("__str__", &Pupil::to_string)
+      .def("__eq__", [](const Pupil& a, const Pupil& b) {
+        return a.x == b.x && a.y == b.y && a.z == b.z && a.d == b.d && a.kind == b.kind && a.soft_mm == b.soft_mm &&
+               a.filter_radius_mm == b.filter_radius_mm;
+      })
+      .def("__repr__", [](const Pupil& p) { return "holocl.Pupil('" + p.to_string() + "')"; });
+  m.def(
+      "parse_pupil",
+      [](const std::string& text, const std::string& what) { return check_args([&] { return parse_pupil(text, what); }); },
+      nb::arg("text"), nb::arg("what") = "pupil");
+
+  nb::class_<PyLossResult>(m, "LossResult",
+                           "L = (1/B)·Σ_j mean_{c,x} (s_c·I_j − T_j)², its gradients and each pupil's share of L")
+      .def_ro("loss", &PyLossResult::loss)
+      .def_ro("grad_scale", &PyLossResult::grad_scale, "∂L/∂s_c per channel")
+      .def_ro("pupil_loss", &PyLossResult::pupil_loss, "each pupil's share of L (sums to loss)")
+      .def_ro("grad_phase", &PyLossResult::grad_phase, "∂L/∂φ, [channels, rows, cols], the phase's dtype")
+      .def_ro("pruned_pupils", &PyLossResult::pruned_pupils, "pupils evaluated on their band-limited small grid")
+      .def("__repr__", [](const PyLossResult& r) { return "holocl.LossResult(loss=" + std::to_string(r.loss) + ")"; });
+
+  m.def(
+      "_view",
+      [](DevicePtr d, nb::handle phase, const std::vector<Pupil>& pupils, bool single, const Optics& optics,
+         const std::string& fft) {
+        check_args([&] { optics.validate(); });
+        RealArray ph = real_array(phase, "phase", image_shape(optics), std::nullopt, image_hint(optics));
+        validate_pupils(pupils, optics, single ? "pupil" : "pupils");
+        if (!d->device.supports(ph.precision))
+          value_error("phase: float64 needs double precision, which device '" + d->device.info().name + "' lacks");
+        const FftBackend b = parse_fft(fft);
+        DeviceHandle* dh = d.get();
+        const Precision p = ph.precision;
+        return view_impl(*d, [&]() -> CoherentModel& { return dh->model(optics, p, b); }, optics, p, &ph, pupils,
+                         single);
+      },
+      nb::arg("device"), nb::arg("phase"), nb::arg("pupils"), nb::arg("single"), nb::arg("optics"), nb::arg("fft"));
+
+  m.def(
+      "_loss_and_gradient",
+      [](DevicePtr d, nb::handle phase, const std::vector<double>& scale, const std::vector<Pupil>& pupils,
+         nb::handle targets, const Optics& optics, const std::string& fft) {
+        check_args([&] { optics.validate(); });
+        RealArray ph = real_array(phase, "phase", image_shape(optics), std::nullopt, image_hint(optics));
+        check_scale(scale, optics);
+        validate_pupils(pupils, optics, "pupils");
+        auto ts = target_arrays(targets, pupils.size(), optics, ph.precision);
+        if (!d->device.supports(ph.precision))
+          value_error("phase: float64 needs double precision, which device '" + d->device.info().name + "' lacks");
+        const FftBackend b = parse_fft(fft);
+        DeviceHandle* dh = d.get();
+        const Precision p = ph.precision;
+        return loss_and_gradient_impl(*d, [&]() -> CoherentModel& { return dh->model(optics, p, b); }, optics, p, ph,
+                                      scale, pupils, ts);
+      },
+      nb::arg("device"), nb::arg("phase"), nb::arg("scale"), nb::arg("pupils"), nb::arg("targets"),
+      nb::arg("optics"), nb::arg("fft"));
+
+  nb::class_<PyModel>(m, "Model",
+                      "The coherent model (C++ CoherentModel) on one device, for repeated use: set_phase() once, then "
+                      "view() through many pupils.")
+      .def(
+          "__init__",
+          [](PyModel* self, const Optics& optics, const std::string& precision, const std::string& fft, DevicePtr d) {
+            new (self) PyModel(std::move(d), optics, parse_precision(precision, "precision"), parse_fft(fft));
+          },
+          nb::arg("optics"), nb::arg("precision") = "float", nb::arg("fft") = "auto", nb::arg("device"))
+      .def_prop_ro("optics", [](PyModel& s) { return s.model->optics(); })
+      .def_prop_ro("precision", [](PyModel& s) { return to_string(s.model->precision()); })
+      .def_prop_ro("fft_backend", [](PyModel& s) { return to_string(s.model->fft_backend()); })
+      .def_prop_ro("image_size", [](PyModel& s) { return s.model->image_size(); })
+      .def_prop_ro("fft_count", [](PyModel& s) { return s.model->fft_count(); })
+      .def_prop_rw(
+          "pruning", [](PyModel& s) { return s.model->pruning(); },
+          [](PyModel& s, bool on) { s.model->set_pruning(on); },
+          "pupil-band-limited loss_and_gradient (exact; padding 1 only; off by default)")
+      .def_prop_ro("device", [](PyModel& s) { return s.device; })
+      .def(
+          "set_phase",
+          [](PyModel& s, nb::handle phase) {
+            const Optics& o = s.model->optics();
+            RealArray ph = real_array(phase, "phase", image_shape(o), s.model->precision(), image_hint(o));
+            on_device(*s.device, [&] {
+              bc::buffer b = upload(s.device->device, ph);
+              s.model->set_phase(b);
+              // b goes out of scope here: the kernels that read it must have run
+              s.device->device.queue().finish();
+            });
+            s.have_phase = true;
+          },
+          nb::arg("phase"), "Computes and keeps U = FFT(e^{iφ}) for the views that follow")
+      .def(
+          "view",
+          [](PyModel& s, const Pupil& pupil) {
+            if (!s.have_phase) value_error("Model.view: no phase yet; call set_phase(phase) first");
+            validate_pupils({pupil}, s.model->optics(), "pupil");
+            return view_impl(*s.device, s.get(), s.model->optics(), s.model->precision(), nullptr, {pupil}, true);
+          },
+          nb::arg("pupil"), "I = |IFFT(P·H·U)|², [channels, rows, cols], for the phase last given to set_phase")
+      .def(
+          "loss_and_gradient",
+          [](PyModel& s, nb::handle phase, const std::vector<double>& scale, const std::vector<Pupil>& pupils,
+             nb::handle targets) {
+            const Optics& o = s.model->optics();
+            RealArray ph = real_array(phase, "phase", image_shape(o), s.model->precision(), image_hint(o));
+            check_scale(scale, o);
+            validate_pupils(pupils, o, "pupils");
+            auto ts = target_arrays(targets, pupils.size(), o, ph.precision);
+            // loss_and_gradient replaces the kept spectrum with this phase's
+            s.have_phase = true;
+            return loss_and_gradient_impl(*s.device, s.get(), o, ph.precision, ph, scale, pupils, ts);
+          },
+          nb::arg("phase"), nb::arg("scale"), nb::arg("pupils"), nb::arg("targets"))
+      .def(
+          "pupil_gain",
+          [](PyModel& s, const Pupil& pupil) {
+            const Optics& o = s.model->optics();
+            validate_pupils({pupil}, o, "pupil");
+            const std::size_t n = o.channels() * o.grid_rows() * o.grid_cols();
+            const std::vector<std::size_t> shape = {o.channels(), o.grid_rows(), o.grid_cols()};
+            if (s.model->precision() == Precision::f64) {
+              std::vector<std::complex<double>> v(n);
+              on_device(*s.device, [&] {
+                bc::buffer b(s.device->device.context(), n * 16);
+                s.model->pupil_gain(pupil, b);
+                read_buffer(s.device->device, b, n * 16, v.data());
+              });
+              return to_numpy(std::move(v), shape);
+            }
+            std::vector<std::complex<float>> v(n);
+            on_device(*s.device, [&] {
+              bc::buffer b(s.device->device.context(), n * 8);
+              s.model->pupil_gain(pupil, b);
+              read_buffer(s.device->device, b, n * 8, v.data());
+            });
+            return to_numpy(std::move(v), shape);
+          },
+          nb::arg("pupil"), "P·H on the computational grid, [channels, grid_rows, grid_cols] complex (fftfreq order)");
+
+  // --- metrics ---------------------------------------------------------------------------------------------------
+  nb::class_<ImageMetrics>(m, "ImageMetrics", "PSNR/SSIM of s·I against T, both divided by T's peak and clipped")
+      .def_ro("psnr", &ImageMetrics::psnr)
+      .def_ro("ssim", &ImageMetrics::ssim)
+      .def_ro("mse", &ImageMetrics::mse)
+      .def_ro("peak", &ImageMetrics::peak)
+      .def_ro("channel_mse", &ImageMetrics::channel_mse)
+      .def_ro("channel_ssim", &ImageMetrics::channel_ssim)
+      .def("__repr__", [](const ImageMetrics& r) {
+        return "holocl.ImageMetrics(psnr=" + std::to_string(r.psnr) + ", ssim=" + std::to_string(r.ssim) + ")";
+      });
+  m.attr("psnr_cap_db") = psnr_cap_db;
+  m.def("psnr_from_mse", &psnr_from_mse, nb::arg("mse"));
+
+  auto metric_inputs = [](nb::handle intensity, nb::handle target) {
+    RealArray a = real_array(intensity, "intensity", {-1, -1, -1});
+    RealArray b = real_array(target, "target", {long(a.shape[0]), long(a.shape[1]), long(a.shape[2])}, a.precision,
+                             "(the intensity's)");
+    if (a.shape[1] < ssim_window || a.shape[2] < ssim_window)
+      value_error("intensity: SSIM needs at least " + std::to_string(ssim_window) + "×" + std::to_string(ssim_window) +
+                  " pixels, got " + shape_string(a.shape));
+    return std::pair{std::move(a), std::move(b)};
+  };
+  m.def(
+      "_compare",
+      [metric_inputs](DevicePtr d, nb::handle intensity, nb::handle target, const std::vector<double>& scale) {
+        auto [a, b] = metric_inputs(intensity, target);
+        if (scale.size() != a.shape[0])
+          value_error("scale: expected " + std::to_string(a.shape[0]) + " value(s), one per channel, got " +
+                      std::to_string(scale.size()));
+        return on_device(*d, [&] {
+          Metrics metrics(d->device, a.precision, a.shape[0], a.shape[1], a.shape[2]);
+          return metrics.compare(upload(d->device, a), upload(d->device, b), scale);
+        });
+      },
+      nb::arg("device"), nb::arg("intensity"), nb::arg("target"), nb::arg("scale"));
+  m.def(
+      "_least_squares_scale",
+      [metric_inputs](DevicePtr d, nb::handle intensity, nb::handle target) {
+        auto [a, b] = metric_inputs(intensity, target);
+        return on_device(*d, [&] {
+          Metrics metrics(d->device, a.precision, a.shape[0], a.shape[1], a.shape[2]);
+          return metrics.least_squares_scale(upload(d->device, a), upload(d->device, b));
+        });
+      },
+      nb::arg("device"), nb::arg("intensity"), nb::arg("target"));
+}
+
+}  // namespace holocl::py

@@ -1,0 +1,211 @@
+// holocl._holocl: the extension module. The pure-Python package holocl/ re-exports it and adds the default device.
+#include <boost/compute/exception/opencl_error.hpp>
+
+#include "common.hpp"
+
+namespace holocl::py {
+
+PyObject* error_type = nullptr;
+PyObject* argument_error_type = nullptr;
+
+namespace {
+
+void raise_holocl(PyObject* type, const Error& e) {
+  nb::object instance = nb::steal(PyObject_CallFunction(type, "s", e.what()));
+  if (!instance.is_valid()) return;  // the constructor failed: its exception is set
+  instance.attr("where") = e.where();
+  instance.attr("message") = e.message();
+  instance.attr("code") = e.code();
+  instance.attr("build_log") = e.build_log();
+  PyErr_SetObject(type, instance.ptr());
+}
+
+void translate(const std::exception_ptr& p, void*) {
+  try {
+    std::rethrow_exception(p);
+  } catch (const ArgError& e) {
+    PyErr_SetString(e.kind == ArgError::type ? PyExc_TypeError : PyExc_ValueError, e.message.c_str());
+  } catch (const ArgumentErrorMarker& e) {
+    raise_holocl(argument_error_type, e.error);
+  } catch (const Error& e) {
+    raise_holocl(error_type, e);
+  } catch (const bc::opencl_error& e) {
+    // The library wraps OpenCL errors itself; this catches any that reach us through Boost.Compute directly.
+    raise_holocl(error_type, Error("OpenCL", e.what(), cl_error_name(e.error_code())));
+  }
+}
+
+}  // namespace
+
+CoherentModel& DeviceHandle::model(const Optics& optics, Precision precision, FftBackend fft) {
+  const std::string key = optics.to_json() + "|" + to_string(precision) + "|" + to_string(fft);
+  for (auto it = models.begin(); it != models.end(); ++it)
+    if (it->key == key) {
+      models.splice(models.begin(), models, it);
+      return *models.front().model;
+    }
+  auto model = std::make_unique<CoherentModel>(device, optics, precision, fft);
+  models.push_front({key, std::move(model)});
+  constexpr std::size_t kKeep = 4;
+  while (models.size() > kKeep) models.pop_back();
+  return *models.front().model;
+}
+
+std::string shape_string(const std::vector<std::size_t>& shape) {
+  std::string s = "(";
+  for (std::size_t i = 0; i < shape.size(); ++i) s += (i ? ", " : "") + std::to_string(shape[i]);
+  return s + (shape.size() == 1 ? ",)" : ")");
+}
+
+namespace {
+std::string dtype_name(const nb::dlpack::dtype& t) {
+  const char* kind = t.code == uint8_t(nb::dlpack::dtype_code::Float)   ? "float"
+                     : t.code == uint8_t(nb::dlpack::dtype_code::Int)   ? "int"
+                     : t.code == uint8_t(nb::dlpack::dtype_code::UInt)  ? "uint"
+                     : t.code == uint8_t(nb::dlpack::dtype_code::Bool)  ? "bool"
+                     : t.code == uint8_t(nb::dlpack::dtype_code::Complex) ? "complex"
+                                                                           : "other";
+  return std::string(kind) + std::to_string(t.bits);
+}
+std::string expected_shape(const std::vector<long>& shape) {
+  std::string s = "(";
+  for (std::size_t i = 0; i < shape.size(); ++i) s += (i ? ", " : "") + (shape[i] < 0 ? std::string("*") : std::to_string(shape[i]));
+  return s + (shape.size() == 1 ? ",)" : ")");
+}
+}  // namespace
+
+RealArray real_array(nb::handle obj, const char* name, const std::vector<long>& shape, std::optional<Precision> want,
+                     const std::string& hint) {
+  RealArray r;
+  if (!nb::try_cast(obj, r.array, false))
+    type_error(std::string(name) + ": expected a float32 or float64 array (numpy, or a DLPack tensor such as torch), got " +
+               nb::cast<std::string>(nb::str(obj.type().attr("__name__"))));
+  const auto& a = r.array;
+  const auto dt = a.dtype();
+  if (dt == nb::dtype<float>())
+    r.precision = Precision::f32;
+  else if (dt == nb::dtype<double>())
+    r.precision = Precision::f64;
+  else
+    type_error(std::string(name) + ": expected dtype float32 or float64, got " + dtype_name(dt));
+  if (want && *want != r.precision)
+    type_error(std::string(name) + ": expected dtype " + (*want == Precision::f32 ? "float32" : "float64") +
+               " (the precision of this call), got " + (r.precision == Precision::f32 ? "float32" : "float64"));
+  if (a.device_type() != nb::device::cpu::value)
+    value_error(std::string(name) + ": the array must be in CPU memory (move it with .cpu() first)");
+  for (std::size_t i = 0; i < a.ndim(); ++i) r.shape.push_back(a.shape(i));
+  bool ok = r.shape.size() == shape.size();
+  for (std::size_t i = 0; ok && i < shape.size(); ++i) ok = shape[i] < 0 || std::size_t(shape[i]) == r.shape[i];
+  if (!ok)
+    value_error(std::string(name) + ": expected shape " + expected_shape(shape) + (hint.empty() ? "" : " " + hint) +
+                ", got " + shape_string(r.shape));
+  // Strides are in elements; dimensions of extent 1 may carry any stride (torch and numpy both produce that).
+  int64_t expect = 1;
+  for (std::size_t i = r.shape.size(); i-- > 0;) {
+    if (r.shape[i] != 1 && a.stride(i) != expect)
+      value_error(std::string(name) + ": the array is not C-contiguous (use numpy.ascontiguousarray or .contiguous())");
+    expect *= int64_t(r.shape[i]);
+  }
+  return r;
+}
+
+void read_buffer(Device& d, const bc::buffer& buffer, std::size_t bytes, void* out) {
+  d.queue().enqueue_read_buffer(buffer, 0, bytes, out);
+}
+
+bc::buffer upload(Device& d, const RealArray& a) {
+  bc::buffer b(d.context(), std::max<std::size_t>(a.bytes(), 1));
+  if (a.bytes()) d.queue().enqueue_write_buffer(b, 0, a.bytes(), a.data());
+  return b;
+}
+
+nb::object download(DeviceHandle& d, const bc::buffer& buffer, Precision precision,
+                    const std::vector<std::size_t>& shape) {
+  std::size_t n = 1;
+  for (auto s : shape) n *= s;
+  if (precision == Precision::f64) {
+    std::vector<double> v(n);
+    on_device(d, [&] { read_buffer(d.device, buffer, n * 8, v.data()); });
+    return to_numpy(std::move(v), shape);
+  }
+  std::vector<float> v(n);
+  on_device(d, [&] { read_buffer(d.device, buffer, n * 4, v.data()); });
+  return to_numpy(std::move(v), shape);
+}
+
+Precision parse_precision(const std::string& t, const char* what) {
+  if (t == "float" || t == "float32" || t == "f32" || t == "single") return Precision::f32;
+  if (t == "double" || t == "float64" || t == "f64") return Precision::f64;
+  value_error(std::string(what) + ": expected 'float' or 'double', got '" + t + "'");
+}
+
+FftBackend parse_fft(const std::string& t) {
+  return check_args([&] { return parse_fft_backend(t, "fft"); });
+}
+
+}  // namespace holocl::py
+
+using namespace holocl;
+using namespace holocl::py;
+
+NB_MODULE(_holocl, m) {
+  m.doc() = "holocl: portable OpenCL kernels for stochastic light field holography (C++ extension)";
+
+  error_type = PyErr_NewException("holocl.Error", PyExc_RuntimeError, nullptr);
+  nb::object bases = nb::make_tuple(nb::handle(error_type), nb::handle(PyExc_ValueError));
+  argument_error_type = PyErr_NewException("holocl.ArgumentError", bases.ptr(), nullptr);
+  nb::handle(error_type).attr("__doc__") =
+      "An error of the holocl library (OpenCL, FFT, I/O, arguments). Attributes: where, message, code, build_log.";
+  nb::handle(argument_error_type).attr("__doc__") =
+      "A holocl.Error raised while checking arguments (also a ValueError).";
+  m.attr("Error") = nb::handle(error_type);
+  m.attr("ArgumentError") = nb::handle(argument_error_type);
+  nb::register_exception_translator(translate);
+
+  m.attr("__version__") = holocl::version();
+
+  nb::enum_<Precision>(m, "Precision", "Floating-point precision of a computation")
+      .value("f32", Precision::f32)
+      .value("f64", Precision::f64);
+
+  nb::class_<DeviceHandle>(m, "Device",
+                           "An OpenCL device with its own context and in-order queue.\n\n"
+                           "Device(filter='') selects by a case-insensitive substring of the platform or device name "
+                           "(empty: $HOLOCL_DEVICE, else the first GPU, else the first CPU).")
+      .def_static(
+          "select",
+          [](const std::string& filter) { return std::make_shared<DeviceHandle>(Device::select(filter)); },
+          nb::arg("filter") = "")
+      .def_prop_ro("platform", [](DeviceHandle& d) { return d.device.info().platform; })
+      .def_prop_ro("name", [](DeviceHandle& d) { return d.device.info().name; })
+      .def_prop_ro("vendor", [](DeviceHandle& d) { return d.device.info().vendor; })
+      .def_prop_ro("driver_version", [](DeviceHandle& d) { return d.device.info().driver_version; })
+      .def_prop_ro("version", [](DeviceHandle& d) { return d.device.info().version; })
+      .def_prop_ro("gpu", [](DeviceHandle& d) { return d.device.info().gpu; })
+      .def_prop_ro("fp64", [](DeviceHandle& d) { return d.device.info().fp64; })
+      .def_prop_ro("host_unified_memory", [](DeviceHandle& d) { return d.device.info().host_unified_memory; })
+      .def_prop_ro("global_mem_bytes", [](DeviceHandle& d) { return d.device.info().global_mem_bytes; })
+      .def_prop_ro("max_alloc_bytes", [](DeviceHandle& d) { return d.device.info().max_alloc_bytes; })
+      .def_prop_ro("compute_units", [](DeviceHandle& d) { return d.device.info().compute_units; })
+      .def_prop_ro("slug", [](DeviceHandle& d) { return d.device.slug(); })
+      .def("supports", [](DeviceHandle& d, const std::string& p) { return d.device.supports(parse_precision(p, "precision")); },
+           nb::arg("precision"), "True when the device can run 'float' or 'double'")
+      .def("__repr__", [](DeviceHandle& d) {
+        return "holocl.Device('" + d.device.info().platform + " / " + d.device.info().name + "')";
+      });
+
+  m.def(
+      "_devices",
+      [] {
+        std::vector<DevicePtr> out;
+        for (const auto& d : Device::all()) out.push_back(std::make_shared<DeviceHandle>(Device(d)));
+        return out;
+      },
+      "Every OpenCL device of every platform, in platform order (each with its own context).");
+  m.def("describe_devices", &describe_devices, "'[i] platform / device' lines, as `holocl info` prints them");
+
+  bind_core(m);
+  bind_io(m);
+  bind_lightfield(m);
+  bind_optimize(m);
+}

@@ -1,0 +1,359 @@
+// The optimizer (SLFH and its baselines) with a Python progress callback and Ctrl-C, and the evaluation families.
+#include <Python.h>
+#include <atomic>
+#include <nanobind/stl/optional.h>
+
+#include "common.hpp"
+#include "pytypes.hpp"
+#include "refocus_source.hpp"
+
+namespace holocl::py {
+
+namespace {
+
+std::string scene_name(const PyLightField& lf) {
+  auto it = lf.attributes.strings.find("holocl.scene");
+  return it != lf.attributes.strings.end() ? it->second : std::string("lightfield");
+}
+
+std::vector<long> image_shape(const Optics& o) { return {long(o.channels()), long(o.rows), long(o.cols)}; }
+
+struct PyOptimizer {
+  PyOptimizer(DevicePtr d, const PyLightField& lf, const std::optional<Optics>& optics_in, OptimizeSettings s,
+              Border border)
+      : device(std::move(d)) {
+    optics = optics_in ? *optics_in : optics_for_lightfield(lf);
+    check_args([&] {
+      optics.validate();
+      s.validate();
+    });
+    if (!device->device.supports(s.precision))
+      value_error("precision: double requested but device '" + device->device.info().name + "' has no cl_khr_fp64");
+    LightField fitted;
+    {
+      nb::gil_scoped_release r;
+      fitted = conform(lf.lf, optics, "lightfield");
+    }
+    RefocusOptions ro;
+    ro.border = border;
+    ro.channels = optics.channels();
+    on_device(*device, [&] {
+      // The fitted copy is ours: the Refocuser takes it (on PoCL its device buffer wraps this storage).
+      refocuser = std::make_unique<Refocuser>(device->device, std::move(fitted), s.precision, ro);
+      source = std::make_unique<RefocusSource>(*refocuser, scene_name(lf));
+      optimizer = std::make_unique<Optimizer>(device->device, optics, *source, s);
+    });
+  }
+
+  /// Runs with the GIL released. The progress function takes the GIL back once per iteration to deliver Ctrl-C
+  /// (PyErr_CheckSignals) and to call `callback(record, scale)`; a falsy return other than None stops after the
+  /// iteration. Ctrl-C (KeyboardInterrupt, also from inside the callback) stops cleanly: run() returns and the
+  /// optimizer keeps the state reached, with stop_reason "interrupted". Other exceptions of the callback stop the
+  /// run and propagate.
+  std::size_t run(nb::object callback) {
+    std::atomic<bool> interrupt{false};
+    std::optional<nb::python_error> error;
+    ProgressFn progress = [&](const IterationRecord& rec, const std::vector<double>& scale) -> bool {
+      nb::gil_scoped_acquire gil;
+      if (PyErr_CheckSignals() != 0) {
+        if (PyErr_ExceptionMatches(PyExc_KeyboardInterrupt)) {
+          PyErr_Clear();
+          interrupt = true;
+          return true;
+        }
+        error.emplace();  // fetches (and clears) the pending exception
+        return false;
+      }
+      if (callback.is_none()) return true;
+      try {
+        nb::object r = callback(rec, scale);
+        if (r.is_none()) return true;
+        const int truth = PyObject_IsTrue(r.ptr());
+        if (truth < 0) throw nb::python_error();
+        return truth != 0;
+      } catch (nb::python_error& e) {
+        if (e.matches(PyExc_KeyboardInterrupt)) {
+          interrupt = true;
+          return true;
+        }
+        error.emplace(std::move(e));
+        return false;
+      }
+    };
+    const std::size_t done = on_device(*device, [&] { return optimizer->run(progress, &interrupt); });
+    if (error) throw *error;
+    return done;
+  }
+
+  nb::object phase(bool wrapped) {
+    const std::vector<std::size_t> shape = {optics.channels(), optics.rows, optics.cols};
+    if (wrapped) {
+      std::vector<float> p = on_device(*device, [&] { return optimizer->phase(); });
+      return to_numpy(std::move(p), shape);
+    }
+    return download(*device, optimizer->phase_buffer(), optimizer->settings().precision, shape);
+  }
+
+  nb::object view(const Pupil& pupil) {
+    check_args([&] { pupil.validate(optics, "pupil"); });
+    const Precision p = optimizer->settings().precision;
+    bc::buffer img;
+    on_device(*device, [&] {
+      CoherentModel& m = optimizer->model();
+      img = m.make_image();
+      m.set_phase(optimizer->phase_buffer());
+      m.view(pupil, img);
+    });
+    return download(*device, img, p, {optics.channels(), optics.rows, optics.cols});
+  }
+
+  nb::object target(const Pupil& pupil) {
+    check_args([&] { pupil.validate(optics, "pupil"); });
+    const auto w = check_args([&] { return refocuser->weights(pupil); });
+    if (w.empty()) value_error("pupil: " + pupil.to_string() + " touches no view of the light field");
+    const Precision p = optimizer->settings().precision;
+    bc::buffer t;
+    on_device(*device, [&] {
+      t = bc::buffer(device->device.context(), refocuser->target_elements() * real_size(p));
+      refocuser->refocus(pupil, t);
+    });
+    return download(*device, t, p, {optics.channels(), optics.rows, optics.cols});
+  }
+
+  DevicePtr device;  // first: destroyed last
+  Optics optics;
+  std::unique_ptr<Refocuser> refocuser;
+  std::unique_ptr<RefocusSource> source;
+  std::unique_ptr<Optimizer> optimizer;
+};
+
+struct PyEvalResult {
+  EvalResult result;
+  EvalSettings settings;
+};
+
+std::vector<std::string> family_names(const std::vector<Family>& f) {
+  std::vector<std::string> v;
+  for (Family x : f) v.push_back(to_string(x));
+  return v;
+}
+
+Family family_arg(const std::string& s) { return check_args([&] { return parse_family(s, "family"); }); }
+
+}  // namespace
+
+void bind_optimize(nb::module_& m) {
+  nb::class_<AdamSettings>(m, "AdamSettings", "Adam with PyTorch semantics")
+      .def(
+          "__init__",
+          [](AdamSettings* a, double lr, double beta1, double beta2, double eps) {
+            new (a) AdamSettings{lr, beta1, beta2, eps};
+          },
+          nb::arg("lr") = 0.1, nb::arg("beta1") = 0.9, nb::arg("beta2") = 0.999, nb::arg("eps") = 1e-8)
+      .def_rw("lr", &AdamSettings::lr)
+      .def_rw("beta1", &AdamSettings::beta1)
+      .def_rw("beta2", &AdamSettings::beta2)
+      .def_rw("eps", &AdamSettings::eps)
+      .def("__copy__", [](const AdamSettings& s) { return s; })
+      .def("__repr__", [](const AdamSettings& a) {
+        return "holocl.AdamSettings(lr=" + std::to_string(a.lr) + ", beta1=" + std::to_string(a.beta1) +
+               ", beta2=" + std::to_string(a.beta2) + ", eps=" + std::to_string(a.eps) + ")";
+      });
+
+  const SamplerSettings sd;
+  nb::class_<SamplerSettings>(m, "SamplerSettings",
+                              "SLFH training pupils: d ~ U[d_min_frac, d_max_frac]·E_b, centre inside the blue "
+                              "eyebox, z ~ U[z_min_mm, z_max_mm]")
+      .def(
+          "__init__",
+          [](SamplerSettings* s, double a, double b, double z0, double z1) { new (s) SamplerSettings{a, b, z0, z1}; },
+          nb::arg("d_min_frac") = sd.d_min_frac, nb::arg("d_max_frac") = sd.d_max_frac,
+          nb::arg("z_min_mm") = sd.z_min_mm, nb::arg("z_max_mm") = sd.z_max_mm)
+      .def_rw("d_min_frac", &SamplerSettings::d_min_frac)
+      .def_rw("d_max_frac", &SamplerSettings::d_max_frac)
+      .def_rw("z_min_mm", &SamplerSettings::z_min_mm)
+      .def_rw("z_max_mm", &SamplerSettings::z_max_mm)
+      .def("__copy__", [](const SamplerSettings& s) { return s; });
+
+  nb::class_<OptimizeSettings>(m, "OptimizeSettings", "Settings of holocl.optimize (C++ OptimizeSettings)")
+      .def(nb::init<>())
+      .def_prop_rw(
+          "method", [](const OptimizeSettings& s) { return std::string(to_string(s.method)); },
+          [](OptimizeSettings& s, const std::string& v) { s.method = check_args([&] { return parse_method(v, "method"); }); },
+          "'slfh', 'focal-stack' or 'stft'")
+      .def_rw("iterations", &OptimizeSettings::iterations)
+      .def_rw("pupils", &OptimizeSettings::pupils, "B: pupils per iteration")
+      .def_rw("seed", &OptimizeSettings::seed)
+      .def_rw("phase_adam", &OptimizeSettings::phase_adam)
+      .def_rw("scale_adam", &OptimizeSettings::scale_adam)
+      .def_rw("init_sigma", &OptimizeSettings::init_sigma, "σ of the N(0, σ) initial phase, rad")
+      .def_rw("sampler", &OptimizeSettings::sampler)
+      .def_rw("focal_planes", &OptimizeSettings::focal_planes)
+      .def_rw("stft_filter_frac", &OptimizeSettings::stft_filter_frac)
+      .def_rw("time_budget_s", &OptimizeSettings::time_budget_s)
+      .def_rw("plateau", &OptimizeSettings::plateau)
+      .def_rw("plateau_tol", &OptimizeSettings::plateau_tol)
+      .def_rw("probe_every", &OptimizeSettings::probe_every)
+      .def_rw("probe_pupils", &OptimizeSettings::probe_pupils)
+      .def_prop_rw(
+          "precision", [](const OptimizeSettings& s) { return std::string(to_string(s.precision)); },
+          [](OptimizeSettings& s, const std::string& v) { s.precision = parse_precision(v, "precision"); },
+          "'float' or 'double'")
+      .def_prop_rw(
+          "fft", [](const OptimizeSettings& s) { return std::string(to_string(s.fft)); },
+          [](OptimizeSettings& s, const std::string& v) { s.fft = parse_fft(v); })
+      .def_rw("prune", &OptimizeSettings::prune, "pupil-band-limited evaluation: same gradients, less work")
+      .def("validate", [](const OptimizeSettings& s) { check_args([&] { s.validate(); }); })
+      .def("__copy__", [](const OptimizeSettings& s) { return s; });
+
+  nb::class_<IterationRecord>(m, "IterationRecord")
+      .def_ro("iteration", &IterationRecord::iteration)
+      .def_ro("wall_s", &IterationRecord::wall_s, "optimization time so far (probes excluded)")
+      .def_ro("loss", &IterationRecord::loss)
+      .def_ro("probe_psnr", &IterationRecord::probe_psnr, "NaN on iterations without a probe")
+      .def("__repr__", [](const IterationRecord& r) {
+        return "holocl.IterationRecord(iteration=" + std::to_string(r.iteration) + ", loss=" + std::to_string(r.loss) +
+               ", probe_psnr=" + std::to_string(r.probe_psnr) + ")";
+      });
+
+  nb::class_<PyOptimizer>(m, "Optimizer",
+                          "SLFH (or a baseline) on a light field: Adam on the phase and the per-channel scale")
+      .def(
+          "__init__",
+          [](PyOptimizer* self, const PyLightField& lf, const std::optional<Optics>& optics,
+             const OptimizeSettings& settings, const std::string& border, DevicePtr d) {
+            const Border b = check_args([&] { return parse_border(border, "border"); });
+            new (self) PyOptimizer(std::move(d), lf, optics, settings, b);
+          },
+          nb::arg("lightfield"), nb::arg("optics") = nb::none(), nb::arg("settings"), nb::arg("border") = "clamp",
+          nb::arg("device"))
+      .def("run", &PyOptimizer::run, nb::arg("callback") = nb::none(),
+           "Runs until the settings stop it, the callback returns False or Ctrl-C; returns the iterations done")
+      .def_prop_ro("iteration", [](PyOptimizer& o) { return o.optimizer->iteration(); })
+      .def_prop_ro("scale", [](PyOptimizer& o) { return o.optimizer->scale(); })
+      .def_prop_ro("history", [](PyOptimizer& o) { return o.optimizer->history(); })
+      .def_prop_ro("stop_reason", [](PyOptimizer& o) { return o.optimizer->stop_reason(); })
+      .def_prop_ro("settings", [](PyOptimizer& o) { return o.optimizer->settings(); })
+      .def_prop_ro("optics", [](PyOptimizer& o) { return o.optics; })
+      .def_prop_ro("probe_set", [](PyOptimizer& o) { return o.optimizer->probe_set(); })
+      .def_prop_ro("device", [](PyOptimizer& o) { return o.device; })
+      .def("phase", &PyOptimizer::phase, nb::arg("wrapped") = true,
+           "[channels, rows, cols]: float32 wrapped to (−π, π] (wrapped=True), else the raw phase in the precision")
+      .def("view", &PyOptimizer::view, nb::arg("pupil"), "What the current phase shows through the pupil (no scale)")
+      .def("target", &PyOptimizer::target, nb::arg("pupil"), "The light field refocused for the pupil")
+      .def("probe_psnr", [](PyOptimizer& o) { return on_device(*o.device, [&] { return o.optimizer->probe_psnr(); }); })
+      .def("next_pupils", [](PyOptimizer& o) { return on_device(*o.device, [&] { return o.optimizer->next_pupils(); }); },
+           "Draws the next iteration's pupils (advances the sampler: for tests)")
+      .def(
+          "save_checkpoint",
+          [](PyOptimizer& o, const std::string& path) {
+            on_device(*o.device, [&] { o.optimizer->save_checkpoint(path); });
+          },
+          nb::arg("path"))
+      .def(
+          "resume", [](PyOptimizer& o, const std::string& path) { on_device(*o.device, [&] { o.optimizer->resume(path); }); },
+          nb::arg("path"));
+
+  // --- evaluation ------------------------------------------------------------------------------------------------
+  const EvalSettings ed;
+  nb::class_<EvalSettings>(m, "EvalSettings", "Pupil families of the evaluation; diameters are fractions of E_b")
+      .def(nb::init<>())
+      .def_prop_rw(
+          "families", [](const EvalSettings& s) { return family_names(s.families); },
+          [](EvalSettings& s, const std::vector<std::string>& v) {
+            s.families.clear();
+            for (const auto& f : v) s.families.push_back(family_arg(f));
+          },
+          "any of 'varying_aperture', 'focal_stack', 'light_field', 'random'")
+      .def_rw("count", &EvalSettings::count)
+      .def_rw("light_field_grid", &EvalSettings::light_field_grid)
+      .def_rw("z_min_mm", &EvalSettings::z_min_mm)
+      .def_rw("z_max_mm", &EvalSettings::z_max_mm)
+      .def_rw("d_min_frac", &EvalSettings::d_min_frac)
+      .def_rw("d_max_frac", &EvalSettings::d_max_frac)
+      .def_rw("focal_stack_d_frac", &EvalSettings::focal_stack_d_frac)
+      .def_rw("light_field_d_frac", &EvalSettings::light_field_d_frac)
+      .def_rw("seed", &EvalSettings::seed)
+      .def_rw("soft_mm", &EvalSettings::soft_mm)
+      .def("validate", [](const EvalSettings& s) { check_args([&] { s.validate(); }); })
+      .def("__copy__", [](const EvalSettings& s) { return s; });
+  m.def("all_families", [] { return family_names(all_families()); });
+  m.def(
+      "family_pupils",
+      [](const std::string& family, const Optics& optics, const EvalSettings& s) {
+        const Family f = family_arg(family);
+        return check_args([&] { return family_pupils(f, optics, s); });
+      },
+      nb::arg("family"), nb::arg("optics"), nb::arg("settings"));
+
+  nb::class_<Stat>(m, "Stat").def_ro("mean", &Stat::mean).def_ro("min", &Stat::min).def_ro("max", &Stat::max)
+      .def("__repr__", [](const Stat& s) {
+        return "holocl.Stat(mean=" + std::to_string(s.mean) + ", min=" + std::to_string(s.min) +
+               ", max=" + std::to_string(s.max) + ")";
+      });
+  nb::class_<FamilyStats>(m, "FamilyStats")
+      .def_prop_ro("family", [](const FamilyStats& f) { return std::string(to_string(f.family)); })
+      .def_ro("count", &FamilyStats::count)
+      .def_ro("psnr", &FamilyStats::psnr)
+      .def_ro("ssim", &FamilyStats::ssim)
+      .def_ro("psnr_ls", &FamilyStats::psnr_ls)
+      .def_ro("ssim_ls", &FamilyStats::ssim_ls);
+  nb::class_<PupilResult>(m, "PupilResult")
+      .def_prop_ro("family", [](const PupilResult& r) { return std::string(to_string(r.family)); })
+      .def_ro("pupil", &PupilResult::pupil)
+      .def_ro("psnr", &PupilResult::psnr)
+      .def_ro("ssim", &PupilResult::ssim)
+      .def_ro("psnr_ls", &PupilResult::psnr_ls)
+      .def_ro("ssim_ls", &PupilResult::ssim_ls)
+      .def_ro("ls_scale", &PupilResult::ls_scale);
+  nb::class_<PyEvalResult>(m, "EvalResult")
+      .def_prop_ro("pupils", [](const PyEvalResult& r) { return r.result.pupils; })
+      .def_prop_ro("families", [](const PyEvalResult& r) { return r.result.families; })
+      .def_prop_ro("settings", [](const PyEvalResult& r) { return r.settings; })
+      .def(
+          "family", [](const PyEvalResult& r, const std::string& f) { return r.result.family(family_arg(f)); },
+          nb::arg("family"))
+      .def("json", [](const PyEvalResult& r) { return eval_json(r.result, r.settings); })
+      .def(
+          "write_json", [](const PyEvalResult& r, const std::string& path) { write_eval_json(path, r.result, r.settings); },
+          nb::arg("path"));
+
+  m.def(
+      "_evaluate",
+      [](DevicePtr d, nb::handle phase, const std::vector<double>& scale, const PyLightField& lf,
+         const std::optional<Optics>& optics_in, const EvalSettings& settings, const std::string& border,
+         const std::string& fft) {
+        const Optics optics = optics_in ? *optics_in : optics_for_lightfield(lf);
+        check_args([&] {
+          optics.validate();
+          settings.validate();
+        });
+        RealArray ph = real_array(phase, "phase", image_shape(optics), std::nullopt,
+                                  "(channels, rows, cols) of the optics");
+        if (scale.size() != optics.channels())
+          value_error("scale: expected " + std::to_string(optics.channels()) + " value(s), one per channel, got " +
+                      std::to_string(scale.size()));
+        const FftBackend b = parse_fft(fft);
+        const Border bd = check_args([&] { return parse_border(border, "border"); });
+        PyRefocuser r(d, lf, optics, ph.precision, bd, 0);
+        PyEvalResult out;
+        out.settings = settings;
+        // The refocuser only integrates binary disks: a soft-edged evaluation pupil's target is that of the binary
+        // disk with the same centre, focus and diameter.
+        const TargetFn targets = [&](std::size_t, const Pupil& p, bc::buffer& t) {
+          Pupil disk = p;
+          disk.soft_mm = 0;
+          r.refocuser->refocus(disk, t);
+        };
+        out.result = on_device(*d, [&] {
+          CoherentModel& model = d->model(optics, ph.precision, b);
+          bc::buffer pb = upload(d->device, ph);
+          return evaluate(model, pb, scale, targets, settings);
+        });
+        return out;
+      },
+      nb::arg("device"), nb::arg("phase"), nb::arg("scale"), nb::arg("lightfield"), nb::arg("optics"),
+      nb::arg("settings"), nb::arg("border"), nb::arg("fft"));
+}
+
+}  // namespace holocl::py
