@@ -29,3 +29,17 @@ __kernel void rscale(const int n, const real s, __global real* x) {
   if (i >= n) return;
   x[i] *= s;
 }
+
+// Complex from real: out[i] = (x[i], 0) for n values.
+__kernel void real_to_complex(const int n, __global const real* x, __global real2* out) {
+  const int i = get_global_id(0);
+  if (i >= n) return;
+  out[i] = (real2)(x[i], 0);
+}
+
+// Real part: out[i] = x[i].x for n values.
+__kernel void complex_real_part(const int n, __global const real2* x, __global real* out) {
+  const int i = get_global_id(0);
+  if (i >= n) return;
+  out[i] = x[i].x;
+}

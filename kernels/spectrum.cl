@@ -119,3 +119,68 @@ __kernel void pupil_gain(__global real2* out, PUPIL_ARGS) {
   PUPIL_INDEX;
   CSTORE(gre, gim, i, out);
 }
+
+// ---- Pruned (pupil-band-limited) evaluation: docs/pruning.md --------------------------------------------------
+// A pupil passes only the bins inside its bounding box, so its field is band-limited to the box and its intensity
+// to twice that: the per-pupil work runs on a small grid ms × ns (fftfreq order) holding the box, frequency-shifted
+// to the centre bin (kc, lc) of each channel. Small bin (κ, ν) is full bin (kc + κ, lc + ν) when that bin exists
+// (signed index inside the full grid's range), and nothing otherwise: bins never wrap around the full grid.
+// Built with HOLOCL_VEC = 1 (the small grid's bin → full bin map is not contiguous across its wrap point).
+#if HOLOCL_VEC == 1
+
+inline int full_bin(const int ks, const int m) {  // signed full index → storage index, −1 when not on the grid
+  if (ks < -(m / 2) || ks > (m + 1) / 2 - 1) return -1;
+  return ks < 0 ? ks + m : ks;
+}
+
+#define BAND_ARGS                                                                                             \
+  const int ms, const int ns, __global const int *centre /* [channels][2]: kc, lc */, const real gain,        \
+      const int mrows, const int mcols, const int channels, __global const real *lambda_mm, const real dx_mm, \
+      const real f1_mm, const real px, const real py, const real pz, const real d, const real soft,           \
+      const real filter_r, const int kind
+
+// small = gain·P·H·U on the pupil's box (gain = ms·ns/(M·N) makes the small inverse FFT sample the full field).
+__kernel void crop_pupil(__global const real2* U, __global real2* small, BAND_ARGS) {
+  const int nu = get_global_id(0), kc_ = get_global_id(1);
+  if (nu >= ns || kc_ >= ms * channels) return;
+  const int c = kc_ / ms, kap = kc_ - c * ms;
+  const int k = full_bin(centre[2 * c] + fft_signed_index(kap, ms), mrows);
+  const int l = full_bin(centre[2 * c + 1] + fft_signed_index(nu, ns), mcols);
+  real2 out = (real2)(0, 0);
+  if (k >= 0 && l >= 0) {
+    realV gre, gim;
+    pupil_transfer_v(k, l, mrows, mcols, lambda_mm[c], dx_mm, f1_mm, px, py, pz, d, soft, filter_r, kind, &gre, &gim);
+    out = gain * cmul((real2)(gre, gim), U[((size_t)c * mrows + k) * mcols + l]);
+  }
+  small[(size_t)kc_ * ns + nu] = out;
+}
+
+// acc[full bin] += gain·conj(P·H)·W_small: the adjoint of crop_pupil (gain = M·N/(ms·ns)). Each small bin maps
+// to its own full bin, so there are no write conflicts.
+__kernel void accumulate_box(__global const real2* w, __global real2* acc, BAND_ARGS) {
+  const int nu = get_global_id(0), kc_ = get_global_id(1);
+  if (nu >= ns || kc_ >= ms * channels) return;
+  const int c = kc_ / ms, kap = kc_ - c * ms;
+  const int k = full_bin(centre[2 * c] + fft_signed_index(kap, ms), mrows);
+  const int l = full_bin(centre[2 * c + 1] + fft_signed_index(nu, ns), mcols);
+  if (k < 0 || l < 0) return;
+  realV gre, gim;
+  pupil_transfer_v(k, l, mrows, mcols, lambda_mm[c], dx_mm, f1_mm, px, py, pz, d, soft, filter_r, kind, &gre, &gim);
+  const size_t i = ((size_t)c * mrows + k) * mcols + l;
+  acc[i] += gain * cmul_conj(w[(size_t)kc_ * ns + nu], (real2)(gre, gim));
+}
+
+// The target's spectrum low-passed to the small grid's band around 0 (gain = ms·ns/(M·N)); the Nyquist bin of an
+// even small size is left out, so the band is symmetric and the low-passed target real.
+__kernel void crop_band(__global const real2* T, __global real2* small, const int ms, const int ns, const real gain,
+                        const int mrows, const int mcols, const int channels) {
+  const int nu = get_global_id(0), kc_ = get_global_id(1);
+  if (nu >= ns || kc_ >= ms * channels) return;
+  const int c = kc_ / ms, kap = kc_ - c * ms;
+  const int ks = fft_signed_index(kap, ms), ls = fft_signed_index(nu, ns);
+  const int k = full_bin(ks, mrows), l = full_bin(ls, mcols);
+  real2 out = (real2)(0, 0);
+  if (k >= 0 && l >= 0 && 2 * abs(ks) != ms && 2 * abs(ls) != ns) out = gain * T[((size_t)c * mrows + k) * mcols + l];
+  small[(size_t)kc_ * ns + nu] = out;
+}
+#endif  // HOLOCL_VEC == 1

@@ -174,6 +174,8 @@ int optimize(int argc, char** argv) {
   a.option("checkpoint-every", "iterations between checkpoints", "50");
   a.option("resume", "continue bit for bit from this checkpoint");
   a.flag("no-eval", "skip the final evaluation (metrics.json then has no families)");
+  a.option("prune", "on: each pupil's work on a grid just large enough for its band (same gradients, less work); off",
+           "on");
   if (!a.parse(argc, argv)) return 0;
 
   // Every argument is checked before a scene is rendered or a device touched.
@@ -192,6 +194,8 @@ int optimize(int argc, char** argv) {
   s.probe_every = std::size_t(a.get_int("probe-every", 0, 100000000));
   s.precision = precision_arg(a.get("precision"));
   s.fft = parse_fft_backend(a.get("fft"), "--fft");
+  if (a.get("prune") != "on" && a.get("prune") != "off") throw Error("--prune", "expected on or off, got '" + a.get("prune") + "'");
+  s.prune = a.get("prune") == "on";
   if (a.has("z-range")) std::tie(s.sampler.z_min_mm, s.sampler.z_max_mm) = parse_range(a.get("z-range"), "--z-range");
   s.validate();
   const std::size_t ck_every = std::size_t(a.get_int("checkpoint-every", 1, 100000000));
@@ -199,6 +203,7 @@ int optimize(int argc, char** argv) {
   const std::string out = a.get("out");
   if (a.has("resume") && !fs::exists(a.get("resume"))) throw Error("--resume", "no such checkpoint: " + a.get("resume"));
   check_writable_dir(out);
+  if (a.has("checkpoint")) check_output_file(a.get("checkpoint"), "--checkpoint");
 
   const double t0 = now_s();
   SceneInput scene = load_scene(a);
@@ -216,8 +221,9 @@ int optimize(int argc, char** argv) {
     opt.resume(a.get("resume"));
     std::fprintf(stderr, "optimize: resumed at iteration %zu from %s\n", opt.iteration(), a.get("resume").c_str());
   }
-  std::fprintf(stderr, "optimize: setup %.1f s on %s (FFT %s, vector width %d)\n", now_s() - t0,
-               dev.info().name.c_str(), to_string(opt.model().fft_backend()), opt.model().vector_width());
+  std::fprintf(stderr, "optimize: setup %.1f s on %s (FFT %s, vector width %d, pruning %s)\n", now_s() - t0,
+               dev.info().name.c_str(), to_string(opt.model().fft_backend()), opt.model().vector_width(),
+               opt.model().pruning() ? "on" : "off");
 
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
@@ -299,6 +305,8 @@ int evaluate_verb(int argc, char** argv) {
   a.required("out", "output JSON: families.<family>.<metric>.{mean,min,max}");
   a.option("views-png", "also write target beside simulated images to this PNG");
   if (!a.parse(argc, argv)) return 0;
+  check_output_file(a.get("out"), "--out");
+  if (a.has("views-png")) check_output_file(a.get("views-png"), "--views-png");
   const Precision prec = precision_arg(a.get("precision"));
   const FftBackend fft = parse_fft_backend(a.get("fft"), "--fft");
   double zmin = 0, zmax = 20;

@@ -18,6 +18,25 @@ CoherentModel::CoherentModel(Device& device, const Optics& optics, Precision pre
   device_.require(precision_, "CoherentModel");
   const std::size_t C = optics_.channels(), M = optics_.grid_rows() * optics_.grid_cols();
   const std::size_t rs = real_size(precision_);
+  // Too large for the device: say so with the sizes before any plan or buffer exists, instead of a bare
+  // CL_INVALID_BUFFER_SIZE (or an out-of-memory) from whichever allocation happens to fail first.
+  {
+    const std::size_t spectrum = C * M * 2 * rs, total = 3 * spectrum + image_size() * rs;
+    const DeviceInfo& info = device_.info();
+    auto mib = [](std::size_t b) { return std::to_string((b + (1 << 20) - 1) >> 20) + " MiB"; };
+    const std::string what = std::to_string(C) + " channel(s) of a " + std::to_string(optics_.grid_rows()) + "×" +
+                             std::to_string(optics_.grid_cols()) + " " + to_string(precision_) + " grid";
+    if (spectrum > info.max_alloc_bytes)
+      throw Error("CoherentModel(optics)", "one spectrum buffer for " + what + " needs " + mib(spectrum) +
+                                               ", more than the device's largest allocation of " +
+                                               mib(info.max_alloc_bytes) + " (CL_DEVICE_MAX_MEM_ALLOC_SIZE)",
+                  "CL_INVALID_BUFFER_SIZE");
+    if (total > info.global_mem_bytes)
+      throw Error("CoherentModel(optics)", "the model's buffers for " + what + " need " + mib(total) +
+                                               ", more than the device's " + mib(info.global_mem_bytes) +
+                                               " of global memory (CL_DEVICE_GLOBAL_MEM_SIZE)",
+                  "CL_OUT_OF_RESOURCES");
+  }
   // One batched plan transforms every channel at once: same FFT count per channel, fewer launches.
   fft_ = device_.fft().plan({optics_.grid_rows(), optics_.grid_cols(), C}, precision_, fft);
   auto& ctx = device_.context();
@@ -44,6 +63,7 @@ CoherentModel::CoherentModel(Device& device, const Optics& optics, Precision pre
   k_apply_ = p.kernel("spectrum.cl", "apply_pupil", precision_, v);
   k_accumulate_ = p.kernel("spectrum.cl", "accumulate_adjoint", precision_, v);
   k_gain_ = p.kernel("spectrum.cl", "pupil_gain", precision_, v);
+  // The pruned path's kernels are built on first use: a run without pruning never compiles them.
   k_intensity_ = p.kernel("intensity.cl", "intensity", precision_);
   k_residual_ = p.kernel("intensity.cl", "residual_adjoint", precision_, v);
 }
@@ -121,6 +141,187 @@ void CoherentModel::pupil_gain(const Pupil& pupil, bc::buffer& out) {
   launch_2d(device_.queue(), k_gain_, optics_.grid_cols() / vec_, optics_.grid_rows() * optics_.channels());
 }
 
+namespace {
+// Smallest size ≥ n that is a multiple of 8 (every vector width) with no prime factor above 5 (fast for every FFT
+// backend): at most ~12 % larger than needed, from a short list, so the small grids reuse few FFT plans.
+std::size_t friendly_size(std::size_t n) {
+  for (std::size_t s = (n + 7) / 8 * 8;; s += 8) {
+    std::size_t r = s / 8;
+    for (std::size_t f : {2, 3, 5})
+      while (r % f == 0) r /= f;
+    if (r == 1) return s;
+  }
+}
+}  // namespace
+
+PrunePlan CoherentModel::prune_plan(const Pupil& p) const {
+  PrunePlan plan;
+  const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols();
+  plan.centre.assign(2 * C, 0);
+  // Half-width of the pupil's box in bins, per axis, over every channel (the shortest λ spans the most bins).
+  const double reach = 0.5 * p.d + 0.5 * p.soft_mm;
+  double hy = 0, hx = 0;
+  for (std::size_t c = 0; c < C; ++c) {
+    const double bins_per_mm_y = double(M) * optics_.pitch_mm() / (optics_.wavelength_mm(c) * optics_.f1_mm);
+    const double bins_per_mm_x = double(N) * optics_.pitch_mm() / (optics_.wavelength_mm(c) * optics_.f1_mm);
+    hy = std::max(hy, reach * bins_per_mm_y);
+    hx = std::max(hx, reach * bins_per_mm_x);
+    plan.centre[2 * c] = int(std::lround(p.y * bins_per_mm_y));
+    plan.centre[2 * c + 1] = int(std::lround(p.x * bins_per_mm_x));
+  }
+  // The box is the centre bin ± (ceil(h) + 1) (one bin of margin for the rounding of the centre): width W.
+  // Intensity and adjoint are exact on a small grid of m ≥ 2·W + 1 (docs/pruning.md).
+  const std::size_t wy = 2 * std::size_t(std::ceil(hy) + 1) + 1, wx = 2 * std::size_t(std::ceil(hx) + 1) + 1;
+  plan.rows = friendly_size(2 * wy + 1);
+  plan.cols = friendly_size(2 * wx + 1);
+  // An axis the small grid would not shrink keeps the full length and no shift, so every bin maps to itself.
+  if (plan.rows >= M) {
+    plan.rows = M;
+    for (std::size_t c = 0; c < C; ++c) plan.centre[2 * c] = 0;
+  }
+  if (plan.cols >= N) {
+    plan.cols = N;
+    for (std::size_t c = 0; c < C; ++c) plan.centre[2 * c + 1] = 0;
+  }
+  if (plan.cols % std::size_t(vec_) != 0) plan.cols = N;  // the residual kernel's width must divide the columns
+  // The target's low-pass costs one full-size FFT; below a third of the pixels the small grid's savings pay for it.
+  plan.pruned = pruning() && 3 * plan.rows * plan.cols <= M * N;
+  return plan;
+}
+
+double CoherentModel::target_energy(const bc::buffer& target, const bc::buffer& scratch, std::size_t rows,
+                                    std::size_t cols, std::vector<double>& host_partials) {
+  auto& q = device_.queue();
+  const std::size_t C = optics_.channels(), rs = real_size(precision_);
+  k_residual_.set_arg(0, int(rows));
+  k_residual_.set_arg(1, int(cols));
+  k_residual_.set_arg(2, int(rows));
+  k_residual_.set_arg(3, int(cols));
+  k_residual_.set_arg(4, int(C));
+  k_residual_.set_arg(5, int(stride_));
+  set_real_arg(k_residual_, 6, 0.0, precision_);
+  k_residual_.set_arg(7, zero_scale_);
+  k_residual_.set_arg(8, target);
+  k_residual_.set_arg(9, scratch);
+  k_residual_.set_arg(10, partials_);
+  launch_2d(q, k_residual_, stride_, rows * C);
+  const std::size_t np = C * rows * stride_ * 2;
+  if (precision_ == Precision::f64) {
+    q.enqueue_read_buffer(partials_, 0, np * rs, host_partials.data());
+  } else {
+    std::vector<float> f(np);
+    q.enqueue_read_buffer(partials_, 0, np * rs, f.data());
+    std::copy(f.begin(), f.end(), host_partials.begin());
+  }
+  double e = 0;
+  for (std::size_t i = 0; i < np; i += 2) e += host_partials[i];
+  return e;
+}
+
+void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, double coef, double norm,
+                                    std::vector<double>& host_partials, double& loss_j,
+                                    std::vector<double>& grad_scale) {
+  auto& q = device_.queue();
+  auto& ctx = device_.context();
+  const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols();
+  const std::size_t ms = plan.rows, ns = plan.cols, rs = real_size(precision_);
+  if (!k_crop_.get()) {
+    Programs& pr = device_.programs();
+    const std::string v1 = vec_define(1);
+    k_crop_ = pr.kernel("spectrum.cl", "crop_pupil", precision_, v1);
+    k_accbox_ = pr.kernel("spectrum.cl", "accumulate_box", precision_, v1);
+    k_cropband_ = pr.kernel("spectrum.cl", "crop_band", precision_, v1);
+    k_r2c_ = pr.kernel("blas.cl", "real_to_complex", precision_);
+    k_re_ = pr.kernel("blas.cl", "complex_real_part", precision_);
+    // Small grids have at most a third of the full grid's pixels (prune_plan), so these buffers cover every plan.
+    small_ = bc::buffer(ctx, C * (M * N / 3 + 1) * 2 * rs);
+    small_t_ = bc::buffer(ctx, C * (M * N / 3 + 1) * 2 * rs);
+    small_treal_ = bc::buffer(ctx, C * (M * N / 3 + 1) * rs);
+    target_c_ = bc::buffer(ctx, C * M * N * 2 * rs);
+    centre_ = bc::buffer(ctx, 2 * C * sizeof(cl_int));
+    zero_scale_ = bc::buffer(ctx, C * rs);
+    const int zero = 0;
+    q.enqueue_fill_buffer(zero_scale_, &zero, 1, 0, zero_scale_.size());
+  }
+  std::vector<cl_int> centre(plan.centre.begin(), plan.centre.end());
+  q.enqueue_write_buffer(centre_, 0, centre.size() * sizeof(cl_int), centre.data());
+  const double to_small = double(ms * ns) / double(M * N), to_full = 1.0 / to_small;
+  auto band_args = [&](bc::kernel& k, unsigned i, double gain) {
+    k.set_arg(i++, int(ms));
+    k.set_arg(i++, int(ns));
+    k.set_arg(i++, centre_);
+    set_real_arg(k, i++, gain, precision_);
+    set_pupil_args(k, i, p);
+  };
+  auto small_fft = device_.fft().plan({ms, ns, C}, precision_, fft_->backend());
+  // The pupil's field, sampled on the small grid (frequency-shifted to the pupil's centre bin).
+  k_crop_.set_arg(0, spectrum_);
+  k_crop_.set_arg(1, small_);
+  band_args(k_crop_, 2, to_small);
+  launch_2d(q, k_crop_, ns, ms * C);
+  small_fft->inverse(q, small_);
+  // The target low-passed to the small grid's band: one full-size FFT of the target, then the band's bins.
+  k_r2c_.set_arg(0, int(C * M * N));
+  k_r2c_.set_arg(1, target_);
+  k_r2c_.set_arg(2, target_c_);
+  launch_1d(q, k_r2c_, C * M * N);
+  fft_->forward(q, target_c_);
+  k_cropband_.set_arg(0, target_c_);
+  k_cropband_.set_arg(1, small_t_);
+  k_cropband_.set_arg(2, int(ms));
+  k_cropband_.set_arg(3, int(ns));
+  set_real_arg(k_cropband_, 4, to_small, precision_);
+  k_cropband_.set_arg(5, int(M));
+  k_cropband_.set_arg(6, int(N));
+  k_cropband_.set_arg(7, int(C));
+  launch_2d(q, k_cropband_, ns, ms * C);
+  small_fft->inverse(q, small_t_);
+  k_re_.set_arg(0, int(C * ms * ns));
+  k_re_.set_arg(1, small_t_);
+  k_re_.set_arg(2, small_treal_);
+  launch_1d(q, k_re_, C * ms * ns);
+  // The loss stays the full-grid loss: add the target's energy outside the band, Σ_x T² − (M·N/(ms·ns))·Σ T_lp²,
+  // from two reductions with a zero scale (r = −T; the adjoint source they write is 0 and is discarded).
+  const double energy_out = target_energy(target_, target_c_, M, N, host_partials) -
+                            to_full * target_energy(small_treal_, small_t_, ms, ns, host_partials);
+  // Residual and adjoint source on the small grid; sums scale back to the full grid by M·N/(ms·ns).
+  k_residual_.set_arg(0, int(ms));
+  k_residual_.set_arg(1, int(ns));
+  k_residual_.set_arg(2, int(ms));
+  k_residual_.set_arg(3, int(ns));
+  k_residual_.set_arg(4, int(C));
+  k_residual_.set_arg(5, int(stride_));
+  set_real_arg(k_residual_, 6, coef, precision_);
+  k_residual_.set_arg(7, scale_);
+  k_residual_.set_arg(8, small_treal_);
+  k_residual_.set_arg(9, small_);
+  k_residual_.set_arg(10, partials_);
+  launch_2d(q, k_residual_, stride_, ms * C);
+  small_fft->forward(q, small_);
+  k_accbox_.set_arg(0, small_);
+  k_accbox_.set_arg(1, adjoint_);
+  band_args(k_accbox_, 2, to_full);
+  launch_2d(q, k_accbox_, ns, ms * C);
+  fft_count_ += C;  // the target's full-size FFT; the small ones are counted apart
+  small_fft_count_ += 3 * C;
+  const std::size_t np = C * ms * stride_ * 2;
+  if (precision_ == Precision::f64) {
+    q.enqueue_read_buffer(partials_, 0, np * rs, host_partials.data());
+  } else {
+    std::vector<float> f(np);
+    q.enqueue_read_buffer(partials_, 0, np * rs, f.data());
+    std::copy(f.begin(), f.end(), host_partials.begin());
+  }
+  loss_j = energy_out * norm;
+  for (std::size_t c = 0; c < C; ++c) {
+    double rr = 0, ri = 0;
+    const double* pp = host_partials.data() + c * ms * stride_ * 2;
+    for (std::size_t i = 0; i < ms * stride_; ++i) rr += pp[2 * i], ri += pp[2 * i + 1];
+    loss_j += rr * norm * to_full;
+    grad_scale[c] += 2.0 * ri * norm * to_full;
+  }
+}
+
 LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::vector<double>& scale,
                                             const std::vector<Pupil>& pupils, const std::vector<bc::buffer>& targets,
                                             bc::buffer& grad_phase) {
@@ -173,8 +374,27 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
   std::vector<double> host_partials(C * mrows * stride_ * 2);
   std::vector<float> host_partials_f(precision_ == Precision::f32 ? host_partials.size() : 0);
 
+  std::vector<PrunePlan> plans;
+  bool any_pruned = false;
+  for (const Pupil& p : pupils) {
+    plans.push_back(pruning() ? prune_plan(p) : PrunePlan{});
+    any_pruned = any_pruned || plans.back().pruned;
+  }
+  // Pruned pupils add into their boxes only, so the accumulator starts from zero instead of the first pupil.
+  if (any_pruned) {
+    const int zero = 0;
+    q.enqueue_fill_buffer(adjoint_, &zero, 1, 0, adjoint_.size());
+  }
   for (std::size_t j = 0; j < B; ++j) {
     targets(j, pupils[j], target_);
+    if (plans[j].pruned) {
+      double lj = 0;
+      evaluate_pruned(pupils[j], plans[j], coef, norm, host_partials, lj, out.grad_scale);
+      out.pupil_loss.push_back(lj);
+      out.loss += lj;
+      ++out.pruned_pupils;
+      continue;
+    }
     k_apply_.set_arg(0, spectrum_);
     k_apply_.set_arg(1, work_);
     set_pupil_args(k_apply_, 2, pupils[j]);
@@ -197,7 +417,7 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
     fft_->forward(q, work_);
     k_accumulate_.set_arg(0, work_);
     k_accumulate_.set_arg(1, adjoint_);
-    k_accumulate_.set_arg(2, int(j > 0));
+    k_accumulate_.set_arg(2, int(j > 0 || any_pruned));
     set_pupil_args(k_accumulate_, 3, pupils[j]);
     launch_2d(q, k_accumulate_, mcols / vec_, mrows * C);
     fft_count_ += 2 * C;

@@ -66,6 +66,7 @@ Optimizer::Optimizer(Device& device, const Optics& optics, TargetSource& scene, 
       phase_adam_(device, settings.precision, model_.image_size(), settings.phase_adam),
       scale_adam_(optics.channels(), settings.scale_adam) {
   const Precision p = settings_.precision;
+  model_.set_pruning(settings_.prune);
   phase_ = model_.make_image();
   grad_ = model_.make_image();
   probe_image_ = model_.make_image();
@@ -253,7 +254,7 @@ std::string Optimizer::fingerprint() const {
     << settings_.phase_adam.beta1 << "," << settings_.phase_adam.beta2 << "," << settings_.phase_adam.eps
     << ";lr_s=" << settings_.scale_adam.lr << ";sigma=" << settings_.init_sigma << ";d=" << settings_.sampler.d_min_frac
     << "," << settings_.sampler.d_max_frac << ";z=" << settings_.sampler.z_min_mm << "," << settings_.sampler.z_max_mm
-    << ";J=" << settings_.focal_planes << ";stft=" << settings_.stft_filter_frac << ";scene=" << scene_.name()
+    << ";prune=" << settings_.prune << ";J=" << settings_.focal_planes << ";stft=" << settings_.stft_filter_frac << ";scene=" << scene_.name()
     << ";optics=" << optics_.to_json();
   return s.str();
 }
@@ -310,6 +311,7 @@ void Optimizer::save_checkpoint(const std::string& path) const {
     put_bytes(o, phase.data(), phase.size());
     for (auto w : rng) put(o, w);
     put_bytes(o, history_.data(), history_.size() * sizeof(IterationRecord));
+    o.close();  // the last buffer is written here: a full disk must fail before the rename, not after
     if (!o) throw Error(path, "writing the checkpoint failed (disk full?)");
   });
 }
@@ -338,8 +340,29 @@ void Optimizer::resume(const std::string& path) {
   if (phase.size() != bytes) throw Error(path, "phase record has the wrong size");
   std::array<std::uint64_t, 5> rng;
   for (auto& w : rng) get(in, w, path);
-  auto hist = get_bytes(in, path, std::uint64_t(1) << 34);
+  // One record per iteration done: a larger length is corruption, not a reason to allocate gigabytes.
+  auto hist = get_bytes(in, path, it * sizeof(IterationRecord));
   if (hist.size() % sizeof(IterationRecord)) throw Error(path, "history record is corrupt");
+  auto finite = [&](const std::vector<unsigned char>& b, const char* what) {
+    const bool f64 = settings_.precision == Precision::f64;
+    for (std::size_t k = 0; k < b.size(); k += f64 ? 8 : 4) {
+      double v = 0;
+      if (f64) {
+        std::memcpy(&v, b.data() + k, 8);
+      } else {
+        float f = 0;
+        std::memcpy(&f, b.data() + k, 4);
+        v = f;
+      }
+      if (!std::isfinite(v)) throw Error(path, std::string(what) + " holds a non-finite value; the checkpoint is corrupt");
+    }
+  };
+  finite(phase, "the phase record");
+  for (std::size_t c = 0; c < C; ++c) {
+    double v = 0;
+    std::memcpy(&v, sc.data() + 8 * c, 8);
+    if (!std::isfinite(v)) throw Error(path, "the scale record holds a non-finite value; the checkpoint is corrupt");
+  }
   // Everything read and checked: only now does the state change.
   phase_adam_.load_state(adam, tp);
   device_.queue().enqueue_write_buffer(phase_, 0, bytes, phase.data());

@@ -20,9 +20,17 @@
 namespace holocl {
 
 struct LossResult {
-  double loss = 0;                  ///< L as defined above
+  double loss = 0;  ///< L as defined above (pruned pupils included: their out-of-band target energy is added)
   std::vector<double> grad_scale;   ///< ∂L/∂s_c per channel
   std::vector<double> pupil_loss;   ///< each pupil's share of L (sums to loss)
+  std::size_t pruned_pupils = 0;    ///< pupils evaluated on their band-limited small grid
+};
+
+/// How a pupil is evaluated when pruning is on: its small grid (rows × cols) and whether that is worth it.
+struct PrunePlan {
+  bool pruned = false;
+  std::size_t rows = 0, cols = 0;
+  std::vector<int> centre;  ///< [channel][2]: the full-grid bin (signed row, column) the small grid is centred on
 };
 
 /// Fills `target` ([channels][rows][cols] reals of the model's precision) with pupil j's target image.
@@ -59,10 +67,21 @@ class CoherentModel {
                                const std::vector<Pupil>& pupils, const std::vector<boost::compute::buffer>& targets,
                                boost::compute::buffer& grad_phase);
 
+  /// Pupil-band-limited evaluation (docs/pruning.md): each pupil's inverse FFT, residual, FFT back and
+  /// accumulation run on a grid just large enough for its intensity's band, exactly (the gradient is unchanged).
+  /// Only with padding 1 (a crop to the SLM would break the band limit); off by default.
+  void set_pruning(bool on) noexcept { prune_ = on; }
+  bool pruning() const noexcept { return prune_ && optics_.padding == 1; }
+  /// The small grid `pupil` would use: rows, cols ≥ 2·(box) + 1 rounded up to a 5-smooth multiple of 8; pruned
+  /// only when the small grid has at most a third of the full grid's pixels.
+  PrunePlan prune_plan(const Pupil& pupil) const;
+
   /// P·H on the computational grid for every channel (diagnostics and tests): [channels][mrows][mcols] complex.
   void pupil_gain(const Pupil& pupil, boost::compute::buffer& out);
   /// FFTs enqueued by this model so far (each batched transform counts once per channel).
   std::size_t fft_count() const noexcept { return fft_count_; }
+  /// Small-grid FFTs of pruned pupils (each batched transform counts once per channel).
+  std::size_t small_fft_count() const noexcept { return small_fft_count_; }
 
  private:
   void check_image(const boost::compute::buffer& b, const char* what) const;
@@ -74,9 +93,16 @@ class CoherentModel {
   std::shared_ptr<FftPlan> fft_;
   boost::compute::buffer lambda_, spectrum_, work_, adjoint_, target_, scale_, partials_;
   boost::compute::kernel k_field_, k_grad_, k_apply_, k_accumulate_, k_gain_, k_intensity_, k_residual_;
+  void evaluate_pruned(const Pupil& p, const PrunePlan& plan, double coef, double norm, std::vector<double>& partials,
+                       double& loss_j, std::vector<double>& grad_scale);
   std::size_t stride_ = 64;
+  bool prune_ = false;
+  double target_energy(const boost::compute::buffer& target, const boost::compute::buffer& scratch, std::size_t rows,
+                       std::size_t cols, std::vector<double>& host_partials);
+  boost::compute::buffer small_, small_t_, small_treal_, target_c_, centre_, zero_scale_;
+  boost::compute::kernel k_crop_, k_accbox_, k_cropband_, k_r2c_, k_re_;
   int vec_ = 1;
-  std::size_t fft_count_ = 0;
+  std::size_t fft_count_ = 0, small_fft_count_ = 0;
   bool have_phase_ = false;
 };
 

@@ -60,6 +60,7 @@ struct OptimizeSettings {
   std::size_t probe_pupils = 4;  ///< fixed random pupils of the probe set (seeded apart from the training stream)
   Precision precision = Precision::f32;
   FftBackend fft = FftBackend::automatic;
+  bool prune = true;  ///< pupil-band-limited evaluation (CoherentModel::set_pruning): same gradients, less work
   /// Throws holocl::Error naming the option ("--pupils") for bad values.
   void validate() const;
 };

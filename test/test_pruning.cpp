@@ -1,0 +1,107 @@
+// Pupil-band-limited ("pruned") evaluation against the full-grid evaluation on the same inputs (docs/pruning.md):
+// ∂L/∂φ, ∂L/∂s and L must agree to 1e-6 relative in double and 1e-4 in float (the bounds).
+#define BOOST_TEST_MODULE pruning
+#include <boost/test/unit_test.hpp>
+#include <cmath>
+#include <random>
+
+#include "support/support.hpp"
+
+namespace bc = boost::compute;
+using namespace holocl;
+using holocl::test::device;
+
+namespace {
+
+struct Case {
+  std::string name;
+  Optics optics;
+  std::vector<Pupil> pupils;
+};
+
+Optics optics(std::size_t rows, std::size_t cols, std::vector<double> wl) {
+  Optics o;
+  o.rows = rows;
+  o.cols = cols;
+  o.wavelengths_nm = wl;
+  o.phase_range_pi.assign(wl.size(), 2.0);
+  o.validate();
+  return o;
+}
+
+Pupil pupil(double x, double y, double z, double d, double soft = 0, PupilKind kind = PupilKind::disk) {
+  Pupil p;
+  p.x = x, p.y = y, p.z = z, p.d = d, p.soft_mm = soft, p.kind = kind;
+  return p;
+}
+
+std::vector<Case> cases() {
+  const Optics rgb = optics(96, 128, {660, 520, 440}), mono = optics(96, 128, {520}), odd = optics(75, 105, {520}),
+               wide = optics(64, 200, {660, 440});
+  const double Eb = rgb.eyebox_min_mm(), Em = mono.eyebox_min_mm();
+  return {
+      {"small centred, RGB", rgb, {pupil(0, 0, 0, Eb / 8)}},
+      {"small off-axis and defocused, RGB", rgb, {pupil(4, -3, 12, Eb / 8), pupil(-5, 2, -7, Eb / 6)}},
+      {"edge-touching, RGB", rgb, {pupil(Eb / 2 - Eb / 16, 0, 5, Eb / 8), pupil(0, -(Eb / 2 - Eb / 20), 9, Eb / 10)}},
+      {"soft edge and Hann window, mono", mono, {pupil(2, 1, 4, Em / 7, 0.8), pupil(-3, 3, 0, Em / 6, 0, PupilKind::hann)}},
+      {"mixed: pruned and full in one batch, mono", mono, {pupil(1, 1, 3, Em / 8), pupil(0, 0, 6, Em / 1.5)}},
+      {"odd grid, mono", odd, {pupil(3, -2, 8, odd.eyebox_min_mm() / 8)}},
+      {"non-square, two colours", wide, {pupil(-4, 1, 15, wide.eyebox_min_mm() / 9)}},
+  };
+}
+
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(pruned_equals_full) {
+  for (const Case& cs : cases()) {
+    for (Precision p : {Precision::f64, Precision::f32}) {
+      const Optics& o = cs.optics;
+      const std::size_t n = o.channels() * o.rows * o.cols;
+      std::mt19937 rng(5);
+      std::normal_distribution<double> g(0, M_PI);
+      std::uniform_real_distribution<double> u(0, 0.6);
+      std::vector<double> phase(n);
+      for (auto& v : phase) v = g(rng);
+      std::vector<std::vector<double>> tv(cs.pupils.size(), std::vector<double>(n));
+      for (auto& t : tv)
+        for (auto& v : t) v = u(rng);
+      std::vector<bc::buffer> targets;
+      for (auto& t : tv) targets.push_back(test::upload_real(t, p));
+      const std::vector<double> scale(o.channels(), 1.1);
+      CoherentModel m(device(), o, p);
+      bc::buffer ph = test::upload_real(phase, p), gf = m.make_image(), gp = m.make_image();
+      m.set_pruning(false);
+      const LossResult full = m.loss_and_gradient(ph, scale, cs.pupils, targets, gf);
+      m.set_pruning(true);
+      const LossResult pruned = m.loss_and_gradient(ph, scale, cs.pupils, targets, gp);
+      BOOST_TEST(pruned.pruned_pupils >= 1u, cs.name << ": nothing was pruned");
+      const auto a = test::download_real(gf, n, p), b = test::download_real(gp, n, p);
+      const double eg = test::rel_l2(b, a);
+      double es = 0, ns = 0;
+      for (std::size_t c = 0; c < o.channels(); ++c)
+        es += std::pow(pruned.grad_scale[c] - full.grad_scale[c], 2), ns += std::pow(full.grad_scale[c], 2);
+      es = std::sqrt(es / ns);
+      // The pruned path adds the targets' out-of-band energy back, so its loss is the full loss.
+      const double el = std::fabs(full.loss - pruned.loss) / full.loss;
+      BOOST_TEST_MESSAGE(cs.name << " " << to_string(p) << ": ∂L/∂φ " << eg << ", ∂L/∂s " << es << ", loss " << el
+                                 << " (" << pruned.pruned_pupils << " of " << cs.pupils.size() << " pruned)");
+      const double tol = p == Precision::f64 ? 1e-6 : 1e-4;  // the bounds
+      BOOST_TEST(eg <= tol, cs.name << " " << to_string(p) << " ∂L/∂φ " << eg);
+      BOOST_TEST(es <= tol, cs.name << " " << to_string(p) << " ∂L/∂s " << es);
+      BOOST_TEST(el <= tol, cs.name << " " << to_string(p) << " loss " << el);
+    }
+  }
+}
+
+BOOST_AUTO_TEST_CASE(large_pupils_and_padding_fall_back_to_the_full_grid) {
+  Optics o = optics(96, 128, {520});
+  CoherentModel m(device(), o, Precision::f32);
+  m.set_pruning(true);
+  BOOST_TEST(!m.prune_plan(pupil(0, 0, 0, o.eyebox_min_mm() / 1.2)).pruned);
+  BOOST_TEST(m.prune_plan(pupil(0, 0, 0, o.eyebox_min_mm() / 8)).pruned);
+  o.padding = 2;
+  CoherentModel mp(device(), o, Precision::f32);
+  mp.set_pruning(true);
+  BOOST_TEST(!mp.pruning());
+  BOOST_TEST(!mp.prune_plan(pupil(0, 0, 0, o.eyebox_min_mm() / 8)).pruned);
+}
