@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# Sets up a fresh machine, builds holocl and runs the whole test suite (the README's second command).
+# Sets up a fresh machine, builds holocl (library, CLI, bench programs, Python extension) and runs the whole test
+# suite (the README's second command; .ci/run runs exactly this).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
-cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release
+scripts/setup-python.sh
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DHOLOCL_BUILD_PYTHON=ON -DPython_EXECUTABLE="$(command -v python3)"
 cmake --build build
 # Kernel caches stay in the build tree (see test/CMakeLists.txt); two jobs for two cores.
 ctest --test-dir build --output-on-failure -j 2
