@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
 scripts/setup-python.sh
-cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DHOLOCL_BUILD_PYTHON=ON -DPython_EXECUTABLE="$(command -v python3)"
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DHOLOCL_BUILD_PYTHON=ON
 cmake --build build
 # Kernel caches stay in the build tree (see test/CMakeLists.txt); two jobs for two cores.
 ctest --test-dir build --output-on-failure -j 2
