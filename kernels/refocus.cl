@@ -9,8 +9,8 @@
 //
 // Each work-item computes RF_VEC consecutive pixels of a row (set at build time: 8 on CPUs, 1 on GPUs). Where all
 // four taps of a run lie inside the view — everywhere but a band of |shift| pixels along the edges — they are
-// plain unaligned vector loads; PoCL turns a scalar per-pixel version of this kernel into gathers and runs it ~10×
-// slower. Runs that touch the border take the scalar path with the border policy.
+// plain unaligned vector loads; PoCL turns a scalar per-pixel version of this kernel into gathers, which measured
+// ~7× slower (16 views at 1080×1920). Runs that touch the border take the scalar path with the border policy.
 
 #ifndef RF_VEC
 #define RF_VEC 8

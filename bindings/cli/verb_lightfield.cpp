@@ -87,8 +87,11 @@ int scene(int argc, char** argv) {
 
   const double t1 = now_s();
   Scene sc = make_scene(name, so, geometry);
+  double zmin = 1e300, zmax = -1e300;
+  for (const auto& L : sc.layers) zmin = std::min(zmin, L.z_mm), zmax = std::max(zmax, L.z_mm);
   const double t2 = now_s();
   LightField lf = render_scene(sc, geometry);
+  const std::size_t layers = sc.layers.size();
   sc = Scene();  // the textures are no longer needed: free them before the file is written
   const double t3 = now_s();
   ExrAttributes extra;
@@ -100,10 +103,10 @@ int scene(int argc, char** argv) {
   for (float v : lf.data()) mean += v, peak = std::max(peak, double(v));
   mean /= double(lf.data().size());
   std::fprintf(stderr,
-               "scene: %s, %zux%zu views of %zux%zu %s, baseline %.4f mm, layers at depth 0..%g mm; mean %.3f, max "
-               "%.3f\n  generate %.2f s, render %.2f s, write %.2f s, total %.2f s; peak RSS %.0f MiB\n",
+               "scene: %s, %zux%zu views of %zux%zu %s, baseline %.4f mm, %zu layers at %.2f..%.2f mm; mean %.3f, "
+               "max %.3f\n  generate %.2f s, render %.2f s, write %.2f s, total %.2f s; peak RSS %.0f MiB\n",
                name.c_str(), vr, vc, rows, cols, lf.channel_count() == 3 ? "RGB" : "grey", geometry.baseline_mm,
-               name == "plane" ? so.plane_z_mm : 20.0, mean, peak, t2 - t1, t3 - t2, t4 - t3, t4 - t0, peak_rss_mib());
+               layers, zmin, zmax, mean, peak, t2 - t1, t3 - t2, t4 - t3, t4 - t0, peak_rss_mib());
   std::cout << "wrote " << out << "\n";
   return 0;
 }
