@@ -5,7 +5,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
+#include <sstream>
 
 #include "holocl/error.hpp"
 
@@ -178,10 +180,25 @@ double Args::get_double(const std::string& name, double min, double max) const {
   }
   if (v.empty() || pos != v.size() || !std::isfinite(x))
     throw Error("--" + name, "expected a finite number, got '" + v + "'");
-  if (x < min || x > max)
-    throw Error("--" + name, "expected a number in [" + std::to_string(min) + ", " + std::to_string(max) +
-                                 "], got " + v);
+  if (x < min || x > max) {
+    // %g, not std::to_string: a bound of 1e-12 must not read "0.000000".
+    std::ostringstream s;
+    s << "expected a number in [" << min << ", " << max << "], got " << v;
+    throw Error("--" + name, s.str());
+  }
   return x;
+}
+
+void check_output_file(const std::string& path, const std::string& what) {
+  namespace fs = std::filesystem;
+  const fs::path p(path);
+  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (path.empty()) throw Error(what, "expected a file name, got an empty string");
+  if (!fs::is_directory(dir, ec)) throw Error(what, "the folder '" + dir.string() + "' of '" + path + "' does not exist");
+  const fs::file_status st = fs::status(p, ec);
+  if (fs::exists(st) && !fs::is_regular_file(st))
+    throw Error(what, "'" + path + "' exists and is not a regular file");
 }
 
 }  // namespace holocl::cli

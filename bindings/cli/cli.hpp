@@ -55,6 +55,10 @@ std::pair<std::size_t, std::size_t> parse_dims(const std::string& text, const st
 /// "MIN:MAX" of finite numbers with MIN ≤ MAX.
 std::pair<double, double> parse_range(const std::string& text, const std::string& what);
 
+/// Checks, before any work, that `path` can be written when the work is done: its folder exists and it is not a
+/// folder, device or FIFO. holocl::Error naming `what` (the option) otherwise.
+void check_output_file(const std::string& path, const std::string& what);
+
 /// Seconds since an arbitrary epoch (steady clock).
 double now_s();
 /// Peak resident set size of this process in MiB.

@@ -50,6 +50,7 @@ int view(int argc, char** argv) {
     throw Error("--precision", "expected float or double, got '" + args.get("precision") + "'");
   const FftBackend fft = parse_fft_backend(args.get("fft"), "--fft");
   const std::string out_path = args.get("out");
+  check_output_file(out_path, "--out");
 
   Device dev = Device::select(args.get("device"));
   const double t0 = now_s();
@@ -91,6 +92,7 @@ int phase(int argc, char** argv) {
   args.option("seed", "random seed", "1");
   args.required("out", "output phase EXR (float32 radians, one channel per colour)");
   if (!args.parse(argc, argv)) return 0;
+  check_output_file(args.get("out"), "--out");
   Optics optics = args.has("optics") ? Optics::load(args.get("optics")) : Optics{};
   const double sigma = args.get_double("sigma", 0, 1e3);
   std::mt19937_64 rng(std::uint64_t(args.get_int("seed", 0, (1ll << 62))));
