@@ -774,6 +774,9 @@ BOOST_AUTO_TEST_CASE(exr_writes_are_atomic_and_refuse_bad_data) {
   ExrAttributes clash;
   clash.strings["lightfield.views"] = "3";
   BOOST_CHECK_THROW(write_lightfield(p, lf, clash), Error);
+  ExrAttributes clash2;
+  clash2.strings["name"] = "x";  // OpenEXR's part name
+  BOOST_CHECK_THROW(write_lightfield(p, lf, clash2), Error);
   BOOST_TEST(!fs::exists(p));
   write_lightfield(p, lf);
   for (const auto& e : fs::directory_iterator(scratch().dir))

@@ -363,9 +363,14 @@ void write_lightfield(const std::string& path, const LightField& lf, const ExrAt
                       LightFieldCompression compression) {
   lf.validate(path);
   if (lf.data().empty()) throw Error(path, "refusing to write a light field without pixels");
+  // The container's own attributes and OpenEXR's required ones (a clash would corrupt the part list).
+  static const char* const required[] = {"name", "type", "channels", "compression", "dataWindow", "displayWindow",
+                                         "lineOrder", "pixelAspectRatio", "screenWindowCenter", "screenWindowWidth",
+                                         "chunkCount", "tiles", "version"};
   auto reserved = [&](const std::string& k) {
-    if (k == "view" || k.rfind("lightfield.", 0) == 0)
-      throw Error(path, "extra attribute '" + k + "' would overwrite the light-field metadata");
+    bool clash = k == "view" || k.rfind("lightfield.", 0) == 0;
+    for (const char* r : required) clash = clash || k == r;
+    if (clash) throw Error(path, "extra attribute '" + k + "' would overwrite the light-field or OpenEXR metadata");
   };
   for (const auto& kv : extra.strings) reserved(kv.first);
   for (const auto& kv : extra.floats) reserved(kv.first);
