@@ -83,6 +83,7 @@ int scene(int argc, char** argv) {
     throw Error("--builtin", "unknown scene '" + name + "'; expected one of " + names);
   const LightFieldGeometry geometry = LightFieldGeometry::for_optics(optics, vr, vc);
   const std::string out = args.get("out");
+  check_output_file(out, "--out");
   const LightFieldCompression compression = parse_compression(args.get("compression"), "--compression");
 
   const double t1 = now_s();
@@ -130,6 +131,7 @@ int refocus(int argc, char** argv) {
   const Border border = parse_border(args.get("border"), "--border");
   const Precision prec = parse_precision(args.get("precision"));
   const std::string path = args.get("lightfield"), out = args.get("out");
+  check_output_file(out, "--out");
   Optics optics;
   ExrAttributes attrs;
   LightField lf;

@@ -56,6 +56,9 @@ bad scene_size "--size" x.exr "$holocl" scene --builtin layers --views 5 --size 
 bad scene_views "--views" x.exr "$holocl" scene --builtin layers --views 1 --size 48x64 --out x.exr
 bad scene_optics "missing.json" x.exr "$holocl" scene --builtin layers --views 5 --size 48x64 --optics missing.json --out x.exr
 bad scene_outdir "no/such" no/such/x.exr "$holocl" scene --builtin layers --views 3 --size 32x32 --out no/such/x.exr
+bad refocus_outdir "--out" no/such/t.exr "$holocl" refocus --lightfield lf.exr --pupil d=3 --out no/such/t.exr
+mkdir -p adir
+bad refocus_outfolder "--out" adir/x.exr "$holocl" refocus --lightfield lf.exr --pupil d=3 --out adir
 bad refocus_missing "missing.exr" x.exr "$holocl" refocus --lightfield missing.exr --pupil x=0,y=0,z=0,d=3 --out x.exr
 bad refocus_pupil "--pupil" x.exr "$holocl" refocus --lightfield lf.exr --pupil x=0,y=0,z=0,d=0 --out x.exr
 bad refocus_outside "--pupil" x.exr "$holocl" refocus --lightfield lf.exr --pupil x=40,y=0,z=0,d=3 --out x.exr
