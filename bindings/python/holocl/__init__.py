@@ -35,6 +35,7 @@ from ._holocl import (  # noqa: F401  (re-exported API)
     LossResult,
     OptimizeSettings,
     Optics,
+    PhaseFile,
     Pupil,
     PupilResult,
     SamplerSettings,
@@ -54,11 +55,13 @@ from ._holocl import (  # noqa: F401  (re-exported API)
     read_exr,
     read_lightfield,
     read_lightfield_info,
+    read_phase_exr,
     render_scene,
     resample_pixels,
     resample_views,
     view_name,
     view_weights,
+    write_phase_exr,
 )
 
 __version__ = _holocl.__version__
@@ -318,6 +321,15 @@ def _settings(settings, kwargs: dict, cls, name: str):
     return s
 
 
+def _focus_range(lf: LightField, settings, kwargs: dict) -> dict:
+    """As `holocl optimize`: a focus range given (z_min_mm/z_max_mm, or a settings object) wins, else the light
+    field's depth_range_mm (lightfield.depth_range_mm of an imported file), else the settings' 0..20 mm."""
+    if settings is None and "z_min_mm" not in kwargs and "z_max_mm" not in kwargs and lf.depth_range_mm is not None:
+        z_min, z_max = lf.depth_range_mm
+        return {**kwargs, "z_min_mm": z_min, "z_max_mm": z_max}
+    return kwargs
+
+
 class Optimizer(_holocl.Optimizer):
     """SLFH (or the focal-stack / STFT baseline) on a light field (C++ Optimizer).
 
@@ -328,8 +340,9 @@ class Optimizer(_holocl.Optimizer):
 
     def __init__(self, lightfield, optics: Optional[Optics] = None, settings: Optional[OptimizeSettings] = None,
                  *, border: str = "clamp", device=None, **kwargs):
-        s = _settings(settings, kwargs, OptimizeSettings, "Optimizer")
-        super().__init__(_lightfield(lightfield), optics, s, border, _device(device))
+        lf = _lightfield(lightfield)
+        s = _settings(settings, _focus_range(lf, settings, kwargs), OptimizeSettings, "Optimizer")
+        super().__init__(lf, optics, s, border, _device(device))
 
 
 @_dataclasses.dataclass
@@ -352,6 +365,8 @@ def optimize(lightfield, optics: Optional[Optics] = None, settings: Optional[Opt
     settings: OptimizeSettings; keyword arguments set its fields (method, iterations, pupils, seed, init_sigma,
     focal_planes, stft_filter_frac, time_budget_s, plateau, plateau_tol, probe_every, probe_pupils, precision,
     fft) and the shorthands lr, lr_scale, d_min_frac, d_max_frac, z_min_mm, z_max_mm.
+    The focus range of the sampled pupils is the light field's depth_range_mm when it has one and neither a
+    settings object nor z_min_mm/z_max_mm is given (as the CLI's --z-range default).
     optics: default the light field's own (see refocus). callback(record, scale) is called after each iteration;
     returning False stops. Ctrl-C stops cleanly and the result so far is returned (stop_reason 'interrupted').
     """
@@ -365,11 +380,11 @@ def evaluate(phase, scale, lightfield, optics: Optional[Optics] = None, settings
     """PSNR/SSIM of the phase's views against the light field's refocused targets over the pupil families
     (varying_aperture, focal_stack, light_field, random), with the learned scale and the least-squares one.
 
-    settings: EvalSettings; keyword arguments set its fields. Soft-edged evaluation pupils (soft_mm > 0) are
-    compared with the target of the binary disk of the same centre, focus and diameter.
+    settings: EvalSettings; keyword arguments set its fields. The focus range is the light field's depth_range_mm
+    unless settings or z_min_mm/z_max_mm are given, as in optimize().
     """
-    s = _settings(settings, kwargs, EvalSettings, "evaluate")
     lf = _lightfield(lightfield)
+    s = _settings(settings, _focus_range(lf, settings, kwargs), EvalSettings, "evaluate")
     if optics is not None and not isinstance(optics, Optics):
         raise TypeError(f"optics: expected a holocl.Optics or None, got {type(optics).__name__}")
     return _holocl._evaluate(_device(device), _array(phase, "phase"), _scale(scale), lf, optics, s, border, fft)

@@ -2,7 +2,11 @@
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/pair.h>
 
+#include <filesystem>
+
 #include "common.hpp"
+#include "holocl/import.hpp"
+#include "holocl/outputs.hpp"
 #include "pytypes.hpp"
 
 namespace holocl::py {
@@ -73,6 +77,25 @@ Optics optics_for_lightfield(const PyLightField& p) {
 }
 
 namespace {
+
+PyLightField read_lf(const std::string& path, const std::optional<Optics>& defaults) {
+  PyLightField p;
+  nb::gil_scoped_release r;
+  p.lf = read_lightfield(path, defaults ? &*defaults : nullptr, &p.attributes);
+  p.depth_range_mm = read_depth_range(path);
+  p.name = std::filesystem::path(path).stem().string();  // as `holocl optimize --lightfield` names the scene
+  return p;
+}
+
+/// A derived light field (resampled, conformed) keeps the name, attributes and depth range of its source.
+PyLightField derived(const PyLightField& from, LightField&& lf) {
+  PyLightField out;
+  out.attributes = from.attributes;
+  out.name = from.name;
+  out.depth_range_mm = from.depth_range_mm;
+  out.lf = std::move(lf);
+  return out;
+}
 
 PyImage make_image(nb::handle data, const std::optional<std::vector<std::string>>& channels, nb::handle attributes) {
   RealArray a = real_array(data, "data", {-1, -1, -1}, std::nullopt, "(channels, rows, cols)");
@@ -182,6 +205,41 @@ void bind_io(nb::module_& m) {
       },
       nb::arg("path"), nb::arg("image"));
 
+  nb::class_<PhaseFile>(m, "PhaseFile", "A phase as `holocl optimize` writes it (phase.exr): phase, scale, optics")
+      .def_prop_ro("phase",
+                   [](const PhaseFile& f) {
+                     std::vector<float> v = f.phase;
+                     return to_numpy(std::move(v), {f.optics.channels(), f.optics.rows, f.optics.cols});
+                   },
+                   "[channels, rows, cols] float32 radians")
+      .def_ro("scale", &PhaseFile::scale)
+      .def_ro("optics", &PhaseFile::optics);
+  m.def(
+      "read_phase_exr",
+      [](const std::string& path, const std::optional<Optics>& optics) {
+        nb::gil_scoped_release r;
+        return read_phase_exr(path, optics ? &*optics : nullptr);
+      },
+      nb::arg("path"), nb::arg("optics") = nb::none(),
+      "Reads a phase.exr of `holocl optimize` (or any EXR with one channel per colour): optics from the file "
+      "unless given, scale 1 when absent; size and channels are checked against the optics");
+  m.def(
+      "write_phase_exr",
+      [](const std::string& path, const Optics& optics, nb::handle phase, const std::vector<double>& scale) {
+        check_args([&] { optics.validate(); });
+        RealArray a = real_array(phase, "phase", {long(optics.channels()), long(optics.rows), long(optics.cols)},
+                                 std::nullopt, "(channels, rows, cols) of the optics");
+        if (scale.size() != optics.channels())
+          value_error("scale: expected " + std::to_string(optics.channels()) + " value(s), one per channel, got " +
+                      std::to_string(scale.size()));
+        std::vector<float> v(a.size());
+        copy_to_float(a, v.data());
+        nb::gil_scoped_release r;
+        write_phase_exr(path, optics, v, scale, RunFacts{});
+      },
+      nb::arg("path"), nb::arg("optics"), nb::arg("phase"), nb::arg("scale"),
+      "Writes a phase.exr that `holocl view` and `holocl evaluate` read (holocl.optics and holocl.scale attributes)");
+
   nb::class_<LightFieldGeometry>(m, "LightFieldGeometry",
                                  "R×C views; view (i, j) sits at x = (j − (C−1)/2)·b, y = (i − (R−1)/2)·b mm in the "
                                  "Fourier plane. baseline b in mm, LF pixel pitch in µm, f1 in mm.")
@@ -226,12 +284,7 @@ void bind_io(nb::module_& m) {
            "baseline_mm, pitch_um and f1_mm (each overrides the optics' value when both are given).")
       .def_static(
           "read",
-          [](const std::string& path, const std::optional<Optics>& defaults) {
-            PyLightField p;
-            nb::gil_scoped_release r;
-            p.lf = read_lightfield(path, defaults ? &*defaults : nullptr, &p.attributes);
-            return p;
-          },
+          [](const std::string& path, const std::optional<Optics>& defaults) { return read_lf(path, defaults); },
           nb::arg("path"), nb::arg("optics") = nb::none(),
           "A multi-part light-field EXR or a folder of r<i>_c<j>.exr; optics gives the geometry of a folder without it")
       .def(
@@ -243,10 +296,19 @@ void bind_io(nb::module_& m) {
             for (auto& [k, v] : dict_to_attributes(attributes, "attributes").float_vectors) extra.float_vectors[k] = v;
             const auto c = check_args([&] { return parse_compression(compression, "compression"); });
             nb::gil_scoped_release r;
-            write_lightfield(path, p.lf, extra, c);
+            if (p.depth_range_mm)
+              write_lightfield_with_depth_range(path, p.lf, *p.depth_range_mm, extra, c);
+            else
+              write_lightfield(path, p.lf, extra, c);
           },
           nb::arg("path"), nb::arg("attributes") = nb::none(), nb::arg("compression") = "none",
-          "Writes the multi-part EXR atomically (this light field's attributes plus `attributes`)")
+          "Writes the multi-part EXR atomically (this light field's attributes plus `attributes`, and its "
+          "depth_range_mm as lightfield.depth_range_mm)")
+      .def_rw("name", &PyLightField::name,
+              "the scene's name (built-in name, or the file's stem): part of an optimizer checkpoint's fingerprint")
+      .def_rw("depth_range_mm", &PyLightField::depth_range_mm,
+              "(z_min, z_max) mm of SLM-space focus the scene spans (lightfield.depth_range_mm), or None: "
+              "optimize() and evaluate() take their focus range from it")
       .def_prop_ro("geometry", [](const PyLightField& p) { return p.lf.geometry(); })
       .def("set_geometry",
            [](PyLightField& p, const LightFieldGeometry& g) { check_args([&] { p.lf.set_geometry(g); }); },
@@ -314,12 +376,7 @@ void bind_io(nb::module_& m) {
 
   m.def(
       "read_lightfield",
-      [](const std::string& path, const std::optional<Optics>& defaults) {
-        PyLightField p;
-        nb::gil_scoped_release r;
-        p.lf = read_lightfield(path, defaults ? &*defaults : nullptr, &p.attributes);
-        return p;
-      },
+      [](const std::string& path, const std::optional<Optics>& defaults) { return read_lf(path, defaults); },
       nb::arg("path"), nb::arg("optics") = nb::none());
   m.def(
       "read_lightfield_info",
@@ -337,31 +394,34 @@ void bind_io(nb::module_& m) {
   m.def(
       "resample_views",
       [](const PyLightField& p, std::size_t r, std::size_t c, double b) {
-        PyLightField out;
-        out.attributes = p.attributes;
-        nb::gil_scoped_release g;
-        out.lf = resample_views(p.lf, r, c, b);
-        return out;
+        LightField lf;
+        {
+          nb::gil_scoped_release g;
+          lf = resample_views(p.lf, r, c, b);
+        }
+        return derived(p, std::move(lf));
       },
       nb::arg("lightfield"), nb::arg("view_rows"), nb::arg("view_cols"), nb::arg("baseline_mm") = 0.0);
   m.def(
       "resample_pixels",
       [](const PyLightField& p, std::size_t rows, std::size_t cols) {
-        PyLightField out;
-        out.attributes = p.attributes;
-        nb::gil_scoped_release g;
-        out.lf = resample_pixels(p.lf, rows, cols);
-        return out;
+        LightField lf;
+        {
+          nb::gil_scoped_release g;
+          lf = resample_pixels(p.lf, rows, cols);
+        }
+        return derived(p, std::move(lf));
       },
       nb::arg("lightfield"), nb::arg("rows"), nb::arg("cols"));
   m.def(
       "conform",
       [](const PyLightField& p, const Optics& optics, const std::string& where) {
-        PyLightField out;
-        out.attributes = p.attributes;
-        nb::gil_scoped_release g;
-        out.lf = conform(p.lf, optics, where);
-        return out;
+        LightField lf;
+        {
+          nb::gil_scoped_release g;
+          lf = conform(p.lf, optics, where);
+        }
+        return derived(p, std::move(lf));
       },
       nb::arg("lightfield"), nb::arg("optics"), nb::arg("where") = "light field",
       "The light field fitted to the optics' SLM grid (same f1; resampled when its size differs)");

@@ -110,6 +110,7 @@ PyLightField builtin_scene(const std::string& name, std::size_t view_rows, std::
   if (name == "plane") tag << " depth=" << depth;
   out.attributes.strings["holocl.scene"] = tag.str();
   out.attributes.strings["holocl.optics"] = optics.to_json();
+  out.name = name;  // as `holocl optimize --builtin NAME` names the scene
   return out;
 }
 
@@ -218,6 +219,7 @@ void bind_lightfield(nb::module_& m) {
           out.lf = render_scene(s, g);
         }
         out.attributes.strings["holocl.scene"] = s.name;
+        out.name = s.name;
         return out;
       },
       nb::arg("scene"), nb::arg("geometry"));

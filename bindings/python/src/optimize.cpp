@@ -4,17 +4,13 @@
 #include <nanobind/stl/optional.h>
 
 #include "common.hpp"
+#include "holocl/outputs.hpp"
 #include "pytypes.hpp"
 #include "refocus_source.hpp"
 
 namespace holocl::py {
 
 namespace {
-
-std::string scene_name(const PyLightField& lf) {
-  auto it = lf.attributes.strings.find("holocl.scene");
-  return it != lf.attributes.strings.end() ? it->second : std::string("lightfield");
-}
 
 std::vector<long> image_shape(const Optics& o) { return {long(o.channels()), long(o.rows), long(o.cols)}; }
 
@@ -40,7 +36,7 @@ struct PyOptimizer {
     on_device(*device, [&] {
       // The fitted copy is ours: the Refocuser takes it (on PoCL its device buffer wraps this storage).
       refocuser = std::make_unique<Refocuser>(device->device, std::move(fitted), s.precision, ro);
-      source = std::make_unique<RefocusSource>(*refocuser, scene_name(lf));
+      source = std::make_unique<RefocusSource>(*refocuser, lf.name);
       optimizer = std::make_unique<Optimizer>(device->device, optics, *source, s);
     });
   }
@@ -118,6 +114,25 @@ struct PyOptimizer {
       refocuser->refocus(pupil, t);
     });
     return download(*device, t, p, {optics.channels(), optics.rows, optics.cols});
+  }
+
+  /// phase.exr as `holocl optimize` writes it (readable by `holocl view` and `holocl evaluate`).
+  void write_phase(const std::string& path) {
+    const OptimizeSettings& s = optimizer->settings();
+    RunFacts f;
+    f.method = to_string(s.method);
+    f.scene = source->name();
+    f.device = device->device.info().platform + " / " + device->device.info().name;
+    f.stop_reason = optimizer->stop_reason();
+    f.fft_backend = to_string(optimizer->model().fft_backend());
+    f.precision = to_string(s.precision);
+    f.iterations = optimizer->iteration();
+    f.pupils = s.pupils;
+    f.seed = s.seed;
+    f.wall_s = optimizer->history().empty() ? 0.0 : optimizer->history().back().wall_s;
+    f.z_min_mm = s.sampler.z_min_mm;
+    f.z_max_mm = s.sampler.z_max_mm;
+    on_device(*device, [&] { write_phase_exr(path, optics, optimizer->phase(), optimizer->scale(), f); });
   }
 
   DevicePtr device;  // first: destroyed last
@@ -241,6 +256,8 @@ void bind_optimize(nb::module_& m) {
            "[channels, rows, cols]: float32 wrapped to (−π, π] (wrapped=True), else the raw phase in the precision")
       .def("view", &PyOptimizer::view, nb::arg("pupil"), "What the current phase shows through the pupil (no scale)")
       .def("target", &PyOptimizer::target, nb::arg("pupil"), "The light field refocused for the pupil")
+      .def("write_phase_exr", &PyOptimizer::write_phase, nb::arg("path"),
+           "phase.exr as `holocl optimize` writes it: wrapped phase, holocl.optics, holocl.scale, run facts")
       .def("probe_psnr", [](PyOptimizer& o) { return on_device(*o.device, [&] { return o.optimizer->probe_psnr(); }); })
       .def("next_pupils", [](PyOptimizer& o) { return on_device(*o.device, [&] { return o.optimizer->next_pupils(); }); },
            "Draws the next iteration's pupils (advances the sampler: for tests)")
@@ -338,13 +355,7 @@ void bind_optimize(nb::module_& m) {
         PyRefocuser r(d, lf, optics, ph.precision, bd, 0);
         PyEvalResult out;
         out.settings = settings;
-        // The refocuser only integrates binary disks: a soft-edged evaluation pupil's target is that of the binary
-        // disk with the same centre, focus and diameter.
-        const TargetFn targets = [&](std::size_t, const Pupil& p, bc::buffer& t) {
-          Pupil disk = p;
-          disk.soft_mm = 0;
-          r.refocuser->refocus(disk, t);
-        };
+        const TargetFn targets = [&](std::size_t, const Pupil& p, bc::buffer& t) { r.refocuser->refocus(p, t); };
         out.result = on_device(*d, [&] {
           CoherentModel& model = d->model(optics, ph.precision, b);
           bc::buffer pb = upload(d->device, ph);

@@ -1,5 +1,8 @@
 #pragma once
 // Host containers as Python holds them: the C++ object plus the EXR attributes that came with its file.
+#include <optional>
+#include <utility>
+
 #include "common.hpp"
 
 namespace holocl::py {
@@ -12,6 +15,11 @@ struct PyImage {
 struct PyLightField {
   LightField lf;
   ExrAttributes attributes;
+  /// The scene's name as `holocl optimize` gives it (the built-in's name, a file's stem): part of the optimizer's
+  /// checkpoint fingerprint, so the same name lets a run resume a CLI checkpoint.
+  std::string name = "lightfield";
+  /// lightfield.depth_range_mm of the file (kept apart: write_lightfield reserves the lightfield.* names).
+  std::optional<std::pair<double, double>> depth_range_mm;
 };
 
 nb::dict attributes_to_dict(const ExrAttributes& a);

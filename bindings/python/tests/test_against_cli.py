@@ -87,3 +87,42 @@ def test_refocus_errors(rng):
         holocl.refocus(lf, holocl.Pupil(x=o.eyebox_mm(0) / 2 - 0.02, d=0.1), optics=o)
     with pytest.raises(TypeError, match="lightfield: expected a holocl.LightField"):
         holocl.refocus(np.zeros(3), holocl.Pupil(d=1))
+
+
+def test_optimize_matches_cli_optimize_bit_for_bit(workdir, cli):
+    """The same scene, settings and seed through `holocl optimize` and holocl.optimize give the same phase."""
+    cli("optimize", "--builtin", "layers", "--size", "48x64", "--views", 3, "--iterations", 6, "--pupils", 2,
+        "--seed", 4, "--no-eval", "--out", workdir / "run")
+    ref = holocl.read_phase_exr(str(workdir / "run" / "phase.exr"))
+    o = ref.optics
+    assert (o.rows, o.cols) == (48, 64)
+    lf = holocl.scene("layers", 3, size=(48, 64))
+    res = holocl.optimize(lf, holocl.Optics(rows=48, cols=64), iterations=6, pupils=2, seed=4)
+    np.testing.assert_array_equal(res.phase, ref.phase)
+    assert res.scale == pytest.approx(ref.scale, rel=1e-6)  # holocl.scale is stored as float32
+
+
+def test_phase_written_here_is_read_by_cli_view_and_evaluate(workdir, cli):
+    import json
+
+    o = small_optics(rows=40, cols=56)
+    opath = write_optics(workdir / "optics.json", o)
+    lf = holocl.scene("cards", 3, optics=o, seed=5)
+    lf.write(str(workdir / "lf.exr"))
+    res = holocl.optimize(lf, o, iterations=8, pupils=2, probe_every=0)
+    res.optimizer.write_phase_exr(str(workdir / "phase.exr"))
+    back = holocl.read_phase_exr(str(workdir / "phase.exr"))
+    np.testing.assert_array_equal(back.phase, res.phase)
+    assert back.optics == o and back.scale == pytest.approx(res.scale, rel=1e-6)
+    p = "x=0.4,y=-0.2,z=6,d=2"
+    cli("view", "--phase", workdir / "phase.exr", "--pupil", p, "--out", workdir / "v.exr")
+    np.testing.assert_array_equal(holocl.read_exr(str(workdir / "v.exr")).data, holocl.view(res.phase, p, optics=o))
+    cli("evaluate", "--phase", workdir / "phase.exr", "--lightfield", workdir / "lf.exr", "--optics", opath,
+        "--eval-count", 2, "--eval-seed", 7, "--out", workdir / "eval.json")
+    ref = json.loads((workdir / "eval.json").read_text())
+    ev = holocl.evaluate(back.phase, back.scale, lf, o, count=2, seed=7)
+    for f in ev.families:
+        r = ref["families"][f.family]
+        assert r["count"] == f.count
+        assert f.psnr.mean == pytest.approx(r["psnr"]["mean"], abs=1e-6)
+        assert f.ssim_ls.mean == pytest.approx(r["ssim_ls"]["mean"], abs=1e-6)

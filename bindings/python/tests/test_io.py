@@ -127,3 +127,14 @@ def test_phase_written_by_cli_reads_back(workdir, cli):
     assert img.channels == ["Y"] and img.data.shape == (1, 16, 20)
     assert holocl.Optics.from_json(img.attributes["holocl.optics"]) == o
     assert 2.0 < img.data.std() < 4.5  # N(0, π)
+
+
+def test_lightfield_name_and_depth_range_round_trip(workdir, rng):
+    lf = holocl.LightField(rng.random((2, 2, 1, 5, 6)).astype(np.float32), _geometry_2x2(), channels=["Y"])
+    assert lf.name == "lightfield" and lf.depth_range_mm is None
+    lf.depth_range_mm = (1.5, 9.0)
+    lf.write(str(workdir / "deep.exr"))
+    back = holocl.LightField.read(str(workdir / "deep.exr"))
+    assert back.name == "deep" and back.depth_range_mm == pytest.approx((1.5, 9.0))
+    assert holocl.resample_pixels(back, 10, 12).depth_range_mm == pytest.approx((1.5, 9.0))
+    assert holocl.scene("plane", 2, optics=small_optics()).name == "plane"

@@ -184,3 +184,16 @@ def test_metrics_identical_images_hit_the_cap(rng):
         holocl.compare(a[:, :8, :8].copy(), a[:, :8, :8].copy(), [1, 1, 1])
     with pytest.raises(TypeError, match="target: expected dtype float32"):
         holocl.compare(a, a.astype(np.float64), [1, 1, 1])
+
+
+def test_focus_range_comes_from_the_lightfield(lf, optics):
+    deep = holocl.conform(lf, optics)
+    deep.depth_range_mm = (2.0, 7.5)
+    opt = holocl.Optimizer(deep, optics, iterations=1)
+    assert (opt.settings.sampler.z_min_mm, opt.settings.sampler.z_max_mm) == (2.0, 7.5)
+    opt = holocl.Optimizer(deep, optics, iterations=1, z_max_mm=5.0)  # given: it wins, as --z-range does
+    assert (opt.settings.sampler.z_min_mm, opt.settings.sampler.z_max_mm) == (0.0, 5.0)
+    ev = holocl.evaluate(np.zeros((3, 48, 64), np.float32), [1, 1, 1], deep, optics, count=2, light_field_grid=2,
+                         families=["focal_stack"])
+    zs = [p.pupil.z for p in ev.pupils]
+    assert min(zs) == pytest.approx(2.0) and max(zs) == pytest.approx(7.5)
