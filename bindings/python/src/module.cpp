@@ -188,6 +188,16 @@ NB_MODULE(_holocl, m) {
       .def_prop_ro("max_alloc_bytes", [](DeviceHandle& d) { return d.device.info().max_alloc_bytes; })
       .def_prop_ro("compute_units", [](DeviceHandle& d) { return d.device.info().compute_units; })
       .def_prop_ro("slug", [](DeviceHandle& d) { return d.device.slug(); })
+      .def_prop_ro(
+          "fft_backends",
+          [](DeviceHandle& d) {
+            std::vector<std::string> v;
+            on_device(d, [&] {
+              for (FftBackend b : d.device.fft().available()) v.push_back(to_string(b));
+            });
+            return v;
+          },
+          "FFT backends compiled in and usable on this device (for the fft= arguments, besides 'auto')")
       .def("supports", [](DeviceHandle& d, const std::string& p) { return d.device.supports(parse_precision(p, "precision")); },
            nb::arg("precision"), "True when the device can run 'float' or 'double'")
       .def("__repr__", [](DeviceHandle& d) {

@@ -196,3 +196,17 @@ def test_gil_is_released_during_device_work(rng):
     # With the GIL held through the C++ call this loop could not run until optimize returned; released, it ticks
     # about once a millisecond. Ask for 2 % of that, so a loaded machine does not fail the test.
     assert ticks > 0.02 * elapsed / 0.001, (ticks, elapsed)
+
+
+def test_every_fft_backend_gives_the_same_view(rng, device):
+    o = small_optics(rows=24, cols=40)
+    phase = rng.normal(size=(3, 24, 40)).astype(np.float32)
+    p = holocl.Pupil(x=0.2, d=2.5, z=3)
+    ref = holocl.view(phase, p, optics=o)
+    backends = device.fft_backends
+    assert backends
+    for b in backends:
+        got = holocl.view(phase, p, optics=o, fft=b)
+        assert np.abs(got - ref).max() < 1e-5 * np.abs(ref).max(), b
+    with pytest.raises(holocl.ArgumentError, match="fft"):
+        holocl.view(phase, p, optics=o, fft="cufft")
