@@ -10,37 +10,6 @@
 namespace holocl::cli {
 namespace {
 
-// "HxW" (or "H×W"); one number N means N×N when `square` is allowed.
-std::pair<std::size_t, std::size_t> parse_pair(const std::string& text, const std::string& what, bool square,
-                                               long long lo, long long hi) {
-  std::string t = text;
-  for (const std::string sep : {"×", "X"})
-    for (std::size_t k; (k = t.find(sep)) != std::string::npos;) t.replace(k, sep.size(), "x");
-  auto number = [&](const std::string& s) {
-    std::size_t pos = 0;
-    long long v = 0;
-    try {
-      v = std::stoll(s, &pos);
-    } catch (...) {
-      pos = 0;
-    }
-    if (s.empty() || pos != s.size() || s[0] == '-' || s[0] == '+')
-      throw Error(what, "expected " + std::string(square ? "N or RxC" : "HxW") + " with positive integers, got '" +
-                            text + "'");
-    if (v < lo || v > hi)
-      throw Error(what, "expected integers in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" +
-                            text + "'");
-    return std::size_t(v);
-  };
-  const auto x = t.find('x');
-  if (x == std::string::npos) {
-    if (!square) throw Error(what, "expected HxW (e.g. 1080x1920), got '" + text + "'");
-    const std::size_t n = number(t);
-    return {n, n};
-  }
-  return {number(t.substr(0, x)), number(t.substr(x + 1))};
-}
-
 Precision parse_precision(const std::string& s) {
   if (s == "float") return Precision::f32;
   if (s == "double") return Precision::f64;
@@ -63,8 +32,8 @@ int scene(int argc, char** argv) {
 
   const double t0 = now_s();
   Optics optics = args.has("optics") ? Optics::load(args.get("optics")) : Optics{};
-  const auto [vr, vc] = parse_pair(args.get("views"), "--views", true, 2, 64);
-  const auto [rows, cols] = parse_pair(args.get("size"), "--size", false, 16, 16384);
+  const auto [vr, vc] = parse_dims(args.get("views"), "--views", true, 2, 64);
+  const auto [rows, cols] = parse_dims(args.get("size"), "--size", false, 16, 16384);
   optics.rows = rows;
   optics.cols = cols;
   optics.validate();

@@ -189,32 +189,49 @@ PrunePlan CoherentModel::prune_plan(const Pupil& p) const {
   return plan;
 }
 
-double CoherentModel::target_energy(const bc::buffer& target, const bc::buffer& scratch, std::size_t rows,
-                                    std::size_t cols, std::vector<double>& host_partials) {
-  auto& q = device_.queue();
-  const std::size_t C = optics_.channels(), rs = real_size(precision_);
+void CoherentModel::residual(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols, double coef,
+                             const bc::buffer& scale, const bc::buffer& target, const bc::buffer& v) {
   k_residual_.set_arg(0, int(rows));
   k_residual_.set_arg(1, int(cols));
-  k_residual_.set_arg(2, int(rows));
-  k_residual_.set_arg(3, int(cols));
-  k_residual_.set_arg(4, int(C));
+  k_residual_.set_arg(2, int(mrows));
+  k_residual_.set_arg(3, int(mcols));
+  k_residual_.set_arg(4, int(optics_.channels()));
   k_residual_.set_arg(5, int(stride_));
-  set_real_arg(k_residual_, 6, 0.0, precision_);
-  k_residual_.set_arg(7, zero_scale_);
+  set_real_arg(k_residual_, 6, coef, precision_);
+  k_residual_.set_arg(7, scale);
   k_residual_.set_arg(8, target);
-  k_residual_.set_arg(9, scratch);
+  k_residual_.set_arg(9, v);
   k_residual_.set_arg(10, partials_);
-  launch_2d(q, k_residual_, stride_, rows * C);
-  const std::size_t np = C * rows * stride_ * 2;
+  launch_2d(device_.queue(), k_residual_, stride_, mrows * optics_.channels());
+}
+
+// The partials are small (C·rows·64 pairs); summing them in double on the host keeps L and ∂L/∂s exact to double
+// rounding whatever the image size.
+void CoherentModel::sum_partials(std::size_t mrows, std::vector<double>& host, std::vector<double>& rr,
+                                 std::vector<double>& ri) {
+  const std::size_t C = optics_.channels(), np = C * mrows * stride_ * 2, rs = real_size(precision_);
   if (precision_ == Precision::f64) {
-    q.enqueue_read_buffer(partials_, 0, np * rs, host_partials.data());
+    device_.queue().enqueue_read_buffer(partials_, 0, np * rs, host.data());
   } else {
     std::vector<float> f(np);
-    q.enqueue_read_buffer(partials_, 0, np * rs, f.data());
-    std::copy(f.begin(), f.end(), host_partials.begin());
+    device_.queue().enqueue_read_buffer(partials_, 0, np * rs, f.data());
+    std::copy(f.begin(), f.end(), host.begin());
   }
+  rr.assign(C, 0.0);
+  ri.assign(C, 0.0);
+  for (std::size_t c = 0; c < C; ++c) {
+    const double* p = host.data() + c * mrows * stride_ * 2;
+    for (std::size_t i = 0; i < mrows * stride_; ++i) rr[c] += p[2 * i], ri[c] += p[2 * i + 1];
+  }
+}
+
+double CoherentModel::target_energy(const bc::buffer& target, const bc::buffer& scratch, std::size_t rows,
+                                    std::size_t cols, std::vector<double>& host_partials) {
+  residual(rows, cols, rows, cols, 0.0, zero_scale_, target, scratch);
+  std::vector<double> rr, ri;
+  sum_partials(rows, host_partials, rr, ri);
   double e = 0;
-  for (std::size_t i = 0; i < np; i += 2) e += host_partials[i];
+  for (double x : rr) e += x;
   return e;
 }
 
@@ -285,18 +302,7 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
   const double energy_out = target_energy(target_, target_c_, M, N, host_partials) -
                             to_full * target_energy(small_treal_, small_t_, ms, ns, host_partials);
   // Residual and adjoint source on the small grid; sums scale back to the full grid by M·N/(ms·ns).
-  k_residual_.set_arg(0, int(ms));
-  k_residual_.set_arg(1, int(ns));
-  k_residual_.set_arg(2, int(ms));
-  k_residual_.set_arg(3, int(ns));
-  k_residual_.set_arg(4, int(C));
-  k_residual_.set_arg(5, int(stride_));
-  set_real_arg(k_residual_, 6, coef, precision_);
-  k_residual_.set_arg(7, scale_);
-  k_residual_.set_arg(8, small_treal_);
-  k_residual_.set_arg(9, small_);
-  k_residual_.set_arg(10, partials_);
-  launch_2d(q, k_residual_, stride_, ms * C);
+  residual(ms, ns, ms, ns, coef, scale_, small_treal_, small_);
   small_fft->forward(q, small_);
   k_accbox_.set_arg(0, small_);
   k_accbox_.set_arg(1, adjoint_);
@@ -304,21 +310,12 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
   launch_2d(q, k_accbox_, ns, ms * C);
   fft_count_ += C;  // the target's full-size FFT; the small ones are counted apart
   small_fft_count_ += 3 * C;
-  const std::size_t np = C * ms * stride_ * 2;
-  if (precision_ == Precision::f64) {
-    q.enqueue_read_buffer(partials_, 0, np * rs, host_partials.data());
-  } else {
-    std::vector<float> f(np);
-    q.enqueue_read_buffer(partials_, 0, np * rs, f.data());
-    std::copy(f.begin(), f.end(), host_partials.begin());
-  }
+  std::vector<double> rr, ri;
+  sum_partials(ms, host_partials, rr, ri);
   loss_j = energy_out * norm;
   for (std::size_t c = 0; c < C; ++c) {
-    double rr = 0, ri = 0;
-    const double* pp = host_partials.data() + c * ms * stride_ * 2;
-    for (std::size_t i = 0; i < ms * stride_; ++i) rr += pp[2 * i], ri += pp[2 * i + 1];
-    loss_j += rr * norm * to_full;
-    grad_scale[c] += 2.0 * ri * norm * to_full;
+    loss_j += rr[c] * norm * to_full;
+    grad_scale[c] += 2.0 * ri[c] * norm * to_full;
   }
 }
 
@@ -372,7 +369,6 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
   LossResult out;
   out.grad_scale.assign(C, 0.0);
   std::vector<double> host_partials(C * mrows * stride_ * 2);
-  std::vector<float> host_partials_f(precision_ == Precision::f32 ? host_partials.size() : 0);
 
   std::vector<PrunePlan> plans;
   bool any_pruned = false;
@@ -401,18 +397,7 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
     launch_2d(q, k_apply_, mcols / vec_, mrows * C);
     fft_->inverse(q, work_);
 
-    k_residual_.set_arg(0, int(optics_.rows));
-    k_residual_.set_arg(1, int(optics_.cols));
-    k_residual_.set_arg(2, int(mrows));
-    k_residual_.set_arg(3, int(mcols));
-    k_residual_.set_arg(4, int(C));
-    k_residual_.set_arg(5, int(stride_));
-    set_real_arg(k_residual_, 6, coef, precision_);
-    k_residual_.set_arg(7, scale_);
-    k_residual_.set_arg(8, target_);
-    k_residual_.set_arg(9, work_);
-    k_residual_.set_arg(10, partials_);
-    launch_2d(q, k_residual_, stride_, mrows * C);
+    residual(optics_.rows, optics_.cols, mrows, mcols, coef, scale_, target_, work_);
 
     fft_->forward(q, work_);
     k_accumulate_.set_arg(0, work_);
@@ -422,21 +407,12 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
     launch_2d(q, k_accumulate_, mcols / vec_, mrows * C);
     fft_count_ += 2 * C;
 
-    // The partials are small (C·rows·64 pairs); summing them in double on the host keeps L and ∂L/∂s exact to
-    // double rounding whatever the image size.
-    if (precision_ == Precision::f64) {
-      q.enqueue_read_buffer(partials_, 0, host_partials.size() * rs, host_partials.data());
-    } else {
-      q.enqueue_read_buffer(partials_, 0, host_partials_f.size() * rs, host_partials_f.data());
-      std::copy(host_partials_f.begin(), host_partials_f.end(), host_partials.begin());
-    }
+    std::vector<double> rr, ri;
+    sum_partials(mrows, host_partials, rr, ri);
     double lj = 0;
     for (std::size_t c = 0; c < C; ++c) {
-      double rr = 0, ri = 0;
-      const double* p = host_partials.data() + c * mrows * stride_ * 2;
-      for (std::size_t i = 0; i < mrows * stride_; ++i) rr += p[2 * i], ri += p[2 * i + 1];
-      lj += rr * norm;
-      out.grad_scale[c] += 2.0 * ri * norm;
+      lj += rr[c] * norm;
+      out.grad_scale[c] += 2.0 * ri[c] * norm;
     }
     out.pupil_loss.push_back(lj);
     out.loss += lj;

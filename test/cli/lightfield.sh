@@ -5,28 +5,7 @@ set -u
 holocl=$1
 work=$2
 rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
-failures=0
-fail() { echo "FAIL: $*"; failures=$((failures + 1)); }
-
-# ok NAME OUTPUT CMD...: must exit 0 and leave OUTPUT.
-ok() {
-  local name=$1 out=$2
-  shift 2
-  if ! "$@" >"$name.out" 2>"$name.err"; then fail "$name failed: $(cat "$name.err")"; return; fi
-  [ -s "$out" ] || fail "$name wrote no $out"
-}
-# bad NAME PATTERN OUTPUT CMD...: must exit non-zero, say PATTERN on stderr, and leave no OUTPUT.
-bad() {
-  local name=$1 pattern=$2 out=$3
-  shift 3
-  rm -f "$out"
-  "$@" >"$name.out" 2>"$name.err"
-  local rc=$?
-  [ $rc -ne 0 ] || fail "$name exited 0"
-  grep -qF -- "$pattern" "$name.err" || fail "$name: stderr lacks '$pattern': $(cat "$name.err")"
-  [ ! -e "$out" ] || fail "$name left $out behind"
-  ls -a | grep -q '\.tmp$' && fail "$name left a temporary file"
-}
+source "$(dirname "${BASH_SOURCE[0]}")/lib.bash"
 
 ok scene lf.exr "$holocl" scene --builtin layers --views 5 --size 48x64 --seed 3 --out lf.exr
 grep -q "peak RSS" scene.err || fail "scene does not report peak memory"

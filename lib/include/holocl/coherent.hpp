@@ -97,6 +97,10 @@ class CoherentModel {
                        double& loss_j, std::vector<double>& grad_scale);
   std::size_t stride_ = 64;
   bool prune_ = false;
+  void residual(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols, double coef,
+                const boost::compute::buffer& scale, const boost::compute::buffer& target,
+                const boost::compute::buffer& v);
+  void sum_partials(std::size_t mrows, std::vector<double>& host, std::vector<double>& rr, std::vector<double>& ri);
   double target_energy(const boost::compute::buffer& target, const boost::compute::buffer& scratch, std::size_t rows,
                        std::size_t cols, std::vector<double>& host_partials);
   boost::compute::buffer small_, small_t_, small_treal_, target_c_, centre_, zero_scale_;
