@@ -214,6 +214,10 @@ def main():
             plot(benches, png)
         else:
             plot_note = "(matplotlib could not be installed: no plot this time)\n\n"
+    if not a.no_plot and "accuracy" in benches and ensure_matplotlib():
+        sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+        import plots  # accuracy.png: bench_accuracy is C++ and draws nothing itself
+        plots.accuracy_plot(folder)
     timings = dict(kv.split("=", 1) for kv in a.timings.split(",") if "=" in kv)
     md = [f"# holocl benchmark report: {meta.get('device', '?')}\n"]
     md.append(f"Generated {datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')} by "
