@@ -60,7 +60,7 @@ def meta(bench, quick, **extra):
 
 def atomic_write(path, text):
     tmp = f"{path}.tmp{os.getpid()}"
-    with open(tmp, "w") as f:
+    with open(tmp, "w", encoding="utf-8") as f:
         f.write(text)
     os.replace(tmp, path)
 

@@ -60,7 +60,7 @@ def main():
           + (" (quick mode)" if (peers or {}).get("meta", {}).get("quick") else "") + ".\n\n", "\n".join(lines), "\n"]
     if load_notes:
         md.append("\nTaken under load: " + "; ".join(load_notes) + " — absolute seconds are inflated.\n")
-    (folder / "headline.md").write_text("".join(md))
+    (folder / "headline.md").write_text("".join(md), encoding="utf-8")
     print("".join(md))
 
 
