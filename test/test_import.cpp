@@ -772,3 +772,44 @@ BOOST_AUTO_TEST_CASE(cli_import_then_focus_range_of_optimize_and_evaluate) {
   for (const auto& e : fs::directory_iterator(dir))
     BOOST_TEST_CHECK(e.path().extension() != ".tmp", "left behind: " << e.path());
 }
+
+// EXR views are linear by definition (auto), sRGB-decoded on request; JPEG views go through the same import.
+BOOST_AUTO_TEST_CASE(exr_and_jpeg_view_folders) {
+  const std::string dir = folder("exr");
+  for (std::size_t k = 0; k < 4; ++k) {
+    Image img(3, 4, {"R", "G", "B", "A"});
+    for (std::size_t c = 0; c < 3; ++c)
+      for (std::size_t i = 0; i < img.pixels(); ++i) img.channel(c)[i] = 0.01f * float(k * 100 + c * 12 + i);
+    for (std::size_t i = 0; i < img.pixels(); ++i) img.channel(3)[i] = 1.0f;
+    write_exr(dir + "/e" + std::to_string(k) + ".exr", img);
+  }
+  ImportSettings s;
+  s.folder = dir, s.pattern = "e{index}.exr", s.grid_rows = 2, s.grid_cols = 2, s.optics = optics_of(3, 4);
+  const ImportResult r = import_lightfield(s);
+  BOOST_TEST(r.format == ImageFormat::exr);
+  BOOST_TEST(r.transfer == Transfer::linear);
+  BOOST_TEST(r.lightfield.channels() == (std::vector<std::string>{"R", "G", "B"}));
+  BOOST_TEST(r.lightfield.plane(1, 0, 2)[5] == 0.01f * float(2 * 100 + 2 * 12 + 5));
+  s.transfer = Transfer::srgb;
+  const ImportResult rs = import_lightfield(s);
+  BOOST_TEST(rs.lightfield.plane(0, 0, 1)[3] == float(iec_srgb(double(0.01f * 15.0f))));
+  BOOST_TEST(rs.lightfield.plane(0, 1, 0)[3] == 1.0f);  // 1.03: sRGB is defined on [0, 1], so it is clipped
+  s.transfer = Transfer::automatic;
+  s.bit_depth = 8;
+  CHECK_HAS(error_of([&] { import_lightfield(s); }), "is an OpenEXR file (floating-point samples)");
+  s.bit_depth = 0;
+  Image neg(3, 4, {"Y"});
+  neg.data.assign(12, 0.5f);
+  neg.data[7] = -0.25f;
+  write_exr(dir + "/e2.exr", neg);
+  CHECK_HAS(error_of([&] { import_lightfield(s); }), dir + "/e2.exr: has a negative intensity");
+
+  const std::string jdir = folder("jpegs");
+  for (std::size_t k = 0; k < 4; ++k) write_bytes(jdir + "/j" + std::to_string(k) + ".jpg", kColourJpeg, sizeof kColourJpeg);
+  ImportSettings j;
+  j.folder = jdir, j.pattern = "j{index}.jpg", j.grid_rows = 2, j.grid_cols = 2, j.optics = optics_of(8, 16);
+  const ImportResult rj = import_lightfield(j);
+  BOOST_TEST(rj.format == ImageFormat::jpeg);
+  BOOST_TEST(rj.lightfield.plane(1, 1, 0)[17] == float(iec_srgb(200 / 255.0)));
+  BOOST_TEST(rj.lightfield.plane(1, 1, 2)[17] == float(iec_srgb(50 / 255.0)));
+}
