@@ -111,8 +111,10 @@ FftBackend FftPlanner::resolve(FftShape shape, Precision precision, FftBackend r
     }
   }
   if (best != FftBackend::automatic) return best;
-  // Without a measurement for this device: VkFFT, measured faster than clFFT on PoCL at 1080×1920 and 960×540
-  // (shared perf notes; docs/conventions.md) and able to do every length.
+  // Without a measurement for this device, the defaults the bench measured per device type
+  // (bench/results/pocl-*/fft.md): on a CPU whose buffers live in host memory, FFTW on the mapped buffer (4× faster
+  // than VkFFT, 7× than clFFT at 1080×1920 on PoCL); elsewhere VkFFT, which does every length.
+  if (std::find(usable.begin(), usable.end(), FftBackend::fftw) != usable.end()) return FftBackend::fftw;
   return FftBackend::vkfft;
 }
 
