@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <random>
 
+#include "exr_guard.hpp"
 #include "holocl/error.hpp"
 
 namespace fs = std::filesystem;
@@ -30,6 +31,9 @@ void write_atomically(const std::string& path, const std::function<void(const st
   const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw Error(path, "output directory '" + dir.string() + "' does not exist");
+  // rename() would replace a device, FIFO or socket (as root, --out /dev/null would become a regular file).
+  if (const fs::file_status st = fs::status(target, ec); fs::exists(st) && !fs::is_regular_file(st))
+    throw Error(path, "exists and is not a regular file; refusing to replace it");
   std::random_device rd;
   const std::string tmp = (dir / ("." + target.filename().string() + "." + std::to_string(::getpid()) + "." +
                                   std::to_string(rd()) + ".tmp"))
@@ -76,6 +80,7 @@ void write_exr(const std::string& path, const Image& image, const ExrAttributes&
 Image read_exr(const std::string& path, ExrAttributes* attributes) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw Error(path, "no such file");
+  detail::check_exr_structure(path);  // sizes a damaged header declares, before OpenEXR or we allocate them
   try {
     Imf::InputFile file(path.c_str());
     const Imf::Header& h = file.header();
@@ -118,8 +123,12 @@ Image read_exr(const std::string& path, ExrAttributes* attributes) {
       }
     }
     return img;
+  } catch (const Error&) {
+    throw;
   } catch (const Iex::BaseExc& e) {
     throw Error(path, std::string("cannot read EXR (truncated or not an EXR file?): ") + e.what());
+  } catch (const std::exception& e) {  // OpenEXR lets std::length_error/bad_alloc through on some damaged headers
+    throw Error(path, std::string("cannot read EXR (damaged file?): ") + e.what());
   }
 }
 

@@ -23,6 +23,7 @@
 #include <exception>
 #include <thread>
 
+#include "exr_guard.hpp"
 #include "holocl/error.hpp"
 #include "holocl/lightfield.hpp"
 
@@ -180,10 +181,13 @@ struct Source {
 std::unique_ptr<Imf::MultiPartInputFile> open_exr(const std::string& path) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw Error(path, "no such file");
+  detail::check_exr_structure(path);  // sizes a damaged header declares, before OpenEXR or we allocate them
   try {
     return std::make_unique<Imf::MultiPartInputFile>(path.c_str(), Imf::globalThreadCount());
   } catch (const Iex::BaseExc& e) {
     throw Error(path, std::string("cannot read the EXR headers (truncated or not an EXR file?): ") + e.what());
+  } catch (const std::exception& e) {  // OpenEXR lets std::length_error/bad_alloc through on some damaged headers
+    throw Error(path, std::string("cannot read the EXR headers (damaged file?): ") + e.what());
   }
 }
 
@@ -331,6 +335,8 @@ void read_part(Imf::MultiPartInputFile& in, int part, const std::string& file, c
     ip.readPixels(dw.min.y, dw.max.y);
   } catch (const Iex::BaseExc& e) {
     throw Error(file, label + ": cannot read the pixels (truncated or damaged file?): " + e.what());
+  } catch (const std::exception& e) {
+    throw Error(file, label + ": cannot read the pixels (damaged file?): " + e.what());
   }
   for (std::size_t c = 0; c < info.channels.size(); ++c) {
     const float* p = view + c * pixels;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "holocl/error.hpp"
@@ -36,6 +37,16 @@ void Optics::validate() const {
   if (cols == 0 || cols > 32768) throw Error("optics.slm.cols", "expected an integer in [1, 32768], got " + std::to_string(cols));
   positive(pitch_um, "slm.pitch_um", "µm");
   positive(f1_mm, "f1_mm", "mm");
+  // Beyond these the eyebox λ·f1/pitch and the kernels' float frequencies overflow or underflow to Inf/0.
+  auto within = [](double v, double lo, double hi, const std::string& key, const std::string& unit) {
+    if (v < lo || v > hi) {
+      std::ostringstream s;
+      s << "expected " << lo << " to " << hi << " " << unit << ", got " << v;
+      throw Error("optics." + key, s.str());
+    }
+  };
+  within(pitch_um, 0.01, 1e4, "slm.pitch_um", "µm");
+  within(f1_mm, 0.01, 1e6, "f1_mm", "mm");
   if (wavelengths_nm.empty() || wavelengths_nm.size() > 8)
     throw Error("optics.wavelengths_nm", "expected 1 to 8 wavelengths, got " + std::to_string(wavelengths_nm.size()));
   for (std::size_t i = 0; i < wavelengths_nm.size(); ++i) {
@@ -78,11 +89,23 @@ std::vector<double> numbers(const json& j, const std::string& where) {
 
 Optics Optics::from_json(const std::string& text, const std::string& source) {
   json j;
+  // nlohmann keeps the last of repeated keys; a repeated key is a mistake to report, not to resolve silently.
+  std::vector<std::set<std::string>> keys;
+  std::string repeated;
+  const json::parser_callback_t note_keys = [&](int, json::parse_event_t event, json& parsed) {
+    if (event == json::parse_event_t::object_start) keys.emplace_back();
+    if (event == json::parse_event_t::object_end && !keys.empty()) keys.pop_back();
+    if (event == json::parse_event_t::key && !keys.empty() && !keys.back().insert(parsed.get<std::string>()).second &&
+        repeated.empty())
+      repeated = parsed.get<std::string>();
+    return true;
+  };
   try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
+    j = json::parse(text, note_keys);
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for numbers beyond a double (1e400)
     throw Error(source, std::string("not valid JSON: ") + e.what());
   }
+  if (!repeated.empty()) throw Error(source + ": " + repeated, "key given more than once in one object");
   if (!j.is_object()) throw Error(source, "expected a JSON object at the top level");
   Optics o;
   const bool wl_given = j.contains("wavelengths_nm");
@@ -109,7 +132,9 @@ Optics Optics::from_json(const std::string& text, const std::string& source) {
     } else if (key == "phase_range_pi") {
       o.phase_range_pi = numbers(*it, where);
     } else if (key == "padding") {
-      if (!it->is_number_integer()) throw Error(where, "expected the integer 1 or 2, got " + it->dump());
+      // Compared before narrowing: get<int>() would wrap 4294967297 to 1.
+      if (!it->is_number_integer() || (it->get<double>() != 1 && it->get<double>() != 2))
+        throw Error(where, "expected the integer 1 or 2, got " + it->dump());
       o.padding = it->get<int>();
     } else {
       throw Error(where, "unknown key; expected slm, f1_mm, wavelengths_nm, phase_range_pi or padding");

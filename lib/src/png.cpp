@@ -3,6 +3,7 @@
 // frame outside the setjmp/longjmp pair, so no destructor is ever skipped.
 #include <png.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <csetjmp>
@@ -68,6 +69,7 @@ struct ReadHeader {
   png_uint_32 width, height;
   int channels, bit_depth;
   std::size_t rowbytes;
+  double stored_bytes;  // the image data as stored, before expansion: what the IDAT chunks must decompress to
 };
 
 // Reads the header and sets the transforms; on success `png`/`info` stay alive for read_rows.
@@ -90,6 +92,7 @@ bool read_header(std::FILE* f, png_structp* out_png, png_infop* out_info, ReadHe
   png_init_io(png, f);
   png_set_sig_bytes(png, 8);
   png_read_info(png, info);
+  h->stored_bytes = double(png_get_rowbytes(png, info)) * double(png_get_image_height(png, info));
   const int color = png_get_color_type(png, info), depth = png_get_bit_depth(png, info);
   if (color == PNG_COLOR_TYPE_PALETTE) png_set_palette_to_rgb(png);
   if (color == PNG_COLOR_TYPE_GRAY && depth < 8) png_set_expand_gray_1_2_4_to_8(png);
@@ -165,6 +168,15 @@ PngSamples read_png_samples(const std::string& path) {
   png_infop info = nullptr;
   ReadHeader h{};
   if (!read_header(f.get(), &png, &info, &h, &err)) throw Error(path, std::string("cannot read PNG: ") + err.message);
+  // A corrupt header can declare gigapixels in a few bytes; zlib never inflates more than ~1032:1, so more than
+  // 2048 stored bytes per file byte is a damaged header, refused before the pixel buffer is allocated.
+  const double file_bytes = double(std::filesystem::file_size(path, ec));
+  if (h.stored_bytes > std::max(16.0 * (1 << 20), 2048.0 * file_bytes)) {
+    png_destroy_read_struct(&png, &info, nullptr);
+    throw Error(path, "the header declares " + std::to_string(h.width) + "×" + std::to_string(h.height) +
+                          " pixels, more than a file of " + std::to_string(std::uintmax_t(file_bytes)) +
+                          " bytes can hold; the file is damaged");
+  }
   std::vector<png_byte> bytes;
   std::vector<png_bytep> row_ptr;
   try {

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -41,6 +42,32 @@ std::string hex(std::uint64_t v) {
 std::string temp_name(const fs::path& target) {
   std::random_device rd;
   return target.string() + "." + std::to_string(::getpid()) + "." + hex(rd()) + ".tmp";
+}
+
+// A cache entry is "HOLOCLB1", the payload's length and FNV-1a hash (8 bytes each, host order) and the device
+// binary. PoCL asserts (aborting the process) on a damaged binary instead of failing clBuildProgram, so an entry
+// that was truncated or corrupted on disk must be recognized here and never reach the driver.
+constexpr char kEntryMagic[8] = {'H', 'O', 'L', 'O', 'C', 'L', 'B', '1'};
+
+std::vector<unsigned char> load_entry(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::vector<unsigned char> all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::uint64_t n = 0, h = 0;
+  if (all.size() < 24 || std::memcmp(all.data(), kEntryMagic, 8) != 0) return {};
+  std::memcpy(&n, all.data() + 8, 8);
+  std::memcpy(&h, all.data() + 16, 8);
+  if (n != all.size() - 24) return {};
+  std::vector<unsigned char> bin(all.begin() + 24, all.end());
+  if (fnv1a(std::string_view(reinterpret_cast<const char*>(bin.data()), bin.size())) != h) return {};
+  return bin;
+}
+
+std::string entry_header(const std::vector<unsigned char>& bin) {
+  const std::uint64_t n = bin.size(), h = fnv1a(std::string_view(reinterpret_cast<const char*>(bin.data()), bin.size()));
+  std::string out(kEntryMagic, 8);
+  out.append(reinterpret_cast<const char*>(&n), 8);
+  out.append(reinterpret_cast<const char*>(&h), 8);
+  return out;
 }
 
 }  // namespace
@@ -91,11 +118,10 @@ bc::program Programs::program(const std::string& file, Precision precision, cons
   const std::string key = hex(fnv1a(src, fnv1a(options, fnv1a(key_prefix_))));
   const fs::path path = fs::path(cache_dir_) / (file.substr(0, file.find('.')) + "-" + key + ".bin");
 
-  // Disk cache first; a corrupt or foreign binary just falls through to a source build.
+  // Disk cache first; a damaged entry (load_entry) or a foreign binary just falls through to a source build.
   std::error_code ec;
   if (fs::exists(path, ec)) {
-    std::ifstream in(path, std::ios::binary);
-    std::vector<unsigned char> bin((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::vector<unsigned char> bin = load_entry(path);
     if (!bin.empty()) {
       try {
         bc::program p = bc::program::create_with_binary(bin, context_);
@@ -136,8 +162,13 @@ bc::program Programs::program(const std::string& file, Precision precision, cons
       const std::string tmp = temp_name(path);
       {
         std::ofstream out(tmp, std::ios::binary);
+        out << entry_header(bin);
         out.write(reinterpret_cast<const char*>(bin.data()), static_cast<std::streamsize>(bin.size()));
-        if (!out) throw std::runtime_error("write");
+        out.close();  // a short write (full disk) must not be renamed into the cache, nor left behind
+        if (!out) {
+          fs::remove(tmp, ec);
+          throw std::runtime_error("write");
+        }
       }
       fs::rename(tmp, path, ec);
       if (ec) fs::remove(tmp, ec);

@@ -14,12 +14,20 @@ bool Pupil::overlaps_eyebox(const Optics& optics, std::size_t c) const {
   const double h = optics.eyebox_mm(c) / 2, r = d / 2 + soft_mm / 2;
   const double dx = std::max(0.0, std::fabs(x) - h), dy = std::max(0.0, std::fabs(y) - h);
   if (kind == PupilKind::hann) return dx < r && dy < r;
-  return dx * dx + dy * dy < r * r;
+  // A centre inside the square overlaps it however small r is (r·r underflows to 0 below d ≈ 1e-154 mm).
+  return dx * dx + dy * dy < r * r || (dx == 0 && dy == 0 && r > 0);
 }
 
 void Pupil::validate(const Optics& optics, const std::string& what) const {
-  for (auto [v, k] : {std::pair{x, "x"}, {y, "y"}, {z, "z"}, {d, "d"}, {soft_mm, "soft"}, {filter_radius_mm, "filter"}})
+  for (auto [v, k] : {std::pair{x, "x"}, {y, "y"}, {z, "z"}, {d, "d"}, {soft_mm, "soft"}, {filter_radius_mm, "filter"}}) {
     if (!std::isfinite(v)) throw Error(what, std::string(k) + " must be a finite number of mm");
+    // Beyond a kilometre the kernels' float arithmetic (z·λ·f², 2π·x·f) has no significant digits left.
+    if (std::fabs(v) > 1e6) {
+      std::ostringstream s;
+      s << k << " must be within ±1e6 mm (1 km), got " << v;
+      throw Error(what, s.str());
+    }
+  }
   if (d <= 0) throw Error(what, "diameter d must be > 0 mm, got " + std::to_string(d));
   if (soft_mm < 0) throw Error(what, "soft edge width must be ≥ 0 mm");
   if (filter_radius_mm < 0) throw Error(what, "filter radius must be ≥ 0 mm (0 = no filter)");

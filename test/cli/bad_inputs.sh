@@ -1,0 +1,141 @@
+#!/usr/bin/env bash
+# The bad-input catalogue (docs/bad-inputs.md), command-line half: each `row` runs holocl with one bad input and
+# checks the exact first line of stderr, a non-zero exit, and that no output (or temporary) was left. Rows run with
+# HOLOCL_DEVICE set to a name no device has: an error raised after device selection would say so instead of the
+# expected line, so passing proves the input was refused before any device work. Usage: bad_inputs.sh HOLOCL WORKDIR
+set -u
+holocl=$1
+work=$2
+rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
+source "$(dirname "${BASH_SOURCE[0]}")/lib.bash"
+
+nodev=__no_such_device__
+# row ID EXPECTED OUTPUT CMD...: exit non-zero, first stderr line == EXPECTED, OUTPUT absent, no *.tmp left.
+row() {
+  local id=$1 expected=$2 out=$3
+  shift 3
+  rm -rf "$out"
+  HOLOCL_DEVICE=$nodev "$@" >"$id.out" 2>"$id.err"
+  local rc=$?
+  [ $rc -ne 0 ] || fail "$id exited 0"
+  local got
+  # Before the device, the error is all there is; after it, progress lines may precede the error line.
+  if [ "$nodev" = __no_such_device__ ]; then got=$(head -n 1 "$id.err"); else got=$(grep -m 1 ': error: ' "$id.err"); fi
+  [ "$got" = "$expected" ] || fail "$id: expected  '$expected'
+        got       '$got'"
+  [ ! -e "$out" ] || fail "$id left $out behind"
+  find . -name '*.tmp' | grep -q . && fail "$id left a temporary file"
+}
+# device_row: the same for inputs that can only be checked once a device exists (HOLOCL_DEVICE unchanged).
+device_row() {
+  local saved=$nodev
+  nodev=${HOLOCL_DEVICE:-}
+  row "$@"
+  nodev=$saved
+}
+
+cat >optics.json <<'JSON'
+{"slm": {"rows": 32, "cols": 48}}
+JSON
+echo '{"slm": {"rows": 32, "cols": 48}, "wavelengths_nm": [520]}' >grey.json
+ok setup_phase phase.exr "$holocl" phase --optics optics.json --out phase.exr
+ok setup_lf lf.exr "$holocl" scene --builtin plane --views 3 --size 32x48 --out lf.exr
+echo "a regular file" >file.txt
+
+# C: the command line itself
+row C1 "usage: holocl <verb> [options]   (holocl <verb> --help for each verb's options)" x "$holocl"
+row C2 "holocl: unknown verb 'frobnicate'" x "$holocl" frobnicate
+row C3 "holocl view: error: --colour: unknown option for 'holocl view' (see --help)" o.exr \
+  "$holocl" view --phase phase.exr --pupil d=2 --colour red --out o.exr
+row C4 "holocl view: error: --out: expects a value" o.exr "$holocl" view --phase phase.exr --pupil d=2 --out
+row C5 "holocl view: error: --pupil: given more than once" o.exr \
+  "$holocl" view --phase phase.exr --pupil d=2 --pupil d=3 --out o.exr
+row C6 "holocl view: error: --phase: is required for 'holocl view'" o.exr "$holocl" view --pupil d=2 --out o.exr
+row C7 "holocl view: error: view: unexpected argument 'phase.exr'; options start with --" o.exr \
+  "$holocl" view phase.exr --pupil d=2 --out o.exr
+row C8 "holocl optimize: error: --no-eval: is a flag and takes no value" run \
+  "$holocl" optimize --builtin layers --size 32x48 --no-eval=yes --out run
+row C9 "holocl optimize: error: --iterations: expected an integer, got '1e3'" run \
+  "$holocl" optimize --builtin layers --size 32x48 --iterations 1e3 --out run
+row C10 "holocl optimize: error: --iterations: expected an integer in [1, 100000000], got 0" run \
+  "$holocl" optimize --builtin layers --size 32x48 --iterations 0 --out run
+row C11 "holocl optimize: error: --pupils: expected an integer in [1, 64], got 65" run \
+  "$holocl" optimize --builtin layers --size 32x48 --pupils 65 --out run
+row C12 "holocl optimize: error: --lr: expected a finite number, got 'nan'" run \
+  "$holocl" optimize --builtin layers --size 32x48 --lr nan --out run
+# Regression: the bound used to print as "[0.000000, 1000000.000000]", so 0 looked allowed.
+row C13 "holocl optimize: error: --lr: expected a number in [1e-12, 1e+06], got 0" run \
+  "$holocl" optimize --builtin layers --size 32x48 --lr 0 --out run
+row C14 "holocl optimize: error: --seed: expected an integer in [0, 4611686018427387904], got -1" run \
+  "$holocl" optimize --builtin layers --size 32x48 --seed -1 --out run
+row C15 "holocl optimize: error: --size: expected integers in [16, 16384], got '10x10'" run \
+  "$holocl" optimize --builtin layers --size 10x10 --out run
+row C16 "holocl optimize: error: --size: expected HxW (e.g. 1080x1920), got '48'" run \
+  "$holocl" optimize --builtin layers --size 48 --out run
+row C17 "holocl optimize: error: --views: expected integers in [2, 64], got '1'" run \
+  "$holocl" optimize --builtin layers --size 32x48 --views 1 --out run
+row C18 "holocl optimize: error: --z-range: MIN must not exceed MAX, got '5:1'" run \
+  "$holocl" optimize --builtin layers --size 32x48 --z-range 5:1 --out run
+row C19 "holocl optimize: error: --z-range: expected MIN:MAX with finite numbers, got '0:inf'" run \
+  "$holocl" optimize --builtin layers --size 32x48 --z-range 0:inf --out run
+row C20 "holocl optimize: error: --precision: expected float or double, got 'half'" run \
+  "$holocl" optimize --builtin layers --size 32x48 --precision half --out run
+row C21 "holocl optimize: error: --fft: unknown FFT backend 'cufft'; expected auto, clfft, vkfft or fftw" run \
+  "$holocl" optimize --builtin layers --size 32x48 --fft cufft --out run
+row C22 "holocl optimize: error: --method: unknown method 'sgd'; expected slfh, focal-stack or stft" run \
+  "$holocl" optimize --builtin layers --size 32x48 --method sgd --out run
+row C23 "holocl optimize: error: --builtin: unknown scene 'forest'; built-in scenes: layers cards targets plane" run \
+  "$holocl" optimize --builtin forest --size 32x48 --out run
+row C24 "holocl optimize: error: --lightfield/--builtin: give exactly one of --lightfield FILE and --builtin NAME" run \
+  "$holocl" optimize --builtin layers --lightfield lf.exr --out run
+row C25 "holocl optimize: error: --resume: no such checkpoint: gone.bin" run \
+  "$holocl" optimize --builtin layers --size 32x48 --resume gone.bin --out run
+row C26 "holocl optimize: error: --out: '$PWD/file.txt' is not a folder" file.txt/run \
+  "$holocl" optimize --builtin layers --size 32x48 --out file.txt/run
+# Regression: an unwritable --checkpoint used to fail at the first save, after 50 iterations, losing the run.
+row C27 "holocl optimize: error: --checkpoint: the folder 'nodir' of 'nodir/ck.bin' does not exist" run \
+  "$holocl" optimize --builtin layers --size 32x48 --checkpoint nodir/ck.bin --out run
+# Regression: view/phase/evaluate found a missing output folder only when writing, after the computation.
+row C28 "holocl view: error: --out: the folder 'nodir' of 'nodir/o.exr' does not exist" nodir/o.exr \
+  "$holocl" view --phase phase.exr --pupil d=2 --out nodir/o.exr
+row C29 "holocl view: error: --out: the folder 'file.txt' of 'file.txt/o.exr' does not exist" file.txt/o.exr \
+  "$holocl" view --phase phase.exr --pupil d=2 --out file.txt/o.exr
+mkfifo fifo.exr
+row C30 "holocl view: error: --out: 'fifo.exr' exists and is not a regular file" o.exr \
+  "$holocl" view --phase phase.exr --pupil d=2 --out fifo.exr
+[ -p fifo.exr ] || fail "C30: the FIFO was replaced"
+row C31 "holocl evaluate: error: --views-png: the folder 'nodir' of 'nodir/v.png' does not exist" e.json \
+  "$holocl" evaluate --phase phase.exr --builtin layers --size 32x48 --views-png nodir/v.png --out e.json
+row C32 "holocl phase: error: --sigma: expected a number in [0, 1000], got -1" p.exr \
+  "$holocl" phase --optics optics.json --sigma -1 --out p.exr
+row C33 "holocl optimize: error: --eval-count: expected an integer in [1, 1000], got 0" run \
+  "$holocl" optimize --builtin layers --size 32x48 --eval-count 0 --out run
+row C34 "holocl optimize: error: --plateau-tol: expected a number in [1e-12, 1], got 0" run \
+  "$holocl" optimize --builtin layers --size 32x48 --plateau-tol 0 --out run
+row C35 "holocl view: error: --pupil: z must be within ±1e6 mm (1 km), got 1e+300" o.exr \
+  "$holocl" view --phase phase.exr --pupil z=1e300,d=2 --out o.exr
+row C36 "holocl view: error: phase.exr: is 32×48 but the optics' SLM is 16×48" o.exr \
+  "$holocl" view --phase phase.exr --optics <(echo '{"slm": {"rows": 16, "cols": 48}}') --pupil d=2 --out o.exr
+row C37 "holocl view: error: phase.exr: has channels [ R G B ] but the optics expect [ Y ]" o.exr \
+  "$holocl" view --phase phase.exr --optics grey.json --pupil d=2 --out o.exr
+row C38 "holocl optimize: error: --optics: built-in scenes are RGB (3 wavelengths) or grey (1); got 2" run \
+  "$holocl" optimize --builtin layers --size 32x48 \
+  --optics <(echo '{"wavelengths_nm": [520, 640]}') --out run
+
+# V: environment variables, read when the device and its kernels are set up
+row V1 "holocl view: error: HOLOCL_DEVICE=$nodev: no OpenCL device's platform or device name contains this text; devices that exist:" \
+  o.exr "$holocl" view --phase phase.exr --pupil d=2 --out o.exr
+HOLOCL_VEC=3 device_row V2 "holocl view: error: HOLOCL_VEC=3: expected a vector width of 1, 2, 4 or 8" o.exr \
+  "$holocl" view --phase phase.exr --pupil d=2 --out o.exr
+HOLOCL_FFT=cufft device_row V3 "holocl view: error: HOLOCL_FFT: unknown FFT backend 'cufft'; expected auto, clfft, vkfft or fftw" \
+  o.exr "$holocl" view --phase phase.exr --pupil d=2 --out o.exr
+
+# K: checkpoints, read by the optimizer after the device is set up
+ok setup_ck run0/metrics.json "$holocl" optimize --builtin layers --size 32x48 --views 3 --iterations 2 --pupils 1 \
+  --probe-every 0 --no-eval --checkpoint ck.bin --out run0
+head -c 100 ck.bin >ck_trunc.bin
+device_row K7 "holocl optimize: error: ck_trunc.bin: checkpoint is truncated" run \
+  "$holocl" optimize --builtin layers --size 32x48 --views 3 --iterations 4 --pupils 1 --probe-every 0 --no-eval \
+  --resume ck_trunc.bin --out run
+
+finish
