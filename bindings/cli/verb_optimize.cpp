@@ -257,6 +257,9 @@ int optimize(int argc, char** argv) {
   const double wall = opt.history().empty() ? 0.0 : opt.history().back().wall_s;
   std::fprintf(stderr, "optimize: stopped (%s) after %zu iterations, %.1f s of optimization\n",
                opt.stop_reason().c_str(), opt.iteration(), wall);
+  if (opt.scale_projections())
+    std::fprintf(stderr, "optimize: %zu scale step(s) would have crossed 0 and kept a tenth of the scale instead "
+                         "(a scene much darker than the model at s = 1? see --lr-scale)\n", opt.scale_projections());
 
   RunFacts f;
   f.method = to_string(s.method);

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <numeric>
 #include <sstream>
 
@@ -198,7 +199,17 @@ std::size_t Optimizer::run(const ProgressFn& progress, const std::atomic<bool>* 
     const std::vector<Pupil> pupils = next_pupils();
     LossResult r = model_.loss_and_gradient(phase_, scale_, pupils, targets, grad_);
     phase_adam_.step(phase_, grad_, "∂L/∂φ at iteration " + std::to_string(iteration_ + 1));
+    const std::vector<double> before = scale_;
     scale_adam_.step(scale_, r.grad_scale);
+    // Adam moves s by up to lr (1.0) per step, so when the best s is far below that (a dark scene, a black target,
+    // pupils that pass almost no light) a step can carry it below 0: a negative scale predicts negative intensity
+    // and flips the sign of the phase gradient. Such a step is replaced by a tenth of the old value, so s approaches
+    // 0 geometrically without crossing it; the count is reported (scale_projections()), not hidden.
+    for (std::size_t c = 0; c < scale_.size(); ++c)
+      if (!(scale_[c] > 0)) {
+        scale_[c] = std::max(0.1 * before[c], std::numeric_limits<double>::min());
+        ++scale_projections_;
+      }
     device_.queue().finish();
     elapsed_s_ += now_s() - t0;
     ++iteration_;

@@ -87,6 +87,9 @@ class Optimizer {
   const std::vector<double>& scale() const noexcept { return scale_; }
   const std::vector<IterationRecord>& history() const noexcept { return history_; }
   const std::string& stop_reason() const noexcept { return stop_reason_; }
+  /// Steps (channel × iteration) in this object's runs whose Adam update would have made the scale ≤ 0 and that
+  /// kept a tenth of the previous scale instead (see run()).
+  std::size_t scale_projections() const noexcept { return scale_projections_; }
   /// The phase, wrapped to (−π, π], [channels][rows][cols].
   std::vector<float> phase() const;
   boost::compute::buffer& phase_buffer() noexcept { return phase_; }
@@ -123,6 +126,7 @@ class Optimizer {
   std::vector<IterationRecord> history_;
   std::size_t iteration_ = 0, cursor_ = 0;
   double elapsed_s_ = 0;
+  std::size_t scale_projections_ = 0;
   std::string stop_reason_;
   std::vector<std::pair<std::size_t, std::size_t>> stft_views_;
 };
