@@ -16,8 +16,9 @@ namespace holocl {
 namespace {
 
 std::mutex& clfft_mutex() {
-  static std::mutex m;
-  return m;
+  // Never destroyed: plans held by static objects lock it during exit, after function-local statics are gone.
+  static std::mutex* m = new std::mutex;
+  return *m;
 }
 
 std::string clfft_status_name(clfftStatus s) {
@@ -39,25 +40,37 @@ void check(clfftStatus s, const char* call) {
   if (s != CLFFT_SUCCESS) throw Error(call, "clFFT call failed", clfft_status_name(s));
 }
 
-// One clfftSetup per process, torn down at exit so clFFT does not warn about leaked resources.
+// One clfftSetup per process. clFFT's own state is a static created inside clfftSetup, so it is destroyed at exit
+// before any object that was constructed earlier (a Device held in a static, as tests do): teardown must run
+// before that state goes, and plans destroyed after it must not call into clFFT. An atexit handler registered
+// right after clfftSetup runs before clFFT's static destructor; `torn_down` tells late plans to skip clFFT.
+bool torn_down = false;
+
+void teardown_once() {
+  std::lock_guard<std::mutex> lock(clfft_mutex());
+  if (!torn_down) {
+    clfftTeardown();
+    torn_down = true;
+  }
+}
+
 struct ClfftLibrary {
   ClfftLibrary() {
     clfftSetupData setup;
     check(clfftInitSetupData(&setup), "clfftInitSetupData");
     check(clfftSetup(&setup), "clfftSetup");
+    static bool registered = false;
+    if (!registered) {
+      std::atexit([] { teardown_once(); });
+      registered = true;
+    }
   }
-  ~ClfftLibrary() { clfftTeardown(); }
 };
 
-// Plans hold the library: clfftTeardown runs after the last plan is destroyed, whatever the order of static
-// destruction at exit (a Device held in a static would otherwise destroy plans after teardown).
+// Plans hold the library, created on first use (callers hold clfft_mutex()).
 std::shared_ptr<ClfftLibrary> library() {
-  static std::weak_ptr<ClfftLibrary> weak;
-  auto lib = weak.lock();
-  if (!lib) {
-    lib = std::make_shared<ClfftLibrary>();
-    weak = lib;
-  }
+  static std::shared_ptr<ClfftLibrary> lib;
+  if (!lib) lib = std::make_shared<ClfftLibrary>();
   return lib;
 }
 
@@ -81,6 +94,7 @@ class ClfftPlan final : public FftPlan {
   }
   ~ClfftPlan() override {
     std::lock_guard<std::mutex> lock(clfft_mutex());
+    if (torn_down) return;  // clFFT is gone (process exit): its teardown released every plan
     if (inplace_) clfftDestroyPlan(&inplace_);
     if (outofplace_) clfftDestroyPlan(&outofplace_);
   }
