@@ -89,18 +89,12 @@ double rel_l2(const std::vector<double>& a, const std::vector<double>& ref) {
 int run(int argc, char** argv) {
   Cli cli("bench_accuracy", "Error of one loss_and_gradient against its time, per precision/FFT/vector width/pruning.");
   cli.add_common();
-  cli.value("rows", "N", "SLM rows (default 540; 270 with --quick)");
-  cli.value("cols", "N", "SLM columns (default 960; 480 with --quick)");
+  add_slm_size_options(cli, 540, 960, 270, 480);
   if (!cli.parse(argc, argv)) return 0;
   Device dev = Device::select(cli.get("device"));
-  if (cli.has("print-slug")) {
-    std::cout << dev.slug() << "\n";
-    return 0;
-  }
+  if (printed_slug(cli, dev)) return 0;
   const bool quick = cli.has("quick");
-  Optics o;
-  o.rows = std::size_t(cli.get_int("rows", quick ? 270 : 540, 16, 16384));
-  o.cols = std::size_t(cli.get_int("cols", quick ? 480 : 960, 16, 16384));
+  const Optics o = slm_optics(cli, 540, 960, 270, 480);
   // 24 variants timed in turns: 5 (quick) / 10 turns keep the suite's budget; the spread is in min/max.
   const int reps = int(cli.get_int("repeats", quick ? 5 : 10, 1, 100000));
   const std::string dir = results_dir(cli, dev);

@@ -291,6 +291,31 @@ class Cli {
   std::map<std::string, std::string> values_;
 };
 
+/// The SLM size options of the benches that run the model: --rows/--cols, defaulting to full or (--quick) quick.
+inline void add_slm_size_options(Cli& cli, std::size_t full_rows, std::size_t full_cols, std::size_t quick_rows,
+                                 std::size_t quick_cols) {
+  cli.value("rows", "N", "SLM rows (default " + std::to_string(full_rows) + "; " + std::to_string(quick_rows) +
+                             " with --quick)");
+  cli.value("cols", "N", "SLM columns (default " + std::to_string(full_cols) + "; " + std::to_string(quick_cols) +
+                             " with --quick)");
+}
+/// The prototype optics at the size add_slm_size_options() asked for.
+inline Optics slm_optics(const Cli& cli, std::size_t full_rows, std::size_t full_cols, std::size_t quick_rows,
+                         std::size_t quick_cols) {
+  const bool quick = cli.has("quick");
+  Optics o;
+  o.rows = std::size_t(cli.get_int("rows", static_cast<long long>(quick ? quick_rows : full_rows), 1, 16384));
+  o.cols = std::size_t(cli.get_int("cols", static_cast<long long>(quick ? quick_cols : full_cols), 1, 16384));
+  o.validate();
+  return o;
+}
+/// --print-slug: prints the device's results-folder name; true when the bench should then exit.
+inline bool printed_slug(const Cli& cli, const Device& dev) {
+  if (!cli.has("print-slug")) return false;
+  std::cout << dev.slug() << "\n";
+  return true;
+}
+
 /// The folder a bench writes into: --out, else <source>/bench/results/<device slug>.
 inline std::string results_dir(const Cli& cli, const Device& dev) {
   if (cli.has("out")) return cli.get("out");

@@ -10,18 +10,12 @@ using namespace holocl::bench;
 int run(int argc, char** argv) {
   Cli cli("bench_pruning", "Pupil-band-limited evaluation: per-pupil and per-iteration speed-up against pupil size.");
   cli.add_common();
-  cli.value("rows", "N", "SLM rows (default 1080; 540 with --quick)");
-  cli.value("cols", "N", "SLM columns (default 1920; 960 with --quick)");
+  add_slm_size_options(cli, 1080, 1920, 540, 960);
   if (!cli.parse(argc, argv)) return 0;
   Device dev = Device::select(cli.get("device"));
-  if (cli.has("print-slug")) {
-    std::cout << dev.slug() << "\n";
-    return 0;
-  }
+  if (printed_slug(cli, dev)) return 0;
   const bool quick = cli.has("quick");
-  Optics o;
-  o.rows = std::size_t(cli.get_int("rows", quick ? 540 : 1080, 16, 16384));
-  o.cols = std::size_t(cli.get_int("cols", quick ? 960 : 1920, 16, 16384));
+  const Optics o = slm_optics(cli, 1080, 1920, 540, 960);
   const int reps = quick ? 5 : 10;
   const std::string dir = results_dir(cli, dev);
   Json m = meta(dev, cli, "pruning");
