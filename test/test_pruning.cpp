@@ -72,7 +72,7 @@ BOOST_AUTO_TEST_CASE(pruned_equals_full) {
       bc::buffer ph = test::upload_real(phase, p), gf = m.make_image(), gp = m.make_image();
       m.set_pruning(false);
       const LossResult full = m.loss_and_gradient(ph, scale, cs.pupils, targets, gf);
-      m.set_pruning(true);
+      m.set_pruning(true, 0.5);  // these grids are small: let every pupil whose band allows it prune
       const LossResult pruned = m.loss_and_gradient(ph, scale, cs.pupils, targets, gp);
       BOOST_TEST(pruned.pruned_pupils >= 1u, cs.name << ": nothing was pruned");
       const auto a = test::download_real(gf, n, p), b = test::download_real(gp, n, p);
@@ -96,12 +96,20 @@ BOOST_AUTO_TEST_CASE(pruned_equals_full) {
 BOOST_AUTO_TEST_CASE(large_pupils_and_padding_fall_back_to_the_full_grid) {
   Optics o = optics(96, 128, {520});
   CoherentModel m(device(), o, Precision::f32);
-  m.set_pruning(true);
+  m.set_pruning(true, 0.5);
   BOOST_TEST(!m.prune_plan(pupil(0, 0, 0, o.eyebox_min_mm() / 1.2)).pruned);
   BOOST_TEST(m.prune_plan(pupil(0, 0, 0, o.eyebox_min_mm() / 8)).pruned);
+  // At the prototype's size the default bar (1/8 of the pixels, the measured break-even) prunes small pupils only.
+  Optics proto;
+  proto.wavelengths_nm = {520};
+  proto.phase_range_pi = {2};
+  CoherentModel mf(device(), proto, Precision::f32);
+  mf.set_pruning(true);
+  BOOST_TEST(mf.prune_plan(pupil(1, 1, 5, proto.eyebox_min_mm() / 16)).pruned);
+  BOOST_TEST(!mf.prune_plan(pupil(1, 1, 5, proto.eyebox_min_mm() / 4)).pruned);
   o.padding = 2;
   CoherentModel mp(device(), o, Precision::f32);
-  mp.set_pruning(true);
+  mp.set_pruning(true, 0.5);
   BOOST_TEST(!mp.pruning());
   BOOST_TEST(!mp.prune_plan(pupil(0, 0, 0, o.eyebox_min_mm() / 8)).pruned);
 }

@@ -184,8 +184,9 @@ PrunePlan CoherentModel::prune_plan(const Pupil& p) const {
     for (std::size_t c = 0; c < C; ++c) plan.centre[2 * c + 1] = 0;
   }
   if (plan.cols % std::size_t(vec_) != 0) plan.cols = N;  // the residual kernel's width must divide the columns
-  // The target's low-pass costs one full-size FFT; below a third of the pixels the small grid's savings pay for it.
-  plan.pruned = pruning() && 3 * plan.rows * plan.cols <= M * N;
+  // The target's low-pass costs one full-size FFT and the box kernels run scalar: bench_pruning measured a pruned
+  // pupil 1.3× faster at 7 % of the pixels but 0.76× as fast at 28 %, so only grids of ≤ 1/8 the pixels prune.
+  plan.pruned = pruning() && double(plan.rows * plan.cols) <= prune_max_fraction_ * double(M * N);
   return plan;
 }
 
@@ -250,10 +251,10 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
     k_cropband_ = pr.kernel("spectrum.cl", "crop_band", precision_, v1);
     k_r2c_ = pr.kernel("blas.cl", "real_to_complex", precision_);
     k_re_ = pr.kernel("blas.cl", "complex_real_part", precision_);
-    // Small grids have at most a third of the full grid's pixels (prune_plan), so these buffers cover every plan.
-    small_ = bc::buffer(ctx, C * (M * N / 3 + 1) * 2 * rs);
-    small_t_ = bc::buffer(ctx, C * (M * N / 3 + 1) * 2 * rs);
-    small_treal_ = bc::buffer(ctx, C * (M * N / 3 + 1) * rs);
+    // Small grids have at most prune_max_fraction_ (≤ 1/2) of the full grid's pixels (prune_plan).
+    small_ = bc::buffer(ctx, C * (M * N / 2 + 1) * 2 * rs);
+    small_t_ = bc::buffer(ctx, C * (M * N / 2 + 1) * 2 * rs);
+    small_treal_ = bc::buffer(ctx, C * (M * N / 2 + 1) * rs);
     target_c_ = bc::buffer(ctx, C * M * N * 2 * rs);
     centre_ = bc::buffer(ctx, 2 * C * sizeof(cl_int));
     zero_scale_ = bc::buffer(ctx, C * rs);

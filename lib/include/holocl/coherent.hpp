@@ -8,6 +8,7 @@
 // [B, C, H, W] tensor). Gradients by the adjoint chain: the residual spectra of the B pupils are accumulated in
 // the Fourier domain and transformed back once: 2B + 2 FFTs per channel per evaluation.
 #include <boost/compute/buffer.hpp>
+#include <algorithm>
 #include <functional>
 #include <memory>
 #include <vector>
@@ -70,10 +71,16 @@ class CoherentModel {
   /// Pupil-band-limited evaluation (docs/pruning.md): each pupil's inverse FFT, residual, FFT back and
   /// accumulation run on a grid just large enough for its intensity's band, exactly (the gradient is unchanged).
   /// Only with padding 1 (a crop to the SLM would break the band limit); off by default.
-  void set_pruning(bool on) noexcept { prune_ = on; }
+  /// `max_fraction` (≤ 1/2): a pupil prunes only when its small grid has at most this share of the full grid's
+  /// pixels; the default 1/8 is the break-even bench_pruning measured on PoCL (tests lower the bar to exercise
+  /// small grids).
+  void set_pruning(bool on, double max_fraction = 0.125) noexcept {
+    prune_ = on;
+    prune_max_fraction_ = std::min(0.5, std::max(0.0, max_fraction));
+  }
   bool pruning() const noexcept { return prune_ && optics_.padding == 1; }
   /// The small grid `pupil` would use: rows, cols ≥ 2·(box) + 1 rounded up to a 5-smooth multiple of 8; pruned
-  /// only when the small grid has at most a third of the full grid's pixels.
+  /// only when the small grid has at most 1/8 of the full grid's pixels (the break-even bench_pruning measured).
   PrunePlan prune_plan(const Pupil& pupil) const;
 
   /// P·H on the computational grid for every channel (diagnostics and tests): [channels][mrows][mcols] complex.
@@ -97,6 +104,7 @@ class CoherentModel {
                        double& loss_j, std::vector<double>& grad_scale);
   std::size_t stride_ = 64;
   bool prune_ = false;
+  double prune_max_fraction_ = 0.125;
   void residual(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols, double coef,
                 const boost::compute::buffer& scale, const boost::compute::buffer& target,
                 const boost::compute::buffer& v);
