@@ -525,7 +525,7 @@ BOOST_AUTO_TEST_CASE(catalogue_rows_all_have_tests) {
   // `VAR=value device_row <id> ...` or `fault <id> ...`.
   const std::regex cpp_row(R"re((?:row\(|BOOST_TEST_CONTEXT\()"(?:catalogue row )?([A-Z]+[0-9]+)")re"),
       sh_row(R"re(\n(?:[A-Z_]+=[^ ]* )*(?:row|device_row|fault) ([A-Z]+[0-9]+) )re");
-  for (const char* f : {"test/test_bad_inputs.cpp", "test/test_faults.cpp"}) {
+  for (const char* f : {"test/test_bad_inputs.cpp", "test/test_faults.cpp", "bindings/python/tests/test_bad_inputs.py"}) {
     const std::string src = slurp((root / f).string());
     for (auto it = std::sregex_iterator(src.begin(), src.end(), cpp_row); it != std::sregex_iterator(); ++it)
       tested.insert((*it)[1].str());

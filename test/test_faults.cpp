@@ -285,5 +285,30 @@ BOOST_AUTO_TEST_CASE(kernel_cache_on_a_full_disk) {
     BOOST_TEST(temporaries(cache) == 0u);
     BOOST_TEST(fs::is_empty(cache));
   }
+  // FFTW's wisdom goes to the same folder. Fill the disk, then plan: the export fails and leaves no temporary.
+  // Regression: the half-written wisdom temporary stayed behind.
+  BOOST_TEST_CONTEXT("catalogue row R17") {
+    {
+      std::ofstream fill(cache / "filler", std::ios::binary);
+      const std::string block(4096, 'x');
+      for (int i = 0; i < 64 && fill; ++i) fill << block;
+    }
+    const char* old = std::getenv("HOLOCL_CACHE_DIR");
+    const std::string saved = old ? old : "";
+    ::setenv("HOLOCL_CACHE_DIR", cache.c_str(), 1);
+    if (device().info().host_unified_memory) {
+      auto plan = device().fft().plan({8, 24, 1}, Precision::f32, FftBackend::fftw);
+      bc::buffer data(device().context(), 8 * 24 * 2 * sizeof(float));
+      const float zero = 0;
+      device().queue().enqueue_fill_buffer(data, &zero, sizeof zero, 0, data.size());
+      BOOST_CHECK_NO_THROW(plan->forward(device().queue(), data));
+      device().queue().finish();
+    }
+    if (old)
+      ::setenv("HOLOCL_CACHE_DIR", saved.c_str(), 1);
+    else
+      ::unsetenv("HOLOCL_CACHE_DIR");
+    BOOST_TEST(temporaries(cache) == 0u);
+  }
   ::umount(cache.c_str());
 }

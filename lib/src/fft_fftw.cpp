@@ -142,7 +142,10 @@ class FftwPlan final : public FftPlan {
     std::error_code ec;
     std::filesystem::create_directories(Programs::default_cache_dir(), ec);
     const std::string tmp = wisdom + "." + std::to_string(::getpid()) + ".tmp";
-    if (F::export_wisdom(tmp.c_str())) std::filesystem::rename(tmp, wisdom, ec);
+    if (F::export_wisdom(tmp.c_str()))
+      std::filesystem::rename(tmp, wisdom, ec);
+    else
+      std::filesystem::remove(tmp, ec);  // a full disk: no wisdom this time, and no half-written temporary left
     plans_.emplace(key, p);
     return p;
   }

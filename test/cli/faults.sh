@@ -78,15 +78,17 @@ ok twice.resume twice.r/metrics.json "$holocl" "${run_args[@]}" --iterations 100
 grep -q "resumed at iteration" twice.resume.err || fail "R13: the surviving checkpoint did not resume"
 
 fault R14 "two processes fill one empty kernel cache at once"
+# VkFFT: its results do not depend on planning (FFTW_MEASURE may pick another algorithm per process, and so differ in
+# the last bits), so equal images mean equal kernels.
 echo '{"slm": {"rows": 32, "cols": 48}}' >optics.json
 ok cache.phase phase.exr "$holocl" phase --optics optics.json --out phase.exr
 for round in 1 2 3; do
   cache=$PWD/cache$round
   rm -rf "$cache"
-  HOLOCL_CACHE_DIR=$cache "$holocl" view --phase phase.exr --pupil x=1,y=-1,z=4,d=5 --out a$round.exr \
+  HOLOCL_CACHE_DIR=$cache "$holocl" view --phase phase.exr --pupil x=1,y=-1,z=4,d=5 --fft vkfft --out a$round.exr \
     >a$round.out 2>a$round.err &
   pa=$!
-  HOLOCL_CACHE_DIR=$cache "$holocl" view --phase phase.exr --pupil x=1,y=-1,z=4,d=5 --out b$round.exr \
+  HOLOCL_CACHE_DIR=$cache "$holocl" view --phase phase.exr --pupil x=1,y=-1,z=4,d=5 --fft vkfft --out b$round.exr \
     >b$round.out 2>b$round.err &
   pb=$!
   wait $pa || fail "R14 round $round: first process failed: $(cat a$round.err)"
@@ -97,7 +99,7 @@ for round in 1 2 3; do
   # A third process loads every entry as it is: a damaged entry would be rebuilt and rewritten (newer mtime).
   touch marker
   sleep 0.1
-  HOLOCL_CACHE_DIR=$cache "$holocl" view --phase phase.exr --pupil x=1,y=-1,z=4,d=5 --out c$round.exr \
+  HOLOCL_CACHE_DIR=$cache "$holocl" view --phase phase.exr --pupil x=1,y=-1,z=4,d=5 --fft vkfft --out c$round.exr \
     >c$round.out 2>c$round.err || fail "R14 round $round: third process failed"
   cmp -s a$round.exr c$round.exr || fail "R14 round $round: the cached kernels computed another image"
   [ -z "$(find "$cache" -name '*.bin' -newer marker)" ] || fail "R14 round $round: a cache entry had to be rebuilt"

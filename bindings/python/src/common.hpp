@@ -107,9 +107,11 @@ std::string shape_string(const std::vector<std::size_t>& shape);
 /// Converts `obj` (a numpy array, a DLPack tensor such as a torch CPU tensor, anything nanobind imports as an
 /// ndarray) for argument `name`. `shape` entries of -1 are free. `precision`, when given, is the dtype required
 /// (e.g. the targets must match the phase). TypeError: not an array, or a dtype other than float32/float64 or
-/// other than `precision`. ValueError: wrong number of dimensions or shape, not C-contiguous, not in CPU memory.
+/// other than `precision`. ValueError: wrong number of dimensions or shape, not C-contiguous, not in CPU memory, or
+/// (when `finite`) a NaN or Inf value, named by its index.
 RealArray real_array(nb::handle obj, const char* name, const std::vector<long>& shape,
-                     std::optional<Precision> precision = std::nullopt, const std::string& shape_hint = {});
+                     std::optional<Precision> precision = std::nullopt, const std::string& shape_hint = {},
+                     bool finite = true);
 
 /// Owns `values` in a capsule and returns them as a numpy array of `shape`, without copying.
 template <class T>

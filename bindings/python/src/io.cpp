@@ -126,7 +126,9 @@ PyLightField make_lightfield(nb::handle data, const std::optional<LightFieldGeom
                              std::optional<double> baseline_mm, std::optional<double> pitch_um,
                              std::optional<double> f1_mm, const std::optional<Optics>& optics,
                              const std::optional<std::vector<std::string>>& channels, nb::handle attributes) {
-  RealArray a = real_array(data, "data", {-1, -1, -1, -1, -1}, std::nullopt, "(view_rows, view_cols, channels, rows, cols)");
+  // LightField::validate names the view and pixel of a NaN, better than a flat index.
+  RealArray a = real_array(data, "data", {-1, -1, -1, -1, -1}, std::nullopt, "(view_rows, view_cols, channels, rows, cols)",
+                           false);
   LightFieldGeometry g;
   const std::size_t R = a.shape[0], C = a.shape[1];
   if (geometry) {

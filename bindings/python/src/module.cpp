@@ -1,5 +1,6 @@
 // holocl._holocl: the extension module. The pure-Python package holocl/ re-exports it and adds the default device.
 #include <boost/compute/exception/opencl_error.hpp>
+#include <cmath>
 
 #include "common.hpp"
 
@@ -75,7 +76,7 @@ std::string expected_shape(const std::vector<long>& shape) {
 }  // namespace
 
 RealArray real_array(nb::handle obj, const char* name, const std::vector<long>& shape, std::optional<Precision> want,
-                     const std::string& hint) {
+                     const std::string& hint, bool finite) {
   RealArray r;
   if (!nb::try_cast(obj, r.array, false))
     type_error(std::string(name) + ": expected a float32 or float64 array (numpy, or a DLPack tensor such as torch), got " +
@@ -105,6 +106,18 @@ RealArray real_array(nb::handle obj, const char* name, const std::vector<long>& 
     if (r.shape[i] != 1 && a.stride(i) != expect)
       value_error(std::string(name) + ": the array is not C-contiguous (use numpy.ascontiguousarray or .contiguous())");
     expect *= int64_t(r.shape[i]);
+  }
+  // Every reader refuses NaN/Inf pixels; an array must not bring them in either (a NaN phase gave a NaN image).
+  const std::size_t n = finite ? r.size() : 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double v = r.precision == Precision::f32 ? double(static_cast<const float*>(r.data())[k])
+                                                   : static_cast<const double*>(r.data())[k];
+    if (!std::isfinite(v)) {
+      std::string at;
+      for (std::size_t i = r.shape.size(), rest = k; i-- > 0; rest /= r.shape[i])
+        at = std::to_string(rest % r.shape[i]) + (at.empty() ? "" : ", ") + at;
+      value_error(std::string(name) + ": holds a non-finite value (NaN or Inf) at index (" + at + ")");
+    }
   }
   return r;
 }
