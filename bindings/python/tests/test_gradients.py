@@ -113,6 +113,7 @@ def test_pruned_evaluation_gives_the_same_gradient(rng, fp64):
     full = holocl.Model(o, "double")
     pruned = holocl.Model(o, "double")
     pruned.pruning = True
+    pruned.prune_max_fraction = 0.5  # a small grid: let every pupil whose band allows it prune
     assert pruned.pruning and not full.pruning
     a = full.loss_and_gradient(phase, scale, pupils, targets)
     b = pruned.loss_and_gradient(phase, scale, pupils, targets)

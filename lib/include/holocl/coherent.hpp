@@ -79,6 +79,7 @@ class CoherentModel {
     prune_max_fraction_ = std::min(0.5, std::max(0.0, max_fraction));
   }
   bool pruning() const noexcept { return prune_ && optics_.padding == 1; }
+  double prune_max_fraction() const noexcept { return prune_max_fraction_; }
   /// The small grid `pupil` would use: rows, cols ≥ 2·(box) + 1 rounded up to a 5-smooth multiple of 8; pruned
   /// only when the small grid has at most 1/8 of the full grid's pixels (the break-even bench_pruning measured).
   PrunePlan prune_plan(const Pupil& pupil) const;
