@@ -260,6 +260,12 @@ BOOST_AUTO_TEST_CASE(phase_exr) {
                                                               attr + as_bytes(std::int32_t(1600000000))));
     row("E15", [&] { read_exr(r); },
         r + ": damaged EXR header: attribute 'pixelAspectRatio' (float) declares 1600000000 bytes but ", Match::prefix);
+    // A 4×3 tiled image with 2×134217730 tiles: OpenEXR sizes its tile buffer by the tile (fuzzing finding).
+    const std::string tile =
+        (fs::path(__FILE__).parent_path() / "fuzz" / "regressions" / "exr_image" / "tile_2x134217730_on_4x3").string();
+    row("E17", [&] { read_exr(tile); },
+        tile + ": damaged EXR header: one chunk of pixel data (a tile, or a block of scanlines) would need 1024 MiB of "
+               "buffer, more than a file of 465 bytes can hold; a damaged tile size or data window");
   }
 }
 

@@ -180,12 +180,17 @@ void check_exr_structure(const std::string& path) {
           r.fail("attribute '" + name + "' (idmanifest) claims " + std::to_string(raw) + " bytes from " +
                  std::to_string(n - 4) + " compressed ones");
         r.skip(std::uintmax_t(n) - 4);
+      } else if (type == "floatvector") {
+        // OpenEXR reads size/4 floats: any other size leaves bytes it then parses as the next attribute.
+        if (n % 4 != 0) r.fail("attribute '" + name + "' (floatvector) declares " + std::to_string(n) + " bytes, not a "
+                               "whole number of floats");
+        r.skip(std::uintmax_t(n));
       } else if (name == "type" && type == "string") {
         std::string t(std::size_t(n), '\0');
         r.bytes(t.data(), t.size(), "the part type");
         p.tiled = p.tiled || t == "tiledimage";
       } else {
-        r.skip(std::uintmax_t(n));  // string, floatvector, opaque types: read by the declared size
+        r.skip(std::uintmax_t(n));  // string and opaque (unknown) types: read by the declared size
       }
     }
     if (attributes == 0 && (multi || parts.empty())) break;  // the empty header that ends a multi-part list
@@ -194,7 +199,9 @@ void check_exr_structure(const std::string& path) {
   }
 
   // Chunks need room: each has an 8-byte offset-table entry and at least an 8-byte header of its own.
-  double chunks = 0, pixels_bytes = 0;
+  // OpenEXR also sizes its per-chunk buffers by the chunk (a tile, or the compressor's block of lines), not by the
+  // data window, so a 2×134217730 tile on a 4×3 image asks for a gigabyte: the largest chunk is bounded too.
+  double chunks = 0, pixels_bytes = 0, chunk_bytes = 0;
   for (const PartFacts& p : parts) {
     chunks += p.chunk_count;
     if (!p.have_window) continue;  // OpenEXR refuses a header without one
@@ -206,13 +213,24 @@ void check_exr_structure(const std::string& path) {
       chunks += std::max(p.chunk_count, std::ceil(w / p.tile_x) * std::ceil(h / p.tile_y));
     else
       chunks += std::max(p.chunk_count, std::ceil(h / lines_per_chunk(p.compression)));
-    pixels_bytes += w * h * double(std::max<std::size_t>(p.channels, 1)) * 4;
+    const double ch = double(std::max<std::size_t>(p.channels, 1));
+    pixels_bytes += w * h * ch * 4;
+    if (p.tiled && p.have_tiles)
+      chunk_bytes = std::max(chunk_bytes, double(p.tile_x) * double(p.tile_y) * ch * 4);
+    else
+      chunk_bytes = std::max(chunk_bytes, w * double(lines_per_chunk(p.compression)) * ch * 4);
   }
   const double file_bytes = double(size);
   if (16 * chunks > file_bytes) {
     std::ostringstream s;
     s << "the headers declare " << chunks << " chunks of pixel data, which need at least " << 16 * chunks
       << " bytes; the file has " << size << " (truncated, or a damaged data window)";
+    r.fail(s.str());
+  }
+  if (chunk_bytes > std::max(16.0 * (1 << 20), 4096.0 * file_bytes)) {
+    std::ostringstream s;
+    s << "one chunk of pixel data (a tile, or a block of scanlines) would need " << chunk_bytes / (1 << 20)
+      << " MiB of buffer, more than a file of " << size << " bytes can hold; a damaged tile size or data window";
     r.fail(s.str());
   }
   if (pixels_bytes > std::max(16.0 * (1 << 20), 4096.0 * file_bytes)) {

@@ -5,8 +5,9 @@
 // lists (single- and multi-part) and refuses, as holocl::Error naming `path`:
 //   * an attribute whose declared size exceeds what remains of the file (or an unterminated name or type);
 //   * more chunks (scanline blocks or tiles, each ≥ 16 bytes with its offset) than the file has room for;
-//   * pixels whose float32 size exceeds 4096 × the file size: no lossless EXR codec packs float data tighter than
-//     zlib's ~1000:1, so such a header is damaged.
+//   * pixels, or one chunk's buffer (a tile or a block of scanlines, which OpenEXR allocates whatever the data
+//     window), whose float32 size exceeds 4096 × the file size (and 16 MiB): no lossless EXR codec packs float data
+//     tighter than zlib's ~1000:1, so such a header is damaged.
 // It checks sizes only; OpenEXR still validates everything else.
 #include <string>
 
