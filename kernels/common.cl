@@ -40,7 +40,10 @@ typedef int intR;
 #define LANE_OFFSETS ((intR)0)
 // A scalar comparison yields an int 0/1, which select() cannot take for double; the ternary is exact for both.
 #define SELECT(a, b, c) ((c) ? (b) : (a))
+// True when any lane of a comparison holds (scalar comparisons give 1, vector ones −1 per lane).
+#define ANY_LANE(c) (c)
 #else
+#define ANY_LANE(c) any(c)
 #define SELECT(a, b, c) select((a), (b), (c))
 #define realV HOLOCL_CAT(HOLOCL_REAL, HOLOCL_VEC)
 #define intV HOLOCL_CAT(HOLOCL_INT, HOLOCL_VEC)

@@ -10,6 +10,11 @@
 // (|fx| < 1/(λ·sqrt((2·Δfx·z)² + 1)), same for y, Δf = 1/(m·dx)) zeroes the bins where H would alias.
 // Work-item (g, k·c) handles HOLOCL_VEC neighbouring columns of row k: fy is shared, fx differs per lane.
 
+// HOLOCL_PUPIL_SKIP=0 evaluates every bin (the dense form bench_kernels times against the default).
+#ifndef HOLOCL_PUPIL_SKIP
+#define HOLOCL_PUPIL_SKIP 1
+#endif
+
 #define PUPIL_DISK 0
 #define PUPIL_HANN 1
 
@@ -36,7 +41,7 @@ inline realV pupil_amplitude_v(const realV X, const real Y, const real px, const
     if (soft > 0) {
       const realV t = clamp((rho - (r - REAL_C(0.5) * soft)) / soft, (real)0, (real)1);
       const realV c = cospi_v(REAL_C(0.5) * t);
-      p = c * c;
+      p = SELECT(c * c, (realV)0, t >= 1);  // exactly 0 past the edge, not cos²(π/2) rounded
     } else {
       p = SELECT((realV)0, (realV)1, rho <= r);
     }
@@ -46,11 +51,22 @@ inline realV pupil_amplitude_v(const realV X, const real Y, const real px, const
 }
 
 // G = P·H at bins (k, l0 .. l0 + HOLOCL_VEC − 1) for wavelength lambda (all lengths in mm), split re/im.
-inline void pupil_transfer_v(const int k, const int l0, const int mrows, const int mcols, const real lambda,
+// Returns 0 when every lane is exactly 0 (outside the pupil or the band limit), before the transfer phase's sincos:
+// a pupil covers a few per cent of the spectrum, so most bins skip the math and, in the kernels, their memory too.
+inline int pupil_transfer_v(const int k, const int l0, const int mrows, const int mcols, const real lambda,
                              const real dx_mm, const real f1_mm, const real px, const real py, const real pz,
                              const real d, const real soft, const real filter_r, const int kind, realV* gre,
                              realV* gim) {
   const real fy = (real)fft_signed_index(k, mrows) / ((real)mrows * dx_mm);
+#if HOLOCL_PUPIL_SKIP
+  // A row the pupil does not reach is 0 at every bin: skip it before any per-bin work.
+  const real reach = kind == PUPIL_HANN ? REAL_C(0.5) * d : REAL_C(0.5) * d + (soft > 0 ? REAL_C(0.5) * soft : 0);
+  if (fabs(lambda * f1_mm * fy - py) > reach) {
+    *gre = 0;
+    *gim = 0;
+    return 0;
+  }
+#endif
   const intV l = (intV)l0 + LANE_OFFSETS;
   const intV ls = SELECT(l, l - mcols, l >= (mcols + 1) / 2);
   const realV fx = convert_realV(ls) / ((real)mcols * dx_mm);
@@ -58,24 +74,25 @@ inline void pupil_transfer_v(const int k, const int l0, const int mrows, const i
   if (pz == 0) {
     *gre = p;
     *gim = 0;
-    return;
+    return !HOLOCL_PUPIL_SKIP || ANY_LANE(p != 0);
   }
   const realV f2 = fx * fx + fy * fy, q = lambda * lambda * f2;
   const real bx = REAL_C(2.0) * pz / ((real)mcols * dx_mm), by = REAL_C(2.0) * pz / ((real)mrows * dx_mm);
   const real lim_x = 1 / (lambda * sqrt(bx * bx + 1)), lim_y = 1 / (lambda * sqrt(by * by + 1));
   // Vector comparisons give −1/0 and scalar ones 1/0: the row's (scalar) y limit is applied apart.
   const intV pass = (q < 1) & (fabs(fx) < lim_x);
-  if (!(fabs(fy) < lim_y)) {
+  const realV a = SELECT((realV)0, p, pass);
+  if (!(fabs(fy) < lim_y) || (HOLOCL_PUPIL_SKIP && !ANY_LANE(a != 0))) {
     *gre = 0;
     *gim = 0;
-    return;
+    return 0;
   }
   const realV phi = -REAL_C(2.0) * REAL_PI * pz * lambda * f2 / (1 + sqrt(fmax(1 - q, (realV)0)));
   realV c;
   const realV s = sincos_v(phi, &c);
-  const realV a = SELECT((realV)0, p, pass);
   *gre = a * c;
   *gim = a * s;
+  return 1;
 }
 
 #define PUPIL_ARGS                                                                                           \
@@ -89,11 +106,16 @@ inline void pupil_transfer_v(const int k, const int l0, const int mrows, const i
   const int c = kc / mrows, k = kc - c * mrows;                                \
   const size_t i = (size_t)kc * mcols + l;                                     \
   realV gre, gim;                                                              \
-  pupil_transfer_v(k, l, mrows, mcols, lambda_mm[c], dx_mm, f1_mm, px, py, pz, d, soft, filter_r, kind, &gre, &gim)
+  const int active =                                                           \
+      pupil_transfer_v(k, l, mrows, mcols, lambda_mm[c], dx_mm, f1_mm, px, py, pz, d, soft, filter_r, kind, &gre, &gim)
 
 // out = P·H·in for every channel (the pupil's physical position is the same, its bins differ per λ).
 __kernel void apply_pupil(__global const real2* in, __global real2* out, PUPIL_ARGS) {
   PUPIL_INDEX;
+  if (!active) {  // outside the pupil: zeros, without reading `in`
+    CSTORE(gre, gim, i, out);
+    return;
+  }
   realV ure, uim;
   CLOAD(i, in, ure, uim);
   CSTORE(gre * ure - gim * uim, gre * uim + gim * ure, i, out);
@@ -102,6 +124,10 @@ __kernel void apply_pupil(__global const real2* in, __global real2* out, PUPIL_A
 // acc = (accumulate ? acc : 0) + conj(P·H)·w: the adjoint of apply_pupil, summed over the pupils of an iteration.
 __kernel void accumulate_adjoint(__global const real2* w, __global real2* acc, const int accumulate, PUPIL_ARGS) {
   PUPIL_INDEX;
+  if (!active) {  // conj(P·H)·w = 0: an accumulator is left as it is, a fresh one set to 0, w never read
+    if (!accumulate) CSTORE(gre, gim, i, acc);
+    return;
+  }
   realV wre, wim;
   CLOAD(i, w, wre, wim);
   realV re = gre * wre + gim * wim, im = gre * wim - gim * wre;
@@ -117,6 +143,7 @@ __kernel void accumulate_adjoint(__global const real2* w, __global real2* acc, c
 // The pupil·transfer function itself, for tests and diagnostics.
 __kernel void pupil_gain(__global real2* out, PUPIL_ARGS) {
   PUPIL_INDEX;
+  (void)active;
   CSTORE(gre, gim, i, out);
 }
 

@@ -486,3 +486,53 @@ BOOST_AUTO_TEST_CASE(vector_widths_agree) {
     unsetenv("HOLOCL_VEC");
   }
 }
+
+// The pupil kernels skip rows and vector chunks the pupil does not reach (HOLOCL_PUPIL_SKIP, the default). The
+// skipped bins are exactly 0 in the dense form too, so both forms must agree bit for bit, at every width, for every
+// pupil kind, off-axis and defocused (a wrong reach, e.g. forgetting the soft edge, leaves a non-zero ring out).
+BOOST_AUTO_TEST_CASE(pupil_skip_equals_dense_form) {
+  Optics o = make_optics(36, 48, {660, 520, 440});
+  const std::size_t n = o.channels() * o.grid_rows() * o.grid_cols();
+  std::vector<Pupil> pupils(5);
+  const double e = o.eyebox_min_mm();
+  pupils[0].d = 0.3 * e, pupils[0].x = 0.2 * e, pupils[0].y = -0.25 * e, pupils[0].z = 0.5;  // small grid: the band limit leaves all bins at this z
+  pupils[1] = pupils[0], pupils[1].soft_mm = 0.1 * e;
+  pupils[2] = pupils[0], pupils[2].kind = PupilKind::hann, pupils[2].z = 0;
+  pupils[3] = pupils[0], pupils[3].filter_radius_mm = 0.3 * e;
+  pupils[4].d = 0.05 * e, pupils[4].y = 0.45 * e, pupils[4].z = -0.3;  // a few rows only, touching the edge
+  for (Precision p : {Precision::f32, Precision::f64})
+    for (const char* w : {"-DHOLOCL_VEC=1", "-DHOLOCL_VEC=8"}) {
+      bc::kernel skip = device().programs().kernel("spectrum.cl", "pupil_gain", p, w);
+      bc::kernel dense = device().programs().kernel("spectrum.cl", "pupil_gain", p, std::string(w) + " -DHOLOCL_PUPIL_SKIP=0");
+      const std::size_t width = w[std::strlen(w) - 1] - '0';
+      for (std::size_t j = 0; j < pupils.size(); ++j) {
+        test::cvec out[2];
+        int nonzero = 0;
+        for (int form = 0; form < 2; ++form) {
+          bc::kernel& k = form == 0 ? skip : dense;
+          bc::buffer g(device().context(), n * 2 * real_size(p));
+          const int zero = 0;
+          device().queue().enqueue_fill_buffer(g, &zero, 1, 0, g.size());
+          bc::buffer lam(device().context(), o.channels() * real_size(p));
+          std::vector<double> l{o.wavelength_mm(0), o.wavelength_mm(1), o.wavelength_mm(2)};
+          std::vector<float> lf(l.begin(), l.end());
+          device().queue().enqueue_write_buffer(lam, 0, lam.size(), p == Precision::f32 ? (void*)lf.data() : l.data());
+          unsigned i = 0;
+          k.set_arg(i++, g);
+          k.set_arg(i++, int(o.grid_rows()));
+          k.set_arg(i++, int(o.grid_cols()));
+          k.set_arg(i++, int(o.channels()));
+          k.set_arg(i++, lam);
+          const Pupil& q = pupils[j];
+          for (double v : {o.pitch_mm(), o.f1_mm, q.x, q.y, q.z, q.d, q.soft_mm, q.filter_radius_mm})
+            set_real_arg(k, i++, v, p);
+          k.set_arg(i++, int(q.kind == PupilKind::hann));
+          launch_2d(device().queue(), k, o.grid_cols() / width, o.grid_rows() * o.channels());
+          out[form] = test::download(g, n, p);
+        }
+        for (std::size_t b = 0; b < n; ++b) nonzero += out[1][b] != std::complex<double>(0);
+        BOOST_TEST(out[0] == out[1], to_string(p) << " " << w << " pupil " << j);
+        BOOST_TEST(nonzero > 0, "pupil " << j << " passes no bin: the case tests nothing");
+      }
+    }
+}

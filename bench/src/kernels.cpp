@@ -67,6 +67,7 @@ int run(int argc, char** argv) {
   }
 
   std::vector<Row> rows;
+  double active_fraction = 1;
   std::vector<Precision> precs{Precision::f32};
   if (!quick && dev.info().fp64) precs.push_back(Precision::f64);
   for (Precision p : precs) {
@@ -139,10 +140,53 @@ int run(int argc, char** argv) {
         std::cerr << "bench_kernels: " << name << " " << to_string(p) << " width " << width << "\n";
         rows.push_back({name, to_string(p), width, time_it(dev, reps, launch), bytes_per_elem * double(n)});
       };
+      // Bins outside the pupil skip the transfer phase and the reads they do not need (HOLOCL_PUPIL_SKIP): the
+      // bytes a pupil kernel must move are counted over the vector chunks with any bin inside the pupil.
+      {
+        auto gain = pr.kernel("spectrum.cl", "pupil_gain", p, def);
+        gain.set_arg(0, V);
+        pupil_args(gain, 1);
+        launch_2d(dev.queue(), gain, o.cols / width, o.rows * C);
+        std::vector<double> g(2 * n);
+        if (p == Precision::f32) {
+          std::vector<float> f(2 * n);
+          dev.queue().enqueue_read_buffer(V, 0, f.size() * 4, f.data());
+          std::copy(f.begin(), f.end(), g.begin());
+        } else {
+          dev.queue().enqueue_read_buffer(V, 0, g.size() * 8, g.data());
+        }
+        std::size_t chunks = 0, active = 0;
+        for (std::size_t i = 0; i < n; i += std::size_t(width), ++chunks) {
+          bool any = false;
+          for (std::size_t e = i; e < i + std::size_t(width); ++e) any = any || g[2 * e] != 0 || g[2 * e + 1] != 0;
+          active += any;
+        }
+        active_fraction = double(active) / double(chunks);
+        m.set("pupil_active_fraction_width_" + std::to_string(width), active_fraction);
+      }
+      const double f = active_fraction;
       add("phase_to_field", rs + 2 * rs, [&] { launch_2d(dev.queue(), field, o.cols / width, o.rows * C); });
-      add("apply_pupil (P·H·U)", 4 * rs, [&] { launch_2d(dev.queue(), apply, o.cols / width, o.rows * C); });
+      if (w == best) {
+        auto apply_dense = pr.kernel("spectrum.cl", "apply_pupil", p, def + " -DHOLOCL_PUPIL_SKIP=0");
+        apply_dense.set_arg(0, U);
+        apply_dense.set_arg(1, V);
+        pupil_args(apply_dense, 2);
+        add("apply_pupil (P·H·U), dense", 4 * rs,
+            [&] { launch_2d(dev.queue(), apply_dense, o.cols / width, o.rows * C); });
+      }
+      add("apply_pupil (P·H·U)", 2 * rs + 2 * rs * f,
+          [&] { launch_2d(dev.queue(), apply, o.cols / width, o.rows * C); });
       add("residual_adjoint", 5 * rs, [&] { launch_2d(dev.queue(), res, 64, o.rows * C); });
-      add("accumulate_adjoint", 6 * rs, [&] { launch_2d(dev.queue(), acc, o.cols / width, o.rows * C); });
+      if (w == best) {
+        auto acc_dense = pr.kernel("spectrum.cl", "accumulate_adjoint", p, def + " -DHOLOCL_PUPIL_SKIP=0");
+        acc_dense.set_arg(0, V);
+        acc_dense.set_arg(1, A);
+        acc_dense.set_arg(2, 1);
+        pupil_args(acc_dense, 3);
+        add("accumulate_adjoint, dense", 6 * rs,
+            [&] { launch_2d(dev.queue(), acc_dense, o.cols / width, o.rows * C); });
+      }
+      add("accumulate_adjoint", 6 * rs * f, [&] { launch_2d(dev.queue(), acc, o.cols / width, o.rows * C); });
       add("phase_gradient", 4 * rs, [&] { launch_2d(dev.queue(), gradk, o.cols / width, o.rows * C); });
       if (w == best) {
         DeviceAdam adam(dev, p, n, AdamSettings{});
@@ -183,7 +227,10 @@ int run(int argc, char** argv) {
      << "Width 1 is the plain form, width " << best << " the explicit-vector form this device uses "
      << "(lib/src/tuning.cpp). MB moved = the bytes the kernel must read and write (e.g. apply_pupil reads U and "
      << "writes V: 16 B per float bin); GB/s = that / median; `of triad` = GB/s over the OpenCL triad measured in this "
-     << "run (" << fmt(bw_gb_s) << " GB/s). The pupil is a disk of d = E_b/4 at z = 10 mm. The refocus kernel and "
+     << "run (" << fmt(bw_gb_s) << " GB/s). The pupil is a disk of d = E_b/4 at z = 10 mm; it covers "
+     << percent(active_fraction) << " of the spectrum's vector chunks (width " << best << "), and the pupil kernels "
+     << "skip the transfer phase and the memory of the others (`dense` rows: every bin evaluated and read, "
+     << "HOLOCL_PUPIL_SKIP=0; the difference in MB moved is the bytes saved). The refocus kernel and "
      << "SSIM have their own benches. Fractions above 100 % mean the arrays stayed in the last-level cache (the "
      << "--quick size is small enough for that on CPUs with a large L3); the full size is the one to judge.\n\n"
      << t.str();
