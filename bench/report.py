@@ -240,6 +240,9 @@ def main():
                   f"(column `others' CPU`, worst in {worst[0]})."
                   + (" **Absolute times of such rows are inflated; the interleaved ratios hold up better.**"
                      if worst[1] > 0.15 else "") + "\n")
+    headline = os.path.join(folder, "headline.md")
+    if os.path.exists(headline):  # bench/peers/headline.py: the README's table, from this folder's results
+        md.append("## Headline\n\n" + open(headline).read().rstrip() + "\n")
     s = summary(benches)
     if s:
         md.append("## Summary\n\n" + s + "\n")

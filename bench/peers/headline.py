@@ -44,10 +44,12 @@ def main():
                      f"{g['grad_rel_l2_holocl_vs_torch_f32']:.1e} ({'pass' if g['pass'] else 'FAIL'}, ≤ 1e-4) | "
                      "bench/peers/torch_slfh.py |")
     if conv:
-        goal = conv["meta"]["psnr_goal_db"]
-        cr = next((r for r in conv["rows"] if r.get("method") == "slfh" and r.get("pupils") == B
-                   and r.get("wall_s_to_goal") is not None), None)
+        # The largest size measured (1080×1920 in a full run), slfh with pruning as `holocl optimize` defaults.
+        cands = [r for r in conv["rows"] if r.get("method") == "slfh" and r.get("pupils") == B
+                 and r.get("prune", "on") == "on" and r.get("wall_s_to_goal") is not None]
+        cr = max(cands, key=lambda r: int(r["size"].split("x")[0]) * int(r["size"].split("x")[1])) if cands else None
         if cr:
+            goal = cr.get("psnr_goal_db", conv["meta"]["psnr_goal_db"])
             lines.append(f"| time to probe PSNR {goal:.1f} dB, slfh B = {B}, builtin {cr['scene']} at {cr['size']} | "
                          f"{cr['wall_s_to_goal']:.3g} s ({cr['iterations_to_goal']} iterations) | bench/convergence |")
             share = cr.get("others_cpu_share")

@@ -405,6 +405,14 @@ inline double others_cpu_share(const CpuSample& a, const CpuSample& b) {
   return std::clamp(other / (wall * double(ncpu)), 0.0, 1.0);
 }
 
+// Cores this process kept busy between two samples (CPU seconds of all its threads, PoCL's workers and FFTW's
+// included, over wall seconds): 2.0 on two cores means both were busy the whole time.
+inline double self_cores_busy(const CpuSample& a, const CpuSample& b) {
+  const double wall = b.wall_s - a.wall_s;
+  if (wall < 0.2) return NAN;
+  return (b.self_s - a.self_s) / wall;
+}
+
 inline std::string host_cpu() {
   std::ifstream in("/proc/cpuinfo");
   std::string line;

@@ -36,6 +36,7 @@ struct Row {
   Stats t;
   std::size_t ffts;
   double others_cpu;
+  double cores_busy;
 };
 
 }  // namespace
@@ -97,13 +98,15 @@ int run(int argc, char** argv) {
         step();
         ms.push_back(now_ms() - t0);
       }
-      rows.push_back({to_string(b), B, stats(ms), (2 * B + 2) * o.channels(), others_cpu_share(c0, cpu_sample())});
+      const auto c1 = cpu_sample();
+      rows.push_back({to_string(b), B, stats(ms), (2 * B + 2) * o.channels(), others_cpu_share(c0, c1),
+                      self_cores_busy(c0, c1)});
     }
   }
 
   Json jrows = Json::array();
   MdTable t({"FFT backend", "B", "median s/iteration", "min s", "max s", "runs", "FFTs", "FFT floor s", "× floor",
-             "others' CPU"});
+             "cores busy", "others' CPU"});
   for (const Row& r : rows) {
     const double floor_ms = double(r.ffts) * fftw.median;
     jrows.push(Json::object()
@@ -120,11 +123,12 @@ int run(int argc, char** argv) {
                    .set("fft_floor_ms", floor_ms)
                    .set("ratio_to_floor", r.t.median / floor_ms)
                    .set("others_cpu_share", r.others_cpu)
+                   .set("cores_busy", r.cores_busy)
                    .set("time_unit", "ms")
                    .set("samples_ms", samples_json(r.t)));
     t.row({r.backend, std::to_string(r.pupils), fmt(r.t.median / 1e3), fmt(r.t.min / 1e3), fmt(r.t.max / 1e3),
            std::to_string(r.t.samples.size()), std::to_string(r.ffts), fmt(floor_ms / 1e3), fmt(r.t.median / floor_ms),
-           percent(r.others_cpu)});
+           fmt(r.cores_busy), percent(r.others_cpu)});
   }
   m.set("host_fftw_single_fft_median_ms", fftw.median);
   Json root = Json::object();
@@ -137,7 +141,11 @@ int run(int argc, char** argv) {
      << "pupil, so the light-field refocus is not in these times. Median of " << reps << " iterations after one "
      << "warm-up. FFT floor = the iteration's FFT count × host FFTW's median for one " << o.rows << "×" << o.cols
      << " complex float transform (" << fmt(fftw.median) << " ms, FFTW_MEASURE, " << hardware_threads()
-     << " threads).\n\n"
+     << " threads). `cores busy` = CPU seconds of this process (all its threads) per wall second over the timed "
+     << "iterations: PoCL's pthread device runs one worker per compute unit (" << dev.info().compute_units
+     << " here) and the fftw backend plans with as many threads; the in-order queue never runs a kernel and an "
+     << "FFT at once, so the two never oversubscribe the cores, and " << dev.info().compute_units
+     << ".0 means every core was busy throughout.\n\n"
      << t.str();
   atomic_write(dir + "/iteration.json", root.dump(2, true) + "\n");
   atomic_write(dir + "/iteration.md", md.str());
