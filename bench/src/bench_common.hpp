@@ -405,6 +405,21 @@ inline double others_cpu_share(const CpuSample& a, const CpuSample& b) {
   return std::clamp(other / (wall * double(ncpu)), 0.0, 1.0);
 }
 
+// One warm-up call, then reps timed calls of f, each closed by queue.finish(): milliseconds.
+template <class F>
+Stats time_it(Device& dev, int reps, F&& f) {
+  f();
+  dev.queue().finish();
+  std::vector<double> ms;
+  for (int r = 0; r < reps; ++r) {
+    const double t0 = now_ms();
+    f();
+    dev.queue().finish();
+    ms.push_back(now_ms() - t0);
+  }
+  return stats(ms);
+}
+
 // Cores this process kept busy between two samples (CPU seconds of all its threads, PoCL's workers and FFTW's
 // included, over wall seconds): 2.0 on two cores means both were busy the whole time.
 inline double self_cores_busy(const CpuSample& a, const CpuSample& b) {

@@ -37,6 +37,7 @@ struct Row {
   std::size_t ffts;
   double others_cpu;
   double cores_busy;
+  double model_fft_ms;  // the iteration's FFTs timed alone through the model's own batched plan and backend
 };
 
 }  // namespace
@@ -82,6 +83,19 @@ int run(int argc, char** argv) {
     const TargetFn targets = [&](std::size_t, const Pupil&, bc::buffer& t) {
       dev.queue().enqueue_copy_buffer(target, t, 0, 0, model.image_size() * 4);
     };
+    // The same FFTs alone: the model's plan shape (every channel in one batched transform), on an OpenCL buffer,
+    // forward + inverse pairs; the iteration does B + 1 such pairs (2B + 2 transforms per channel).
+    double pair_ms = 0;
+    {
+      auto plan = dev.fft().plan({o.rows, o.cols, o.channels()}, Precision::f32, b);
+      bc::buffer buf(dev.context(), o.channels() * o.rows * o.cols * 8);
+      const int zero = 0;
+      dev.queue().enqueue_fill_buffer(buf, &zero, 1, 0, buf.size());
+      pair_ms = time_it(dev, quick ? 3 : 5, [&] {
+                  plan->forward(dev.queue(), buf);
+                  plan->inverse(dev.queue(), buf);
+                }).median;
+    }
     for (std::size_t B : Bs) {
       std::cerr << "bench_iteration: " << to_string(b) << ", B = " << B << "\n";
       auto step = [&] {
@@ -100,13 +114,13 @@ int run(int argc, char** argv) {
       }
       const auto c1 = cpu_sample();
       rows.push_back({to_string(b), B, stats(ms), (2 * B + 2) * o.channels(), others_cpu_share(c0, c1),
-                      self_cores_busy(c0, c1)});
+                      self_cores_busy(c0, c1), double(B + 1) * pair_ms});
     }
   }
 
   Json jrows = Json::array();
   MdTable t({"FFT backend", "B", "median s/iteration", "min s", "max s", "runs", "FFTs", "FFT floor s", "× floor",
-             "cores busy", "others' CPU"});
+             "model FFTs s", "rest s", "cores busy", "others' CPU"});
   for (const Row& r : rows) {
     const double floor_ms = double(r.ffts) * fftw.median;
     jrows.push(Json::object()
@@ -124,11 +138,14 @@ int run(int argc, char** argv) {
                    .set("ratio_to_floor", r.t.median / floor_ms)
                    .set("others_cpu_share", r.others_cpu)
                    .set("cores_busy", r.cores_busy)
+                   .set("model_fft_ms", r.model_fft_ms)
+                   .set("non_fft_ms", r.t.median - r.model_fft_ms)
                    .set("time_unit", "ms")
                    .set("samples_ms", samples_json(r.t)));
     t.row({r.backend, std::to_string(r.pupils), fmt(r.t.median / 1e3), fmt(r.t.min / 1e3), fmt(r.t.max / 1e3),
            std::to_string(r.t.samples.size()), std::to_string(r.ffts), fmt(floor_ms / 1e3), fmt(r.t.median / floor_ms),
-           fmt(r.cores_busy), percent(r.others_cpu)});
+           fmt(r.model_fft_ms / 1e3), fmt((r.t.median - r.model_fft_ms) / 1e3), fmt(r.cores_busy),
+           percent(r.others_cpu)});
   }
   m.set("host_fftw_single_fft_median_ms", fftw.median);
   Json root = Json::object();
@@ -145,7 +162,9 @@ int run(int argc, char** argv) {
      << "iterations: PoCL's pthread device runs one worker per compute unit (" << dev.info().compute_units
      << " here) and the fftw backend plans with as many threads; the in-order queue never runs a kernel and an "
      << "FFT at once, so the two never oversubscribe the cores, and " << dev.info().compute_units
-     << ".0 means every core was busy throughout.\n\n"
+     << ".0 means every core was busy throughout. `model FFTs s` = the iteration's B + 1 forward + inverse pairs "
+     << "timed alone through the model's own plan (all channels batched, on an OpenCL buffer, the same backend); "
+     << "`rest s` = the median less that: the pointwise kernels, reductions, target copies and host work.\n\n"
      << t.str();
   atomic_write(dir + "/iteration.json", root.dump(2, true) + "\n");
   atomic_write(dir + "/iteration.md", md.str());

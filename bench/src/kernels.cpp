@@ -16,19 +16,6 @@ struct Row {
   double bytes;
 };
 
-template <class F>
-Stats time_it(Device& dev, int reps, F&& f) {
-  f();
-  dev.queue().finish();
-  std::vector<double> ms;
-  for (int r = 0; r < reps; ++r) {
-    const double t0 = now_ms();
-    f();
-    dev.queue().finish();
-    ms.push_back(now_ms() - t0);
-  }
-  return stats(ms);
-}
 
 }  // namespace
 
