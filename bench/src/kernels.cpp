@@ -221,6 +221,49 @@ int run(int argc, char** argv) {
      << "SSIM have their own benches. Fractions above 100 % mean the arrays stayed in the last-level cache (the "
      << "--quick size is small enough for that on CPUs with a large L3); the full size is the one to judge.\n\n"
      << t.str();
+  // What each fused kernel saves against the chain of single-purpose passes it replaces (bytes per element for
+  // float; the fused kernels' times are the rows above at the device's width). The unfused chains are not
+  // implemented, so their times are not measured: the saving is in bytes.
+  {
+    struct Fusion {
+      const char* kernel;
+      const char* replaces;
+      double fused_b, unfused_b;  // float bytes per element
+    };
+    const Fusion fs[] = {
+        {"apply_pupil", "P (write 4 B), H (write 8 B), V = P·H·U (read 4 + 8 + 8, write 8)", 16, 40},
+        {"residual_adjoint",
+         "I = |v|² (read 8, write 4), r = s·I − T (read 4 + 4, write 4), Σr², Σr·I (read 4 + 4), v ← k·r·v "
+         "(read 4 + 8, write 8)",
+         20, 52},
+        {"accumulate_adjoint", "P·H (write 12), conj(P·H)·W (read 12 + 8, write 8), A += (read 8 + 8, write 8)", 24, 64},
+        {"phase_gradient", "e^{iφ} (read 4, write 8), Im(conj(u)·a) (read 8 + 8, write 4)", 16, 32},
+        {"adam_step", "m, v updates (read 4 + 4 + 4, write 4 + 4), step (read 4 + 4 + 4, write 4), NaN check (read 4)",
+         32, 44}};
+    MdTable ft({"fused kernel", "replaces", "B/element fused", "B/element unfused", "MB saved at this size",
+                "fused median ms (float, width " + std::to_string(best) + ")"});
+    Json jf = Json::array();
+    for (const Fusion& f : fs) {
+      double ms = NAN;
+      for (const Row& r : rows)
+        if (r.precision == "float" && r.width == best && std::string(r.kernel).rfind(f.kernel, 0) == 0 &&
+            std::string(r.kernel).find("dense") == std::string::npos)
+          ms = r.t.median;
+      const double saved = (f.unfused_b - f.fused_b) * double(n) / 1e6;
+      ft.row({f.kernel, f.replaces, fmt(f.fused_b), fmt(f.unfused_b), fmt(saved), fmt(ms)});
+      jf.push(Json::object()
+                  .set("kernel", f.kernel)
+                  .set("fused_bytes_per_element", f.fused_b)
+                  .set("unfused_bytes_per_element", f.unfused_b)
+                  .set("bytes_saved", saved * 1e6)
+                  .set("fused_median_ms", ms));
+    }
+    root.set("fusions", jf);
+    md << "\n### Fusions: bytes saved against single-purpose passes\n\n"
+       << "Per element (a pixel or a frequency bin, float). The dense byte counts: the pupil kernels also skip what "
+       << "the pupil does not reach (rows above), which saves more on top.\n\n"
+       << ft.str();
+  }
   atomic_write(dir + "/kernels.json", root.dump(2, true) + "\n");
   atomic_write(dir + "/kernels.md", md.str());
   std::cout << md.str() << "\nwrote " << dir << "/kernels.json and kernels.md\n";
