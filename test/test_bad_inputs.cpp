@@ -266,6 +266,14 @@ BOOST_AUTO_TEST_CASE(phase_exr) {
     row("E17", [&] { read_exr(tile); },
         tile + ": damaged EXR header: one chunk of pixel data (a tile, or a block of scanlines) would need 1024 MiB of "
                "buffer, more than a file of 465 bytes can hold; a damaged tile size or data window");
+    // Tiles of 33554432×3842 in a header whose dataWindow attribute is damaged (fuzzing finding: OpenEXR built a
+    // 2 GB tile compressor with its default window).
+    const std::string nowin = (fs::path(__FILE__).parent_path() / "fuzz" / "regressions" / "exr_image" /
+                               "tile_33554432x3842_without_data_window")
+                                  .string();
+    row("E18", [&] { read_exr(nowin); },
+        nowin + ": damaged EXR header: one chunk of pixel data (a tile, or a block of scanlines) would need ",
+        Match::prefix);
   }
 }
 

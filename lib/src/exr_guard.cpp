@@ -204,6 +204,10 @@ void check_exr_structure(const std::string& path) {
   double chunks = 0, pixels_bytes = 0, chunk_bytes = 0;
   for (const PartFacts& p : parts) {
     chunks += p.chunk_count;
+    const double ch = double(std::max<std::size_t>(p.channels, 1));
+    // A tile's buffer does not depend on the data window: OpenEXR builds the tile compressor even for a header
+    // whose dataWindow is missing (it keeps its 64×64 default), so the tile is bounded before the window check.
+    if (p.tiled && p.have_tiles) chunk_bytes = std::max(chunk_bytes, double(p.tile_x) * double(p.tile_y) * ch * 4);
     if (!p.have_window) continue;  // OpenEXR refuses a header without one
     const double w = double(p.x1) - double(p.x0) + 1, h = double(p.y1) - double(p.y0) + 1;
     if (w <= 0 || h <= 0) continue;  // OpenEXR's "invalid data window" is the better message
@@ -213,11 +217,8 @@ void check_exr_structure(const std::string& path) {
       chunks += std::max(p.chunk_count, std::ceil(w / p.tile_x) * std::ceil(h / p.tile_y));
     else
       chunks += std::max(p.chunk_count, std::ceil(h / lines_per_chunk(p.compression)));
-    const double ch = double(std::max<std::size_t>(p.channels, 1));
     pixels_bytes += w * h * ch * 4;
-    if (p.tiled && p.have_tiles)
-      chunk_bytes = std::max(chunk_bytes, double(p.tile_x) * double(p.tile_y) * ch * 4);
-    else
+    if (!(p.tiled && p.have_tiles))
       chunk_bytes = std::max(chunk_bytes, w * double(lines_per_chunk(p.compression)) * ch * 4);
   }
   const double file_bytes = double(size);
