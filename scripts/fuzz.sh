@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Bounded libFuzzer runs of holocl's readers of untrusted input (test/fuzz/targets.hpp): optics JSON, pupil strings,
-# phase/image EXR, light-field EXR and PNG. Builds test/fuzz with clang + ASan/UBSan into build-fuzz (or
-# $HOLOCL_FUZZ_BUILD), then runs each harness for SECONDS (default 30) from a copy of its committed seed corpus.
+# phase/image EXR, light-field EXR, PNG, the import's view images (PNG/JPEG/EXR), PFM maps and view-name patterns.
+# Builds test/fuzz with clang + ASan/UBSan into build-fuzz (or $HOLOCL_FUZZ_BUILD), then runs each harness for
+# SECONDS (default 30) from a copy of its committed seed corpus.
 #
 #   scripts/fuzz.sh [SECONDS] [TARGET...]      e.g. scripts/fuzz.sh 60 exr_lightfield png_file
 #
@@ -12,7 +13,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-30}
 shift || true
-all=(optics_json pupil_text exr_image exr_lightfield png_file)
+all=(optics_json pupil_text exr_image exr_lightfield png_file view_image pfm_file view_pattern)
 targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=("${all[@]}")
 build=${HOLOCL_FUZZ_BUILD:-build-fuzz}

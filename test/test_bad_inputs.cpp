@@ -425,6 +425,26 @@ BOOST_AUTO_TEST_CASE(png_file) {
           " bytes can hold; the file is damaged");
 }
 
+// --- I: the import's readers (JPEG views, PFM maps, view-name patterns) -------------------------------------------
+
+BOOST_AUTO_TEST_CASE(import_readers) {
+  // The grey JPEG seed of the view_image fuzzer with its SOF0 size set to 65500×65500.
+  std::string jpeg = slurp((fs::path(__FILE__).parent_path() / "fuzz" / "corpus" / "view_image" / "gray.jpg").string());
+  const std::size_t sof = jpeg.find("\xff\xc0");
+  BOOST_REQUIRE(sof != std::string::npos);
+  for (std::size_t k = 0; k < 4; ++k) jpeg[sof + 5 + k] = char(k % 2 == 0 ? 0xff : 0xdc);
+  const std::string p1 = file_with("huge.jpg", jpeg);
+  row("I1", [&] { read_view_image(p1); },
+      p1 + ": the header declares 65500×65500 pixels, more than a file of " + std::to_string(jpeg.size()) +
+          " bytes can hold; the file is damaged");
+  const std::string p2 = file_with("huge.pfm", "Pf\n60000 60000\n-1\n" + std::string(16, '\0'));
+  row("I2", [&] { read_pfm(p2); },
+      p2 + ": truncated: the header declares 60000×60000 floats (14400000000 bytes), the file holds 16 bytes after it");
+  row("I3", [] { ViewPattern::parse("v{index:019}.png", "--pattern"); },
+      "--pattern: 'v{index:019}.png': bad width '019' in {index:019}; expected 0 and a width of 1 to 18, e.g. "
+      "{index:03}");
+}
+
 // --- K: checkpoints (--resume) ---------------------------------------------------------------------------------------
 
 namespace {

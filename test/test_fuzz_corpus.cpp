@@ -65,4 +65,15 @@ BOOST_AUTO_TEST_CASE(seed_files_are_accepted) {
   for (const auto& f : files_in(kFuzz / "corpus" / "pupil_text")) BOOST_CHECK_NO_THROW(parse_pupil(slurp(f)));
   for (const auto& f : files_in(kFuzz / "corpus" / "optics_json"))
     if (f.filename() != "unknown_key.json") BOOST_CHECK_NO_THROW(Optics::from_json(slurp(f)));
+  // cmyk.jpg is there for the refusal path.
+  for (const auto& f : files_in(kFuzz / "corpus" / "view_image"))
+    if (f.filename() != "cmyk.jpg") BOOST_CHECK_NO_THROW(read_view_image(f.string()));
+  for (const auto& f : files_in(kFuzz / "corpus" / "pfm_file")) BOOST_CHECK_NO_THROW(read_pfm(f.string()));
+  for (const auto& f : files_in(kFuzz / "corpus" / "view_pattern")) {
+    const std::string s = slurp(f);
+    const std::size_t nl1 = s.find('\n'), nl2 = s.find('\n', nl1 + 1);
+    const ViewPattern p = ViewPattern::parse(s.substr(0, nl1));
+    BOOST_TEST(p.match(s.substr(nl1 + 1, nl2 - nl1 - 1)).has_value(),
+               f.filename().string() << ": the name does not match its pattern");
+  }
 }

@@ -61,10 +61,12 @@ ViewPattern ViewPattern::parse(const std::string& text, const std::string& what)
                                      "optionally with a zero-padded width such as {index:03}");
     if (colon != std::string::npos) {
       const std::string spec = body.substr(colon + 1);
+      // match() reads at most 18 digits per field (the most a size_t always holds), so a wider field could be
+      // formatted but never matched: no file would ever be found.
       if (spec.size() < 2 || spec[0] != '0' || spec.size() > 3 ||
           !std::all_of(spec.begin() + 1, spec.end(), [](char c) { return c >= '0' && c <= '9'; }) ||
-          std::stoi(spec.substr(1)) < 1)
-        throw Error(what, "'" + text + "': bad width '" + spec + "' in {" + body + "}; expected 0 and a width of 1 to 99, e.g. {" +
+          std::stoi(spec.substr(1)) < 1 || std::stoi(spec.substr(1)) > 18)
+        throw Error(what, "'" + text + "': bad width '" + spec + "' in {" + body + "}; expected 0 and a width of 1 to 18, e.g. {" +
                               name + ":03}");
       f.width = std::stoi(spec.substr(1));
     }

@@ -225,6 +225,14 @@ Image read_pfm(const std::string& path) {
     throw Error(path, "bad PFM header: " + ws + "×" + hs + ", scale " + ss);
   const std::size_t channels = magic == "PF" ? 3 : 1;
   const std::size_t n = std::size_t(w) * std::size_t(h) * channels;
+  // The header alone may declare 65536×65536×3 floats (48 GiB): compare with what the file holds before allocating.
+  const auto at = f.tellg();
+  const std::uintmax_t file_bytes = fs::file_size(path, ec);
+  const std::uintmax_t left = ec || at < 0 || std::uintmax_t(at) > file_bytes ? 0 : file_bytes - std::uintmax_t(at);
+  if (left < n * sizeof(float))
+    throw Error(path, "truncated: the header declares " + ws + "×" + hs + (channels == 3 ? "×3" : "") + " floats (" +
+                          std::to_string(n * sizeof(float)) + " bytes), the file holds " + std::to_string(left) +
+                          " bytes after it");
   std::vector<float> raw(n);
   f.read(reinterpret_cast<char*>(raw.data()), std::streamsize(n * sizeof(float)));
   if (std::size_t(f.gcount()) != n * sizeof(float))

@@ -2,7 +2,7 @@
 # normal g++ build never sees clang-only flags:
 #   cmake -S test/fuzz -B build-fuzz -G Ninja -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14
 # or simply scripts/fuzz.sh. The library is built again from this checkout with -fsanitize=fuzzer-no-link plus
-# ASan/UBSan, so coverage and sanitizer checks reach holocl's own code; system libraries (OpenEXR, libpng,
+# ASan/UBSan, so coverage and sanitizer checks reach holocl's own code; system libraries (OpenEXR, libpng, libjpeg,
 # nlohmann-json is header-only and so is instrumented) run uninstrumented.
 cmake_minimum_required(VERSION 3.20)
 project(holocl_fuzz LANGUAGES C CXX)
@@ -38,5 +38,6 @@ endforeach()
 # The seed generator (an ordinary program; its output is committed under corpus/).
 find_package(OpenEXR 3 CONFIG REQUIRED)
 find_package(PNG REQUIRED)
+find_package(JPEG REQUIRED)
 add_executable(make_seeds make_seeds.cpp)
-target_link_libraries(make_seeds PRIVATE holocl::holocl OpenEXR::OpenEXR PNG::PNG)
+target_link_libraries(make_seeds PRIVATE holocl::holocl OpenEXR::OpenEXR PNG::PNG JPEG::JPEG)

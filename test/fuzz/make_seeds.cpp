@@ -10,13 +10,18 @@
 #include <ImfTiledOutputFile.h>
 #include <png.h>
 
+#include <cmath>
 #include <cstdio>
+#include <cstring>
+// jpeglib.h needs size_t and FILE declared first.
+#include <jpeglib.h>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <vector>
 
 #include "holocl/image.hpp"
+#include "holocl/import.hpp"
 #include "holocl/lightfield.hpp"
 #include "holocl/optics.hpp"
 #include "holocl/png.hpp"
@@ -90,6 +95,61 @@ void raw_png(const fs::path& p, int w, int h, int depth, int color, bool interla
   std::fclose(f);
 }
 
+// JPEGs of the kinds the view reader meets: grey, YCbCr with chroma subsampling, RGB without a colour transform
+// (Adobe marker), progressive, arithmetic-coded, with restart markers, and CMYK (refused).
+struct JpegKind {
+  int components = 3;
+  J_COLOR_SPACE space = JCS_YCbCr;
+  bool progressive = false, arithmetic = false;
+  int restart_rows = 0;
+  int h_samp = 2, v_samp = 2;
+};
+
+void raw_jpeg(const fs::path& p, int w, int h, const JpegKind& k) {
+  jpeg_compress_struct c;
+  jpeg_error_mgr err;
+  c.err = jpeg_std_error(&err);
+  jpeg_create_compress(&c);
+  std::FILE* f = std::fopen(p.c_str(), "wb");
+  jpeg_stdio_dest(&c, f);
+  c.image_width = JDIMENSION(w);
+  c.image_height = JDIMENSION(h);
+  c.input_components = k.components;
+  c.in_color_space = k.components == 1 ? JCS_GRAYSCALE : k.components == 4 ? JCS_CMYK : JCS_RGB;
+  jpeg_set_defaults(&c);
+  jpeg_set_colorspace(&c, k.space);
+  jpeg_set_quality(&c, 75, TRUE);
+  if (k.components >= 3) c.comp_info[0].h_samp_factor = k.h_samp, c.comp_info[0].v_samp_factor = k.v_samp;
+  if (k.progressive) jpeg_simple_progression(&c);
+  c.arith_code = k.arithmetic ? TRUE : FALSE;
+  c.restart_in_rows = k.restart_rows;
+  jpeg_start_compress(&c, TRUE);
+  std::vector<JSAMPLE> row(std::size_t(w) * std::size_t(k.components));
+  while (c.next_scanline < c.image_height) {
+    for (std::size_t i = 0; i < row.size(); ++i) row[i] = JSAMPLE((i * 29 + c.next_scanline * 53) % 256);
+    JSAMPROW r = row.data();
+    jpeg_write_scanlines(&c, &r, 1);
+  }
+  jpeg_finish_compress(&c);
+  jpeg_destroy_compress(&c);
+  std::fclose(f);
+}
+
+// PFM: 'Pf' (grey) or 'PF' (RGB), rows bottom to top, little-endian for a negative scale.
+void raw_pfm(const fs::path& p, const char* magic, int w, int h, double scale, const char* sep) {
+  const int ch = magic[1] == 'F' ? 3 : 1;
+  std::ofstream o(p, std::ios::binary);
+  o << magic << sep << w << " " << h << sep << scale << "\n";
+  const bool little = scale < 0;
+  for (int i = 0; i < w * h * ch; ++i) {
+    float v = i == 1 ? NAN : i == 2 ? INFINITY : float(i) * 0.5f - 1.0f;
+    unsigned char b[4];
+    std::memcpy(b, &v, 4);  // the host (x86-64, aarch64) is little-endian
+    if (!little) std::swap(b[0], b[3]), std::swap(b[1], b[2]);
+    o.write(reinterpret_cast<const char*>(b), 4);
+  }
+}
+
 LightField small_lf(std::size_t vr, std::size_t vc, std::size_t rows, std::size_t cols,
                     std::vector<std::string> channels) {
   Optics o;
@@ -108,7 +168,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   const fs::path root = argv[1];
-  for (const char* t : {"optics_json", "pupil_text", "exr_image", "exr_lightfield", "png_file"})
+  for (const char* t : {"optics_json", "pupil_text", "exr_image", "exr_lightfield", "png_file", "view_image",
+                        "pfm_file", "view_pattern"})
     fs::create_directories(root / t);
 
   const fs::path oj = root / "optics_json";
@@ -164,6 +225,39 @@ int main(int argc, char** argv) {
   raw_png(pf / "rgb16.png", 2, 2, 16, PNG_COLOR_TYPE_RGB, false);
   raw_png(pf / "palette_trns.png", 3, 2, 8, PNG_COLOR_TYPE_PALETTE, false);
   raw_png(pf / "gray1_interlaced.png", 9, 9, 1, PNG_COLOR_TYPE_GRAY, true);
+  const fs::path vi = root / "view_image";
+  raw_jpeg(vi / "gray.jpg", 9, 7, {1, JCS_GRAYSCALE});
+  raw_jpeg(vi / "ycc420.jpg", 17, 9, {});
+  raw_jpeg(vi / "rgb_adobe.jpg", 8, 8, {3, JCS_RGB, false, false, 0, 1, 1});
+  raw_jpeg(vi / "progressive.jpg", 16, 12, {3, JCS_YCbCr, true});
+  raw_jpeg(vi / "progressive_gray.jpg", 10, 10, {1, JCS_GRAYSCALE, true});
+  raw_jpeg(vi / "arithmetic.jpg", 12, 8, {3, JCS_YCbCr, false, true});
+  raw_jpeg(vi / "restart_422.jpg", 24, 16, {3, JCS_YCbCr, false, false, 1, 2, 1});
+  raw_jpeg(vi / "cmyk.jpg", 8, 8, {4, JCS_CMYK, false, false, 0, 1, 1});
+  write_png((vi / "rgb8.png").string(), std::vector<std::uint8_t>(2 * 3 * 3, 200), 2, 3, 3);
+  write_png((vi / "gray_alpha8.png").string(), {0, 255, 128, 255}, 1, 2, 2);
+  raw_png(vi / "rgb16.png", 2, 2, 16, PNG_COLOR_TYPE_RGB, false);
+  {
+    Image rgb(2, 3, {"R", "G", "B"});
+    for (std::size_t i = 0; i < rgb.data.size(); ++i) rgb.data[i] = float(i) * 0.1f;
+    write_exr((vi / "rgb.exr").string(), rgb);
+    Image ya(2, 2, {"Y", "A"});
+    for (std::size_t i = 0; i < ya.data.size(); ++i) ya.data[i] = i < 4 ? float(i) * 0.25f : 1.0f;
+    write_exr((vi / "y_opaque_a.exr").string(), ya);
+  }
+
+  const fs::path pm = root / "pfm_file";
+  raw_pfm(pm / "grey_le.pfm", "Pf", 3, 2, -1.0, "\n");
+  raw_pfm(pm / "grey_be.pfm", "Pf", 2, 2, 1.0, "\n");
+  raw_pfm(pm / "rgb_le.pfm", "PF", 2, 3, -1.0, "\n");
+  raw_pfm(pm / "rgb_be_scale.pfm", "PF", 1, 2, 0.5, " ");
+
+  const fs::path vp = root / "view_pattern";
+  text(vp / "hci", "input_Cam{index:03}.png\ninput_Cam007.png\n42");
+  text(vp / "row_col", "{row:02}_{col:02}.png\n03_11.png\n3 11");
+  text(vp / "unpadded", "r{row}_c{col}.exr\nr10_c2.exr\n0 0");
+  text(vp / "digit_literal", "{index}0.jpg\n100.jpg\n10");
+  text(vp / "col_first", "view{col}-{row:04}.tif\nview3-0012.tif\n12345 3");
   std::cout << "seeds written under " << root << "\n";
   return 0;
 }

@@ -22,6 +22,7 @@
 
 #include "holocl/error.hpp"
 #include "holocl/image.hpp"
+#include "holocl/import.hpp"
 #include "holocl/lightfield.hpp"
 #include "holocl/optics.hpp"
 #include "holocl/outputs.hpp"
@@ -153,11 +154,94 @@ inline void png_file(const std::uint8_t* data, std::size_t size) {
   }
 }
 
+/// Per-view images of the import, sniffed by their bytes (PNG, JPEG, EXR) through read_view_image; JPEGs also
+/// through read_jpeg_samples, whose samples must agree with the decoded view.
+inline void view_image(const std::uint8_t* data, std::size_t size) {
+  const std::string path = scratch_file(data, size, ".view");
+  try {
+    const ViewImage v = read_view_image(path);
+    const Image& img = v.image;
+    require(img.rows > 0 && img.cols > 0, "empty view accepted");
+    require(img.channels == std::vector<std::string>{"Y"} || img.channels == std::vector<std::string>{"R", "G", "B"},
+            "view channels are neither Y nor R,G,B");
+    require(img.data.size() == img.rows * img.cols * img.channels.size(), "view size mismatch");
+    if (v.format == ImageFormat::exr) {
+      require(v.bit_depth == 0, "EXR view with a bit depth");
+      for (float x : img.data) require(std::isfinite(x) && x >= 0, "EXR view value negative or not finite");
+    } else {
+      require(v.format == ImageFormat::jpeg ? v.bit_depth == 8 : (v.bit_depth == 8 || v.bit_depth == 16),
+              "bad bit depth");
+      for (float x : img.data) require(x >= 0 && x <= 1, "PNG/JPEG view value outside [0, 1]");
+    }
+    if (v.format == ImageFormat::jpeg) {
+      const JpegSamples s = read_jpeg_samples(path);
+      require(s.channels == img.channels.size(), "JPEG samples and view disagree on channels");
+      require(s.rows == img.rows && s.cols == img.cols, "JPEG samples and view disagree on size");
+      require(s.samples.size() == s.rows * s.cols * s.channels, "JPEG sample count mismatch");
+    }
+  } catch (const Error&) {
+  }
+}
+
+/// PFM disparity maps: sizes consistent, and every value is the file's float at its (bottom-up) place.
+inline void pfm_file(const std::uint8_t* data, std::size_t size) {
+  const std::string path = scratch_file(data, size, ".pfm");
+  try {
+    const Image img = read_pfm(path);
+    require(img.rows > 0 && img.cols > 0, "empty PFM accepted");
+    require(img.channels == std::vector<std::string>{"Y"} || img.channels == std::vector<std::string>{"R", "G", "B"},
+            "PFM channels are neither Y nor R,G,B");
+    const std::size_t n = img.rows * img.cols * img.channels.size();
+    require(img.data.size() == n, "PFM size mismatch");
+    require(n * sizeof(float) < size, "PFM accepted with fewer bytes than its floats");
+  } catch (const Error&) {
+  }
+}
+
+/// View-file name patterns. The input is "pattern\nname\nA B": an accepted pattern's match() of the name gives
+/// values whose format() is the name again, and the name format() makes of A, B (or of values drawn from the
+/// input) matches the pattern and reproduces itself the same way.
+inline void view_pattern(const std::uint8_t* data, std::size_t size) {
+  const std::string in(reinterpret_cast<const char*>(data), size);
+  const std::size_t nl1 = in.find('\n');
+  const std::string text = in.substr(0, nl1);
+  const std::size_t nl2 = nl1 == std::string::npos ? std::string::npos : in.find('\n', nl1 + 1);
+  const std::string name = nl1 == std::string::npos ? std::string() : in.substr(nl1 + 1, nl2 - nl1 - 1);
+  const std::string rest = nl2 == std::string::npos ? std::string() : in.substr(nl2 + 1);
+  // Values below 10^18: a name's field holds at most 18 digits (match reads each into a size_t).
+  std::size_t vals[2] = {std::size_t(size) * 7919 % 100000, std::size_t(size) % 13};
+  for (std::size_t k = 0, at = 0; k < 2; ++k) {
+    while (at < rest.size() && (rest[at] < '0' || rest[at] > '9')) ++at;
+    if (at == rest.size()) break;
+    std::size_t v = 0, digits = 0;
+    for (; at < rest.size() && rest[at] >= '0' && rest[at] <= '9'; ++at)
+      if (digits < 18) v = v * 10 + std::size_t(rest[at] - '0'), ++digits;
+    vals[k] = v;
+  }
+  try {
+    const ViewPattern p = ViewPattern::parse(text, "--pattern");
+    require(p.text() == text, "pattern text changed");
+    require(p.uses_index() == (text.find("{index") != std::string::npos), "uses_index disagrees with the text");
+    auto check = [&](const std::string& n, bool must_match) {
+      const auto m = p.match(n);
+      require(m || !must_match, "a name format() made does not match its pattern");
+      if (!m) return;
+      require(m->size() == (p.uses_index() ? 1u : 2u), "match returned the wrong number of values");
+      const std::string back = p.uses_index() ? p.format((*m)[0]) : p.format((*m)[0], (*m)[1]);
+      require(back == n, "format() of the matched values is not the name");
+    };
+    check(name, false);
+    check(p.format(vals[0], vals[1]), true);
+  } catch (const Error&) {
+  }
+}
+
 /// Every target by name (the harness file names and the corpus folders).
 inline const std::map<std::string, std::function<void(const std::uint8_t*, std::size_t)>>& targets() {
   static const std::map<std::string, std::function<void(const std::uint8_t*, std::size_t)>> t = {
       {"optics_json", optics_json},   {"pupil_text", pupil_text}, {"exr_image", exr_image},
-      {"exr_lightfield", exr_lightfield}, {"png_file", png_file}};
+      {"exr_lightfield", exr_lightfield}, {"png_file", png_file},   {"view_image", view_image},
+      {"pfm_file", pfm_file},         {"view_pattern", view_pattern}};
   return t;
 }
 

@@ -31,8 +31,8 @@ namespace holocl {
 // --- file-name patterns -----------------------------------------------------------------------------------------
 
 /// A view-file name pattern: literal text with either {row} and {col} fields or one {index} field (index =
-/// row·cols + col of the file grid), each optionally zero-padded to a width: {index:03}, {row:02}. Examples:
-/// HCI's "input_Cam{index:03}.png", "{row:02}_{col:02}.png". Only a file name (no '/').
+/// row·cols + col of the file grid), each optionally zero-padded to a width of 1 to 18: {index:03}, {row:02}.
+/// Examples: HCI's "input_Cam{index:03}.png", "{row:02}_{col:02}.png". Only a file name (no '/').
 class ViewPattern {
  public:
   /// holocl::Error naming `what` for unknown or repeated fields, a mix of {index} and {row}/{col}, {row} without

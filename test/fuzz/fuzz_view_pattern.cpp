@@ -1,0 +1,7 @@
+// libFuzzer entry for holocl::fuzz::view_pattern (targets.hpp).
+#include "targets.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  holocl::fuzz::view_pattern(data, size);
+  return 0;
+}
