@@ -30,7 +30,7 @@ target_compile_definitions(holocl PRIVATE VKFFT_BACKEND=3)
 target_compile_features(holocl PUBLIC cxx_std_17)
 target_compile_options(holocl PRIVATE -Wall -Wextra)
 target_link_libraries(holocl PUBLIC OpenCL::OpenCL Boost::headers
-  PRIVATE clFFT OpenEXR::OpenEXR PNG::PNG JPEG::JPEG PkgConfig::FFTW3 fftw3_threads fftw3f_threads Threads::Threads)
+  PRIVATE clFFT OpenEXR::OpenEXR OpenEXR::OpenEXRCore PNG::PNG JPEG::JPEG PkgConfig::FFTW3 fftw3_threads fftw3f_threads Threads::Threads)
 
 install(TARGETS holocl EXPORT holoclTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

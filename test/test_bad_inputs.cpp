@@ -383,6 +383,13 @@ BOOST_AUTO_TEST_CASE(lightfield_exr) {
   four.wavelengths_nm = {400, 500, 600, 700};
   four.phase_range_pi = {2, 2, 2, 2};
   row("L20", [&] { conform(lf, four, "lf.exr"); }, "lf.exr: has 3 channels but the optics have 4", Match::prefix);
+  // Fuzzing finding: a header OpenEXR 3.1's C++ reader parses differently from the format (an attribute of 1.7 GB
+  // appears); the walk in exr_guard agrees with the format, so OpenEXR's core reader is asked as well.
+  const std::string shifted = (fs::path(__FILE__).parent_path() / "fuzz" / "regressions" / "exr_lightfield" /
+                               "idmanifest_then_shifted_parse_1.7GB")
+                                  .string();
+  row("L21", [&] { read_lightfield(shifted); },
+      shifted + ": damaged EXR header: 'channels' attribute not found (OpenEXR core)");
 }
 
 // --- G: PNG views ---------------------------------------------------------------------------------------------------

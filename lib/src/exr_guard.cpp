@@ -1,5 +1,7 @@
 #include "exr_guard.hpp"
 
+#include <openexr.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -86,6 +88,31 @@ int lines_per_chunk(int compression) {
   }
 }
 
+}  // namespace
+
+namespace {
+// OpenEXR's C core (the format's reference parser, fuzzed upstream) validates every attribute against the file
+// before the C++ library, whose 3.1 reader is looser, parses the same bytes: a header the walk above accepts but
+// the C++ reader would parse differently (fuzzing found one whose shifted parse declared a 1.7 GB attribute) is
+// refused here with the core's own description. Headers only; no pixel data is read.
+void core_error(exr_const_context_t ctxt, exr_result_t, const char* msg) {
+  void* user = nullptr;
+  if (exr_get_user_data(ctxt, &user) == EXR_ERR_SUCCESS && user && msg) *static_cast<std::string*>(user) = msg;
+}
+
+void check_with_openexr_core(const std::string& path) {
+  std::string message;
+  exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+  init.error_handler_fn = core_error;
+  init.user_data = &message;
+  exr_context_t ctx = nullptr;
+  const exr_result_t rv = exr_start_read(&ctx, path.c_str(), &init);
+  if (ctx) exr_finish(&ctx);
+  if (rv != EXR_ERR_SUCCESS)
+    throw Error(path, "damaged EXR header: " + (message.empty() ? std::string(exr_get_default_error_message(rv))
+                                                                : message) +
+                          " (OpenEXR core)");
+}
 }  // namespace
 
 void check_exr_structure(const std::string& path) {
@@ -240,6 +267,7 @@ void check_exr_structure(const std::string& path) {
       << " bytes can hold (no lossless EXR compression exceeds ~1000:1); a damaged data window or channel list";
     r.fail(s.str());
   }
+  check_with_openexr_core(path);
 }
 
 }  // namespace holocl::detail
