@@ -182,6 +182,40 @@ int run(int argc, char** argv) {
     }
   }
 
+  // Refocus by the number of views a pupil touches (a 7×7 light field, float, the kind the device uses), and the
+  // evaluation metrics (PSNR + SSIM), float.
+  {
+    const LightFieldGeometry g = LightFieldGeometry::for_optics(o, 7, 7);
+    LightField lf(g, o.rows, o.cols, {"R", "G", "B"});
+    for (std::size_t i = 0; i < lf.data().size(); ++i) lf.data()[i] = float((i * 2654435761u) % 1000) * 1e-3f;
+    Refocuser rf(dev, std::move(lf), Precision::f32);
+    bc::buffer tgt(dev.context(), n * 4);
+    for (double mult : {0.4, 1.5, 3.0, 7.0}) {
+      Pupil pu;
+      pu.d = mult * g.baseline_mm;
+      pu.z = 5.0;
+      pu.x = mult < 1 ? 0.5 * g.baseline_mm : 0.0;  // between views: a small pupil touches 4, not 1
+      const std::size_t views = rf.weights(pu).size();
+      const std::string name = "refocus, " + std::to_string(views) + " views";
+      std::cerr << "bench_kernels: " << name << "\n";
+      // Each touched view's plane is read once (the bilinear neighbours come from cache), the target written once.
+      rows.push_back({name, "float", best, time_it(dev, reps, [&] { rf.refocus(pu, tgt); }),
+                      double(views) * double(n) * 4 + double(n) * 4});
+    }
+  }
+  {
+    Metrics met(dev, Precision::f32, C, o.rows, o.cols);
+    bc::buffer a(dev.context(), n * 4), b(dev.context(), n * 4);
+    std::vector<float> va(n), vb(n);
+    for (std::size_t i = 0; i < n; ++i) va[i] = float((i * 40503u) % 997) / 997.0f, vb[i] = 0.5f * va[i] + 0.25f;
+    dev.queue().enqueue_write_buffer(a, 0, n * 4, va.data());
+    dev.queue().enqueue_write_buffer(b, 0, n * 4, vb.data());
+    std::cerr << "bench_kernels: metrics (PSNR + SSIM)\n";
+    const std::vector<double> sc(C, 1.0);
+    rows.push_back({"metrics: PSNR + SSIM (MB = both images read once)", "float", 1,
+                    time_it(dev, reps, [&] { met.compare(a, b, sc); }), 2.0 * double(n) * 4});
+  }
+
   Json jrows = Json::array();
   MdTable t({"kernel", "precision", "width", "median ms", "min ms", "max ms", "runs", "MB moved", "GB/s",
              "of triad"});
@@ -217,8 +251,9 @@ int run(int argc, char** argv) {
      << "run (" << fmt(bw_gb_s) << " GB/s). The pupil is a disk of d = E_b/4 at z = 10 mm; it covers "
      << percent(active_fraction) << " of the spectrum's vector chunks (width " << best << "), and the pupil kernels "
      << "skip the transfer phase and the memory of the others (`dense` rows: every bin evaluated and read, "
-     << "HOLOCL_PUPIL_SKIP=0; the difference in MB moved is the bytes saved). The refocus kernel and "
-     << "SSIM have their own benches. Fractions above 100 % mean the arrays stayed in the last-level cache (the "
+     << "HOLOCL_PUPIL_SKIP=0; the difference in MB moved is the bytes saved). Refocus: a 7×7 RGB light field, "
+     << "pupils of 0.4, 1.5, 3 and 7 baselines at z = 5 mm; its MB = each touched view read once plus the target. "
+     << "Metrics: PSNR and the 11×11 Gaussian SSIM of two images, on the host-reduced partials. Fractions above 100 % mean the arrays stayed in the last-level cache (the "
      << "--quick size is small enough for that on CPUs with a large L3); the full size is the one to judge.\n\n"
      << t.str();
   // What each fused kernel saves against the chain of single-purpose passes it replaces (bytes per element for
