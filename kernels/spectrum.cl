@@ -197,17 +197,61 @@ __kernel void accumulate_box(__global const real2* w, __global real2* acc, BAND_
   acc[i] += gain * cmul_conj(w[(size_t)kc_ * ns + nu], (real2)(gre, gim));
 }
 
-// The target's spectrum low-passed to the small grid's band around 0 (gain = ms·ns/(M·N)); the Nyquist bin of an
-// even small size is left out, so the band is symmetric and the low-passed target real.
-__kernel void crop_band(__global const real2* T, __global real2* small, const int ms, const int ns, const real gain,
-                        const int mrows, const int mcols, const int channels) {
+// The target low-passed to the small grid's band around 0 without its full 2-D spectrum: row FFTs, then the band's
+// columns only (band_columns), column FFTs of those, then the band's rows only (band_rows). The Nyquist bin of an
+// even small size is left out of the band, so the band is symmetric and the low-passed target real.
+
+// out[c][ν][k] = X_ck[l(ν)], row k's spectrum at the band's column ν, transposed so that the column FFTs run on
+// contiguous lines. X_ck = FFT of the real row. packed = 1 (even mcols): Z holds the FFT of each row read as
+// mcols/2 complex values (x[2n] + i·x[2n+1]), a transform of half the length, and X[a] is recovered by the split
+// of a real sequence into even and odd samples: X[a] = E[a] + e^{−i2πa/N}·O[a], with X[−a] = conj(X[a]).
+// packed = 0: Z holds X itself (mcols complex per row).
+// Work-item (g, h) fills a BAND_TILE × BAND_TILE tile (rows 8g.., band columns 8h.. of one channel): one element per
+// work-item made every read (or, transposed, every write) a cache miss, ≈ 5× slower on PoCL.
+#define BAND_TILE 8
+__kernel void band_columns(__global const real2* Z, __global real2* out, const int ns, const int mrows,
+                           const int mcols, const int channels, const int packed) {
+  const int tiles = (ns + BAND_TILE - 1) / BAND_TILE;
+  const int k0 = get_global_id(0) * BAND_TILE, cn = get_global_id(1);
+  if (k0 >= mrows || cn >= tiles * channels) return;
+  const int c = cn / tiles, nu0 = (cn - c * tiles) * BAND_TILE;
+  const int kn = min(BAND_TILE, mrows - k0), nn = min(BAND_TILE, ns - nu0);
+  const int h = mcols / 2;
+  for (int b = 0; b < nn; ++b) {
+    const int ls = fft_signed_index(nu0 + b, ns), l = full_bin(ls, mcols);
+    __global real2* o = out + ((size_t)c * ns + nu0 + b) * mrows + k0;
+    if (l < 0 || 2 * abs(ls) == ns) {
+      for (int a = 0; a < kn; ++a) o[a] = (real2)(0, 0);
+      continue;
+    }
+    if (!packed) {
+      for (int a = 0; a < kn; ++a) o[a] = Z[((size_t)c * mrows + k0 + a) * mcols + l];
+      continue;
+    }
+    const int m = abs(ls), i = m % h, j = (h - i) % h;
+    const real t = (real)(2 * m) / (real)mcols;
+    const real2 w = (real2)(cospi(t), -sinpi(t));
+    for (int a = 0; a < kn; ++a) {
+      const size_t row = ((size_t)c * mrows + k0 + a) * h;
+      const real2 z1 = Z[row + i], z2 = cconj(Z[row + j]);
+      const real2 dz = z1 - z2;
+      // E + w·O with E = (z1 + z2)/2, O = (z1 − z2)/(2i)
+      const real2 x = REAL_C(0.5) * (z1 + z2) + cmul(w, (real2)(REAL_C(0.5) * dz.y, -REAL_C(0.5) * dz.x));
+      o[a] = ls < 0 ? cconj(x) : x;
+    }
+  }
+}
+
+// small[c][κ][ν] = gain·Y[c][ν][k(κ)]: the band's rows of the column spectra in the small grid's layout
+// (gain = ms·ns/(M·N) makes the small inverse FFT sample the low-passed target).
+__kernel void band_rows(__global const real2* Y, __global real2* small, const int ms, const int ns, const real gain,
+                        const int mrows, const int channels) {
   const int nu = get_global_id(0), kc_ = get_global_id(1);
   if (nu >= ns || kc_ >= ms * channels) return;
   const int c = kc_ / ms, kap = kc_ - c * ms;
-  const int ks = fft_signed_index(kap, ms), ls = fft_signed_index(nu, ns);
-  const int k = full_bin(ks, mrows), l = full_bin(ls, mcols);
+  const int ks = fft_signed_index(kap, ms), k = full_bin(ks, mrows);
   real2 out = (real2)(0, 0);
-  if (k >= 0 && l >= 0 && 2 * abs(ks) != ms && 2 * abs(ls) != ns) out = gain * T[((size_t)c * mrows + k) * mcols + l];
+  if (k >= 0 && 2 * abs(ks) != ms) out = gain * Y[((size_t)c * ns + nu) * mrows + k];
   small[(size_t)kc_ * ns + nu] = out;
 }
 #endif  // HOLOCL_VEC == 1

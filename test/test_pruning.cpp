@@ -99,7 +99,7 @@ BOOST_AUTO_TEST_CASE(large_pupils_and_padding_fall_back_to_the_full_grid) {
   m.set_pruning(true, 0.5);
   BOOST_TEST(!m.prune_plan(pupil(0, 0, 0, o.eyebox_min_mm() / 1.2)).pruned);
   BOOST_TEST(m.prune_plan(pupil(0, 0, 0, o.eyebox_min_mm() / 8)).pruned);
-  // At the prototype's size the default bar (1/8 of the pixels, the measured break-even) prunes small pupils only.
+  // At the prototype's size the default bar (0.15 of the pixels, the measured break-even) prunes small pupils only.
   Optics proto;
   proto.wavelengths_nm = {520};
   proto.phase_range_pi = {2};
@@ -112,4 +112,36 @@ BOOST_AUTO_TEST_CASE(large_pupils_and_padding_fall_back_to_the_full_grid) {
   mp.set_pruning(true, 0.5);
   BOOST_TEST(!mp.pruning());
   BOOST_TEST(!mp.prune_plan(pupil(0, 0, 0, o.eyebox_min_mm() / 8)).pruned);
+}
+
+// The pruned path's buffers exist only once a pupil prunes, and device_bytes() counts what the model holds.
+BOOST_AUTO_TEST_CASE(pruning_buffers_only_when_a_pupil_prunes) {
+  const Optics o = optics(96, 128, {660, 520, 440});
+  const std::size_t C = o.channels(), n = C * o.rows * o.cols;
+  const double Eb = o.eyebox_min_mm();
+  CoherentModel m(device(), o, Precision::f32);
+  const std::size_t base = m.device_bytes();
+  // Three spectra, the target, the residual's partials (64 lanes a row), the wavelengths and the scale.
+  BOOST_TEST(base == 3 * n * 2 * 4 + n * 4 + C * o.rows * 64 * 2 * 4 + 2 * C * 4);
+  const std::vector<bc::buffer> targets{test::upload_real(std::vector<double>(n, 0.3), Precision::f32)};
+  bc::buffer ph = test::upload_real(std::vector<double>(n, 0.5), Precision::f32), g = m.make_image();
+  const std::vector<double> scale(C, 1.0);
+  const std::vector<Pupil> small{pupil(1, -1, 4, Eb / 8)}, large{pupil(0, 0, 4, Eb / 1.2)};
+  m.set_pruning(false);
+  m.loss_and_gradient(ph, scale, small, targets, g);
+  BOOST_TEST(m.device_bytes() == base);  // pruning off: nothing more
+  m.set_pruning(true, 0.5);
+  BOOST_TEST(!m.prune_plan(large[0]).pruned);
+  m.loss_and_gradient(ph, scale, large, targets, g);
+  BOOST_TEST(m.device_bytes() == base);  // on, but no pupil prunes: nothing more
+  const PrunePlan plan = m.prune_plan(small[0]);
+  BOOST_TEST(plan.pruned);
+  BOOST_TEST(m.loss_and_gradient(ph, scale, small, targets, g).pruned_pupils == 1u);
+  // Row spectra of the target (even width: half-length complex rows, the size of the target), the band's column
+  // spectra, two complex and one real small grid, the centres.
+  const std::size_t cells = C * plan.rows * plan.cols;
+  const std::size_t pruned = n * 4 + C * plan.cols * o.rows * 2 * 4 + cells * (2 + 2 + 1) * 4 + 2 * C * sizeof(cl_int);
+  BOOST_TEST(m.device_bytes() == base + pruned);
+  m.loss_and_gradient(ph, scale, small, targets, g);
+  BOOST_TEST(m.device_bytes() == base + pruned);  // the same size again: reused, not reallocated
 }

@@ -257,6 +257,10 @@ int optimize(int argc, char** argv) {
   const double wall = opt.history().empty() ? 0.0 : opt.history().back().wall_s;
   std::fprintf(stderr, "optimize: stopped (%s) after %zu iterations, %.1f s of optimization\n",
                opt.stop_reason().c_str(), opt.iteration(), wall);
+  // Buffers only grow, so what is held now is the run's peak (FFT plans' work buffers not counted).
+  const std::size_t device_bytes = opt.device_bytes();
+  std::fprintf(stderr, "optimize: device memory %.1f MiB (%zu bytes: model, targets, Adam, images)\n",
+               double(device_bytes) / double(1 << 20), device_bytes);
   if (opt.scale_projections())
     std::fprintf(stderr, "optimize: %zu scale step(s) would have crossed 0 and kept a tenth of the scale instead "
                          "(a scene much darker than the model at s = 1? see --lr-scale)\n", opt.scale_projections());
@@ -274,6 +278,7 @@ int optimize(int argc, char** argv) {
   f.wall_s = wall;
   f.z_min_mm = s.sampler.z_min_mm;
   f.z_max_mm = s.sampler.z_max_mm;
+  f.device_memory_bytes = device_bytes;
   {
     std::error_code ec;
     fs::create_directories(out, ec);

@@ -184,8 +184,8 @@ PrunePlan CoherentModel::prune_plan(const Pupil& p) const {
     for (std::size_t c = 0; c < C; ++c) plan.centre[2 * c + 1] = 0;
   }
   if (plan.cols % std::size_t(vec_) != 0) plan.cols = N;  // the residual kernel's width must divide the columns
-  // The target's low-pass costs one full-size FFT and the box kernels run scalar: bench_pruning measured a pruned
-  // pupil 1.3× faster at 7 % of the pixels but 0.76× as fast at 28 %, so only grids of ≤ 1/8 the pixels prune.
+  // The target's low-pass costs its row FFTs over the full grid and the box kernels run scalar, so a pruned pupil
+  // pays off only below a share of the pixels (prune_max_fraction_, the break-even bench_pruning measured).
   plan.pruned = pruning() && double(plan.rows * plan.cols) <= prune_max_fraction_ * double(M * N);
   return plan;
 }
@@ -226,14 +226,37 @@ void CoherentModel::sum_partials(std::size_t mrows, std::vector<double>& host, s
   }
 }
 
-double CoherentModel::target_energy(const bc::buffer& target, const bc::buffer& scratch, std::size_t rows,
-                                    std::size_t cols, std::vector<double>& host_partials) {
-  residual(rows, cols, rows, cols, 0.0, zero_scale_, target, scratch);
+double CoherentModel::target_energy(const bc::buffer& target, std::size_t rows, std::size_t cols,
+                                    std::vector<double>& host_partials) {
+  // ls_partials(T, T) gives (Σ T², Σ T²) per lane, in the residual's partials layout.
+  k_energy_.set_arg(0, int(rows));
+  k_energy_.set_arg(1, int(cols));
+  k_energy_.set_arg(2, int(optics_.channels()));
+  k_energy_.set_arg(3, int(stride_));
+  k_energy_.set_arg(4, target);
+  k_energy_.set_arg(5, target);
+  k_energy_.set_arg(6, partials_);
+  launch_2d(device_.queue(), k_energy_, stride_, rows * optics_.channels());
   std::vector<double> rr, ri;
   sum_partials(rows, host_partials, rr, ri);
   double e = 0;
   for (double x : rr) e += x;
   return e;
+}
+
+namespace {
+// Buffers of the pruned path grow to the largest small grid seen, so a run that never prunes allocates none.
+void reserve(bc::buffer& b, const bc::context& ctx, std::size_t bytes) {
+  if (b.get() == nullptr || b.size() < bytes) b = bc::buffer(ctx, bytes);
+}
+}  // namespace
+
+std::size_t CoherentModel::device_bytes() const {
+  std::size_t n = 0;
+  for (const bc::buffer* b : {&lambda_, &spectrum_, &work_, &adjoint_, &target_, &scale_, &partials_, &small_,
+                              &small_t_, &small_treal_, &rowspec_, &colspec_, &centre_})
+    if (b->get() != nullptr) n += b->size();
+  return n;
 }
 
 void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, double coef, double norm,
@@ -243,24 +266,25 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
   auto& ctx = device_.context();
   const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols();
   const std::size_t ms = plan.rows, ns = plan.cols, rs = real_size(precision_);
+  // A real row of even length is transformed as N/2 complex values (half the work, no complex copy of the target).
+  const bool half = N % 2 == 0;
   if (!k_crop_.get()) {
     Programs& pr = device_.programs();
     const std::string v1 = vec_define(1);
     k_crop_ = pr.kernel("spectrum.cl", "crop_pupil", precision_, v1);
     k_accbox_ = pr.kernel("spectrum.cl", "accumulate_box", precision_, v1);
-    k_cropband_ = pr.kernel("spectrum.cl", "crop_band", precision_, v1);
-    k_r2c_ = pr.kernel("blas.cl", "real_to_complex", precision_);
+    k_bandcols_ = pr.kernel("spectrum.cl", "band_columns", precision_, v1);
+    k_bandrows_ = pr.kernel("spectrum.cl", "band_rows", precision_, v1);
+    if (!half) k_r2c_ = pr.kernel("blas.cl", "real_to_complex", precision_);
     k_re_ = pr.kernel("blas.cl", "complex_real_part", precision_);
-    // Small grids have at most prune_max_fraction_ (≤ 1/2) of the full grid's pixels (prune_plan).
-    small_ = bc::buffer(ctx, C * (M * N / 2 + 1) * 2 * rs);
-    small_t_ = bc::buffer(ctx, C * (M * N / 2 + 1) * 2 * rs);
-    small_treal_ = bc::buffer(ctx, C * (M * N / 2 + 1) * rs);
-    target_c_ = bc::buffer(ctx, C * M * N * 2 * rs);
+    k_energy_ = pr.kernel("metrics.cl", "ls_partials", precision_);
+    rowspec_ = bc::buffer(ctx, C * M * N * (half ? 1 : 2) * rs);
     centre_ = bc::buffer(ctx, 2 * C * sizeof(cl_int));
-    zero_scale_ = bc::buffer(ctx, C * rs);
-    const int zero = 0;
-    q.enqueue_fill_buffer(zero_scale_, &zero, 1, 0, zero_scale_.size());
   }
+  reserve(small_, ctx, C * ms * ns * 2 * rs);
+  reserve(small_t_, ctx, C * ms * ns * 2 * rs);
+  reserve(small_treal_, ctx, C * ms * ns * rs);
+  reserve(colspec_, ctx, C * ns * M * 2 * rs);
   std::vector<cl_int> centre(plan.centre.begin(), plan.centre.end());
   q.enqueue_write_buffer(centre_, 0, centre.size() * sizeof(cl_int), centre.data());
   const double to_small = double(ms * ns) / double(M * N), to_full = 1.0 / to_small;
@@ -271,37 +295,54 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
     set_real_arg(k, i++, gain, precision_);
     set_pupil_args(k, i, p);
   };
-  auto small_fft = device_.fft().plan({ms, ns, C}, precision_, fft_->backend());
+  // Plans are cached by the planner: after the first pupil of a size these are lookups.
+  auto& planner = device_.fft();
+  auto small_fft = planner.plan({ms, ns, C}, precision_, fft_->backend());
+  auto row_fft = planner.plan({1, half ? N / 2 : N, C * M}, precision_, fft_->backend());
+  auto col_fft = planner.plan({1, M, C * ns}, precision_, fft_->backend());
   // The pupil's field, sampled on the small grid (frequency-shifted to the pupil's centre bin).
   k_crop_.set_arg(0, spectrum_);
   k_crop_.set_arg(1, small_);
   band_args(k_crop_, 2, to_small);
   launch_2d(q, k_crop_, ns, ms * C);
   small_fft->inverse(q, small_);
-  // The target low-passed to the small grid's band: one full-size FFT of the target, then the band's bins.
-  k_r2c_.set_arg(0, int(C * M * N));
-  k_r2c_.set_arg(1, target_);
-  k_r2c_.set_arg(2, target_c_);
-  launch_1d(q, k_r2c_, C * M * N);
-  fft_->forward(q, target_c_);
-  k_cropband_.set_arg(0, target_c_);
-  k_cropband_.set_arg(1, small_t_);
-  k_cropband_.set_arg(2, int(ms));
-  k_cropband_.set_arg(3, int(ns));
-  set_real_arg(k_cropband_, 4, to_small, precision_);
-  k_cropband_.set_arg(5, int(M));
-  k_cropband_.set_arg(6, int(N));
-  k_cropband_.set_arg(7, int(C));
-  launch_2d(q, k_cropband_, ns, ms * C);
+  // The target low-passed to the small grid's band: row FFTs (the target itself read as complex pairs when half),
+  // the band's ns columns, their column FFTs, the band's ms rows. Exact: the separable 2-D DFT restricted to the
+  // band's bins.
+  if (half) {
+    row_fft->execute(q, FftDirection::forward, target_, rowspec_);
+  } else {
+    k_r2c_.set_arg(0, int(C * M * N));
+    k_r2c_.set_arg(1, target_);
+    k_r2c_.set_arg(2, rowspec_);
+    launch_1d(q, k_r2c_, C * M * N);
+    row_fft->forward(q, rowspec_);
+  }
+  k_bandcols_.set_arg(0, rowspec_);
+  k_bandcols_.set_arg(1, colspec_);
+  k_bandcols_.set_arg(2, int(ns));
+  k_bandcols_.set_arg(3, int(M));
+  k_bandcols_.set_arg(4, int(N));
+  k_bandcols_.set_arg(5, int(C));
+  k_bandcols_.set_arg(6, int(half));
+  launch_2d(q, k_bandcols_, (M + 7) / 8, (ns + 7) / 8 * C);  // 8 × 8 tiles (BAND_TILE)
+  col_fft->forward(q, colspec_);
+  k_bandrows_.set_arg(0, colspec_);
+  k_bandrows_.set_arg(1, small_t_);
+  k_bandrows_.set_arg(2, int(ms));
+  k_bandrows_.set_arg(3, int(ns));
+  set_real_arg(k_bandrows_, 4, to_small, precision_);
+  k_bandrows_.set_arg(5, int(M));
+  k_bandrows_.set_arg(6, int(C));
+  launch_2d(q, k_bandrows_, ns, ms * C);
   small_fft->inverse(q, small_t_);
   k_re_.set_arg(0, int(C * ms * ns));
   k_re_.set_arg(1, small_t_);
   k_re_.set_arg(2, small_treal_);
   launch_1d(q, k_re_, C * ms * ns);
-  // The loss stays the full-grid loss: add the target's energy outside the band, Σ_x T² − (M·N/(ms·ns))·Σ T_lp²,
-  // from two reductions with a zero scale (r = −T; the adjoint source they write is 0 and is discarded).
-  const double energy_out = target_energy(target_, target_c_, M, N, host_partials) -
-                            to_full * target_energy(small_treal_, small_t_, ms, ns, host_partials);
+  // The loss stays the full-grid loss: add the target's energy outside the band, Σ_x T² − (M·N/(ms·ns))·Σ T_lp².
+  const double energy_out =
+      target_energy(target_, M, N, host_partials) - to_full * target_energy(small_treal_, ms, ns, host_partials);
   // Residual and adjoint source on the small grid; sums scale back to the full grid by M·N/(ms·ns).
   residual(ms, ns, ms, ns, coef, scale_, small_treal_, small_);
   small_fft->forward(q, small_);
@@ -309,8 +350,7 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
   k_accbox_.set_arg(1, adjoint_);
   band_args(k_accbox_, 2, to_full);
   launch_2d(q, k_accbox_, ns, ms * C);
-  fft_count_ += C;  // the target's full-size FFT; the small ones are counted apart
-  small_fft_count_ += 3 * C;
+  small_fft_count_ += 5 * C;  // three on the small grid, the target's row and column passes
   std::vector<double> rr, ri;
   sum_partials(ms, host_partials, rr, ri);
   loss_j = energy_out * norm;

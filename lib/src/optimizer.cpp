@@ -127,6 +127,11 @@ std::vector<Pupil> Optimizer::next_pupils() {
   return out;
 }
 
+std::size_t Optimizer::device_bytes() const {
+  return model_.device_bytes() + scene_.device_bytes() + phase_adam_.device_bytes() + phase_.size() + grad_.size() +
+         probe_image_.size() + probe_target_.size();
+}
+
 void Optimizer::fill_target(std::size_t, const Pupil& p, bc::buffer& t) {
   if (settings_.method != Method::stft) {
     scene_.refocus(p, t);

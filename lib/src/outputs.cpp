@@ -148,6 +148,7 @@ std::string metrics_json(const RunFacts& f, const std::vector<double>& scale, co
   j["precision"] = f.precision;
   j["fft_backend"] = f.fft_backend;
   j["focus_range_mm"] = {f.z_min_mm, f.z_max_mm};
+  if (f.device_memory_bytes) j["device_memory_bytes"] = f.device_memory_bytes;
   j["scale"] = scale;
   const nlohmann::json e = nlohmann::json::parse(eval_json(eval, settings));
   j["families"] = e.at("families");

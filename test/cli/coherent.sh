@@ -35,7 +35,7 @@ for f in phase.exr slm_R.png slm_G.png slm_B.png metrics.json convergence.csv co
   [ -s "run/$f" ] || fail "optimize wrote no run/$f"
 done
 for key in '"method"' '"scene"' '"iterations"' '"wall_s"' '"device"' '"varying_aperture"' '"focal_stack"' \
-  '"light_field"' '"random"' '"psnr_ls"' '"ssim_ls"'; do
+  '"light_field"' '"random"' '"psnr_ls"' '"ssim_ls"' '"device_memory_bytes"'; do
   grep -q "$key" run/metrics.json || fail "metrics.json lacks $key"
 done
 [ "$(wc -l < run/convergence.csv)" -eq 13 ] || fail "convergence.csv should have a header and 12 rows"

@@ -347,7 +347,7 @@ void bind_core(nb::module_& m) {
       .def_prop_rw(
           "prune_max_fraction", [](PyModel& s) { return s.model->prune_max_fraction(); },
           [](PyModel& s, double f) { s.model->set_pruning(s.model->pruning(), f); },
-          "a pupil prunes only when its small grid has at most this share of the pixels (default 1/8, ≤ 1/2)")
+          "a pupil prunes only when its small grid has at most this share of the pixels (default 0.15, ≤ 1/2)")
       .def_prop_ro("device", [](PyModel& s) { return s.device; })
       .def(
           "set_phase",

@@ -26,6 +26,8 @@ class DeviceAdam {
   void step(boost::compute::buffer& param, const boost::compute::buffer& grad, const std::string& what = "phase");
   std::uint64_t steps() const noexcept { return t_; }
   const AdamSettings& settings() const noexcept { return settings_; }
+  /// Bytes of its device buffers (the two moments and a counter).
+  std::size_t device_bytes() const noexcept { return m_.size() + v_.size() + count_.size(); }
   /// Raw moment buffers, for checkpoints (bit-exact, in the model's precision).
   std::vector<unsigned char> save_state() const;
   void load_state(const std::vector<unsigned char>& bytes, std::uint64_t steps);

@@ -72,24 +72,29 @@ class CoherentModel {
   /// accumulation run on a grid just large enough for its intensity's band, exactly (the gradient is unchanged).
   /// Only with padding 1 (a crop to the SLM would break the band limit); off by default.
   /// `max_fraction` (≤ 1/2): a pupil prunes only when its small grid has at most this share of the full grid's
-  /// pixels; the default 1/8 is the break-even bench_pruning measured on PoCL (tests lower the bar to exercise
+  /// pixels; the default is the break-even bench_pruning measured on PoCL (tests lower the bar to exercise
   /// small grids).
-  void set_pruning(bool on, double max_fraction = 0.125) noexcept {
+  void set_pruning(bool on, double max_fraction = 0.15) noexcept {
     prune_ = on;
     prune_max_fraction_ = std::min(0.5, std::max(0.0, max_fraction));
   }
   bool pruning() const noexcept { return prune_ && optics_.padding == 1; }
   double prune_max_fraction() const noexcept { return prune_max_fraction_; }
   /// The small grid `pupil` would use: rows, cols ≥ 2·(box) + 1 rounded up to a 5-smooth multiple of 8; pruned
-  /// only when the small grid has at most 1/8 of the full grid's pixels (the break-even bench_pruning measured).
+  /// only when the small grid has at most prune_max_fraction() of the full grid's pixels.
   PrunePlan prune_plan(const Pupil& pupil) const;
 
   /// P·H on the computational grid for every channel (diagnostics and tests): [channels][mrows][mcols] complex.
   void pupil_gain(const Pupil& pupil, boost::compute::buffer& out);
   /// FFTs enqueued by this model so far (each batched transform counts once per channel).
   std::size_t fft_count() const noexcept { return fft_count_; }
-  /// Small-grid FFTs of pruned pupils (each batched transform counts once per channel).
+  /// Transforms of pruned pupils, none full-size 2-D: three on the small grid and the target's row and column
+  /// passes (each batched transform counts once per channel).
   std::size_t small_fft_count() const noexcept { return small_fft_count_; }
+  /// Bytes of the device buffers this model holds now; the pruned path's are allocated on the first pruned pupil
+  /// and grow to the largest small grid seen, so after a run this is the run's peak. FFT plans' own work buffers
+  /// (VkFFT, clFFT temporaries; FFTW's are host memory) are not counted: the plans do not report them.
+  std::size_t device_bytes() const;
 
  private:
   void check_image(const boost::compute::buffer& b, const char* what) const;
@@ -105,15 +110,15 @@ class CoherentModel {
                        double& loss_j, std::vector<double>& grad_scale);
   std::size_t stride_ = 64;
   bool prune_ = false;
-  double prune_max_fraction_ = 0.125;
+  double prune_max_fraction_ = 0.15;
   void residual(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols, double coef,
                 const boost::compute::buffer& scale, const boost::compute::buffer& target,
                 const boost::compute::buffer& v);
   void sum_partials(std::size_t mrows, std::vector<double>& host, std::vector<double>& rr, std::vector<double>& ri);
-  double target_energy(const boost::compute::buffer& target, const boost::compute::buffer& scratch, std::size_t rows,
-                       std::size_t cols, std::vector<double>& host_partials);
-  boost::compute::buffer small_, small_t_, small_treal_, target_c_, centre_, zero_scale_;
-  boost::compute::kernel k_crop_, k_accbox_, k_cropband_, k_r2c_, k_re_;
+  double target_energy(const boost::compute::buffer& target, std::size_t rows, std::size_t cols,
+                       std::vector<double>& host_partials);
+  boost::compute::buffer small_, small_t_, small_treal_, rowspec_, colspec_, centre_;
+  boost::compute::kernel k_crop_, k_accbox_, k_bandcols_, k_bandrows_, k_r2c_, k_re_, k_energy_;
   int vec_ = 1;
   std::size_t fft_count_ = 0, small_fft_count_ = 0;
   bool have_phase_ = false;

@@ -40,6 +40,8 @@ class TargetSource {
   virtual std::size_t view_cols() const = 0;
   virtual double baseline_mm() const = 0;
   virtual std::string name() const = 0;
+  /// Bytes of the device buffers it holds (0 for a source that does not say).
+  virtual std::size_t device_bytes() const { return 0; }
 };
 
 struct OptimizeSettings {
@@ -94,6 +96,9 @@ class Optimizer {
   std::vector<float> phase() const;
   boost::compute::buffer& phase_buffer() noexcept { return phase_; }
   CoherentModel& model() noexcept { return model_; }
+  /// Bytes of the device buffers held now: model, targets' source, phase Adam, phase, gradient and probe images.
+  /// Buffers only grow (the model's pruned path on its first pruned pupil), so after run() this is the peak.
+  std::size_t device_bytes() const;
   const OptimizeSettings& settings() const noexcept { return settings_; }
   /// The pupils the probe PSNR uses.
   const std::vector<Pupil>& probe_set() const noexcept { return probe_; }

@@ -24,6 +24,7 @@ struct RunFacts {
   std::uint64_t seed = 0;
   double wall_s = 0;
   double z_min_mm = 0, z_max_mm = 20;
+  std::size_t device_memory_bytes = 0;  ///< Optimizer::device_bytes() after the run (its peak); 0: not reported
 };
 
 void write_phase_exr(const std::string& path, const Optics& optics, const std::vector<float>& phase,

@@ -96,6 +96,8 @@ class Refocuser {
   const LightFieldGeometry& geometry() const noexcept { return geometry_; }
   Precision precision() const noexcept { return precision_; }
   Border border() const noexcept { return border_; }
+  /// Bytes of its device buffers: the views (wrapping host storage on host-memory devices) and the tap tables.
+  std::size_t device_bytes() const noexcept { return lf_.size() + taps_.size() + tap_weights_.size(); }
   /// Channel names of the target (see refocus_image).
   const std::vector<std::string>& channel_names() const noexcept { return names_; }
 

@@ -21,6 +21,7 @@ class LightFieldTargets : public TargetSource {
   std::size_t view_cols() const override { return refocuser_.geometry().view_cols; }
   double baseline_mm() const override { return refocuser_.geometry().baseline_mm; }
   std::string name() const override { return name_; }
+  std::size_t device_bytes() const override { return refocuser_.device_bytes(); }
   Refocuser& refocuser() noexcept { return refocuser_; }
   /// A TargetFn for evaluate(): target j = the refocused light field through pupil j.
   TargetFn target_fn();
