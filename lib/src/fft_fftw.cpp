@@ -9,6 +9,8 @@
 #include <filesystem>
 #include <map>
 #include <mutex>
+#include <thread>
+#include <vector>
 
 #include "holocl/error.hpp"
 #include "holocl/fft.hpp"
@@ -96,10 +98,19 @@ class FftwPlan final : public FftPlan {
     typename F::plan plan = get(dir, same, aligned);
     F::execute(plan, static_cast<typename F::complex*>(pin), static_cast<typename F::complex*>(pout));
     if (dir == FftDirection::inverse) {
+      // FFTW leaves the 1/N out. The pass over the buffer is memory-bound: on one thread it left the other cores
+      // idle for as long as a third of the transform, so it is split over the plan's threads like the FFT.
       const T scale = T(1) / T(shape().rows * shape().cols);
       T* o = static_cast<T*>(pout);
       const std::size_t n = 2 * shape().elements();
-      for (std::size_t i = 0; i < n; ++i) o[i] *= scale;
+      const std::size_t parts = n >= (std::size_t(1) << 20) ? std::size_t(std::max(threads_, 1)) : 1;
+      auto scale_range = [o, scale](std::size_t a, std::size_t b) {
+        for (std::size_t i = a; i < b; ++i) o[i] *= scale;
+      };
+      std::vector<std::thread> helpers;
+      for (std::size_t k = 1; k < parts; ++k) helpers.emplace_back(scale_range, k * n / parts, (k + 1) * n / parts);
+      scale_range(0, n / parts);
+      for (auto& t : helpers) t.join();
     }
     if (!same) clEnqueueUnmapMemObject(queue.get(), out.get(), pout, 0, nullptr, nullptr);
     err = clEnqueueUnmapMemObject(queue.get(), in.get(), pin, 0, nullptr, nullptr);
