@@ -11,6 +11,11 @@ cd "$(dirname "$0")/.."
 jobs=${HOLOCL_SANITIZER_JOBS:-2}
 t0=$(date +%s)
 cmake --preset asan >/dev/null
+# Seed the kernel caches from the normal build when it has them: entries are keyed by device, driver, build options
+# and source, so they are valid here, and test_fft's clFFT bake (5 min on 2 cores) is not paid twice.
+for c in kernel-cache pocl-cache clfft-cache; do
+  if [ -d "build/$c" ] && [ ! -e "build-asan/$c" ]; then cp -a "build/$c" "build-asan/$c"; fi
+done
 cmake --build --preset asan -j "$jobs"
 t1=$(date +%s)
 status=0
