@@ -268,7 +268,7 @@ int run(int argc, char** argv) {
     const Fusion fs[] = {
         {"apply_pupil", "P (write 4 B), H (write 8 B), V = P·H·U (read 4 + 8 + 8, write 8)", 16, 40},
         {"residual_adjoint",
-         "I = |v|² (read 8, write 4), r = s·I − T (read 4 + 4, write 4), Σr², Σr·I (read 4 + 4), v ← k·r·v "
+         "I = \\|v\\|² (read 8, write 4), r = s·I − T (read 4 + 4, write 4), Σr², Σr·I (read 4 + 4), v ← k·r·v "
          "(read 4 + 8, write 8)",
          20, 52},
         {"accumulate_adjoint", "P·H (write 12), conj(P·H)·W (read 12 + 8, write 8), A += (read 8 + 8, write 8)", 24, 64},

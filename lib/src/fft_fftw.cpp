@@ -6,7 +6,9 @@
 #include <fftw3.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <filesystem>
+#include <string>
 #include <map>
 #include <mutex>
 #include <thread>
@@ -73,7 +75,13 @@ class FftwPlan final : public FftPlan {
   using F = Fftw<T>;
 
  public:
-  FftwPlan(FftShape shape, Precision p, int threads) : FftPlan(shape, p, FftBackend::fftw), threads_(threads) {}
+  FftwPlan(FftShape shape, Precision p, int threads) : FftPlan(shape, p, FftBackend::fftw), threads_(threads) {
+    // A batch of 2-D transforms runs slice by slice through a one-slice plan: FFTW's batched 2-D plan walks every
+    // slice in each of its passes and loses the cache (3×1080×1920 float: 1.45× the time of three single
+    // transforms on this project's machine). HOLOCL_FFTW_BATCH=batched keeps FFTW's own batched plan.
+    const char* env = std::getenv("HOLOCL_FFTW_BATCH");
+    slices_ = shape.rows > 1 && shape.cols > 1 && shape.batch > 1 && !(env && std::string(env) == "batched");
+  }
   ~FftwPlan() override {
     std::lock_guard<std::mutex> lock(planner_mutex());
     for (auto& kv : plans_) F::destroy(kv.second);
@@ -94,9 +102,15 @@ class FftwPlan final : public FftPlan {
         throw Error("clEnqueueMapBuffer(fftw output)", "map failed", cl_error_name(err));
       }
     }
-    const bool aligned = F::alignment(pin) == 0 && F::alignment(pout) == 0;
+    const std::size_t slice = slices_ ? shape().rows * shape().cols : 0, count = slices_ ? shape().batch : 1;
+    bool aligned = true;
+    for (std::size_t k = 0; k < count; ++k)
+      aligned = aligned && F::alignment(static_cast<typename F::complex*>(pin) + k * slice) == 0 &&
+                F::alignment(static_cast<typename F::complex*>(pout) + k * slice) == 0;
     typename F::plan plan = get(dir, same, aligned);
-    F::execute(plan, static_cast<typename F::complex*>(pin), static_cast<typename F::complex*>(pout));
+    for (std::size_t k = 0; k < count; ++k)
+      F::execute(plan, static_cast<typename F::complex*>(pin) + k * slice,
+                 static_cast<typename F::complex*>(pout) + k * slice);
     if (dir == FftDirection::inverse) {
       // FFTW leaves the 1/N out. The pass over the buffer is memory-bound: on one thread it left the other cores
       // idle for as long as a third of the transform, so it is split over the plan's threads like the FFT.
@@ -142,11 +156,16 @@ class FftwPlan final : public FftPlan {
     }
     // Plan on scratch arrays (MEASURE overwrites them), then execute on the mapped buffers with the
     // new-array interface; FFTW_UNALIGNED covers a mapped pointer whose SIMD alignment differs.
-    typename F::complex* a = F::alloc(s.elements());
-    typename F::complex* b = inplace ? a : F::alloc(s.elements());
-    unsigned flags = FFTW_MEASURE | (aligned ? 0u : unsigned(FFTW_UNALIGNED));
-    typename F::plan p = F::many(rank, n, int(s.batch), a, b, dir == FftDirection::forward ? FFTW_FORWARD : FFTW_BACKWARD,
-                                 flags);
+    const std::size_t elements = slices_ ? s.rows * s.cols : s.elements();
+    typename F::complex* a = F::alloc(elements);
+    typename F::complex* b = inplace ? a : F::alloc(elements);
+    // Small transforms (the pruned pupils' grids, of many sizes) are planned by estimate: FFTW_MEASURE spends
+    // 0.1–0.3 s per new size, which made a cold 200-iteration optimize at 540×960 with pruning 1.7× slower than
+    // without, while the transforms themselves take well under a millisecond either way.
+    const bool small = s.rows * s.cols < (std::size_t(1) << 18);
+    unsigned flags = (small ? FFTW_ESTIMATE : FFTW_MEASURE) | (aligned ? 0u : unsigned(FFTW_UNALIGNED));
+    typename F::plan p = F::many(rank, n, slices_ ? 1 : int(s.batch), a, b,
+                                 dir == FftDirection::forward ? FFTW_FORWARD : FFTW_BACKWARD, flags);
     if (b != a) F::free(b);
     F::free(a);
     if (!p) throw Error("fftw_plan_many_dft", "FFTW could not plan this transform");
@@ -162,6 +181,7 @@ class FftwPlan final : public FftPlan {
   }
 
   int threads_;
+  bool slices_ = false;
   std::map<int, typename F::plan> plans_;
 };
 
