@@ -5,8 +5,12 @@
 #define BOOST_TEST_MODULE fuzz_corpus
 #include <boost/test/unit_test.hpp>
 #include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <random>
 
 #include "fuzz/targets.hpp"
 
@@ -75,5 +79,74 @@ BOOST_AUTO_TEST_CASE(seed_files_are_accepted) {
     const ViewPattern p = ViewPattern::parse(s.substr(0, nl1));
     BOOST_TEST(p.match(s.substr(nl1 + 1, nl2 - nl1 - 1)).has_value(),
                f.filename().string() << ": the name does not match its pattern");
+  }
+}
+
+// A bounded mutation run on every CI run: random byte-level mutations of the seeds and findings (bit flips,
+// boundary values in bytes and 32-bit words, deleted, duplicated and truncated ranges, splices of two inputs) go
+// through every target for HOLOCL_FUZZ_SECONDS seconds each (default 2). In CI it runs twice, in the normal build
+// and in the sanitizer stage under ASan + UBSan. No coverage guidance, so it is a tripwire, not the search:
+// scripts/fuzz.sh (libFuzzer) is. A failing input is written to fuzz-failure-<target>-<n> in the working
+// directory, to be kept as a regression.
+BOOST_AUTO_TEST_CASE(bounded_mutation_run) {
+  double seconds = 2;
+  if (const char* e = std::getenv("HOLOCL_FUZZ_SECONDS"); e && *e) seconds = std::atof(e);
+  std::mt19937_64 rng(20261212);
+  const std::int32_t words[] = {0, 1, -1, 2, 255, 256, 65535, 65536, 0x7fffffff, std::int32_t(0x80000000), 4096};
+  const std::uint8_t bytes_of[] = {0, 1, 0x7f, 0x80, 0xff, '\n', '{', '=', ','};
+  std::size_t failures = 0;
+  for (const auto& [name, target] : fuzz::targets()) {
+    std::vector<std::string> pool;
+    for (const auto& f : files_in(kFuzz / "corpus" / name)) pool.push_back(slurp(f));
+    for (const auto& f : files_in(kFuzz / "regressions" / name)) pool.push_back(slurp(f));
+    if (pool.empty()) continue;
+    std::size_t runs = 0;
+    const auto t0 = std::chrono::steady_clock::now();
+    while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < seconds) {
+      std::string s = pool[rng() % pool.size()];
+      const int edits = 1 + int(rng() % 8);
+      for (int k = 0; k < edits; ++k) {
+        const std::size_t n = s.size(), at = n ? rng() % n : 0;
+        switch (rng() % 7) {
+          case 0:
+            if (n) s[at] = char(s[at] ^ (1 << (rng() % 8)));
+            break;
+          case 1:
+            if (n) s[at] = char(bytes_of[rng() % sizeof bytes_of]);
+            break;
+          case 2:
+            if (n >= 4) {
+              const std::int32_t w = words[rng() % (sizeof words / sizeof words[0])];
+              std::memcpy(&s[std::min(at, n - 4)], &w, 4);
+            }
+            break;
+          case 3:
+            if (n) s.erase(at, 1 + rng() % std::min<std::size_t>(64, n - at));
+            break;
+          case 4:
+            if (n) s.insert(at, s.substr(at, 1 + rng() % std::min<std::size_t>(64, n - at)));
+            break;
+          case 5:
+            s.resize(n ? rng() % n : 0);
+            break;
+          default: {
+            const std::string& other = pool[rng() % pool.size()];
+            if (!other.empty()) s = s.substr(0, at) + other.substr(rng() % other.size());
+          }
+        }
+      }
+      if (s.size() > 65536) s.resize(65536);
+      ++runs;
+      try {
+        target(reinterpret_cast<const std::uint8_t*>(s.data()), s.size());
+      } catch (const std::exception& e) {
+        const std::string out = "fuzz-failure-" + name + "-" + std::to_string(failures++);
+        std::ofstream(out, std::ios::binary) << s;
+        BOOST_ERROR(name << ": escaped the reader after " << runs << " mutated inputs: " << e.what() << " (input saved as "
+                         << out << ")");
+      }
+    }
+    BOOST_TEST(runs > 0, name << ": no mutated input ran");
+    BOOST_TEST_MESSAGE(name << ": " << runs << " mutated inputs in " << seconds << " s");
   }
 }
