@@ -147,6 +147,37 @@ def plot(benches, path):
     os.replace(path + ".tmp.png", path)
 
 
+POINTWISE = ("phase_to_field", "apply_pupil (P·H·U)", "residual_adjoint", "accumulate_adjoint", "phase_gradient",
+             "adam_step (+ NaN guard)")
+
+
+def goals(benches):
+    """The issues' goals, each stated as met or missed from this folder's measurements."""
+    out = []
+    peers = benches.get("peers", {}).get("json", {})
+    for r in peers.get("rows", []):
+        if r.get("pupils") == 4 and r.get("ratio_holocl_to_torch"):
+            ok = r["ratio_holocl_to_torch"] <= 1 / 3
+            out.append(f"- Goal, holocl ≤ 1/3 of PyTorch per iteration (B = 4): {r['ratio_holocl_to_torch']:.2f}× — "
+                       + ("**met**." if ok else "**missed**."))
+        if r.get("pupils") == 4 and r.get("ratio_holocl_to_floor"):
+            ok = r["ratio_holocl_to_floor"] <= 1.5
+            out.append(f"- Goal, ≤ 1.5× the FFT floor (B = 4): {r['ratio_holocl_to_floor']:.2f}× — "
+                       + ("**met**." if ok else "**missed** (docs/cpu-path.md says what limits it)."))
+    kern = benches.get("kernels", {}).get("json", {})
+    rows = [r for r in kern.get("rows", []) if r.get("kernel") in POINTWISE and r.get("precision") == "float"]
+    if rows:
+        best = max(r["vector_width"] for r in rows)
+        rows = [r for r in rows if r["vector_width"] == best]
+        met = [r["kernel"] for r in rows if r["fraction_of_triad"] >= 0.6]
+        missed = [f"{r['kernel']} {100 * r['fraction_of_triad']:.0f} %" for r in rows if r["fraction_of_triad"] < 0.6]
+        out.append(f"- Goal, pointwise kernels ≥ 60 % of the triad (float, width {best}): met by "
+                   + (", ".join(met) or "none") + "; **missed** by " + (", ".join(missed) or "none")
+                   + " (the pupil kernels skip the bins outside the pupil, so their time is the per-work-item test, "
+                   "not bytes).")
+    return out
+
+
 def summary(benches):
     out = []
     host_bw, ocl_bw, largest = bandwidth_reference(benches)
@@ -166,6 +197,7 @@ def summary(benches):
             parts = [f"{r['backend']} {r['median_ms']:.3g} ms" + ("" if r["backend"] == "host-fftw" else
                      f" (×{r['ratio_to_fftw']:.2g})") for r in same]
             out.append(f"- FFT pair {size_label(r0)} {prec}: " + ", ".join(parts) + ".")
+    out += goals(benches)
     fastest = benches.get("fft", {"json": {}})["json"].get("fastest", [])
     if fastest:
         out.append("- Fastest holocl backend, now what `auto` picks on this device: " + ", ".join(
