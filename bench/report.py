@@ -156,6 +156,12 @@ def goals(benches):
     out = []
     peers = benches.get("peers", {}).get("json", {})
     for r in peers.get("rows", []):
+        if (r.get("rows"), r.get("cols")) != (1080, 1920):  # the goals are stated at 1080×1920×3
+            if r.get("pupils") == 4:
+                out.append(f"- Goals on time per iteration are stated at 1080×1920×3; this run measured "
+                           f"{r.get('rows')}×{r.get('cols')} (holocl / PyTorch {r.get('ratio_holocl_to_torch', 0):.2f}×, "
+                           f"/ FFT floor {r.get('ratio_holocl_to_floor', 0):.2f}×): see a full bench/run.")
+            continue
         if r.get("pupils") == 4 and r.get("ratio_holocl_to_torch"):
             ok = r["ratio_holocl_to_torch"] <= 1 / 3
             out.append(f"- Goal, holocl ≤ 1/3 of PyTorch per iteration (B = 4): {r['ratio_holocl_to_torch']:.2f}× — "

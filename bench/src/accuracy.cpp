@@ -130,6 +130,8 @@ int run(int argc, char** argv) {
     for (FftBackend b : backends)
       for (int vec : vecs)
         for (bool pr : {false, true}) {
+          // --quick keeps the budget: the plain width-1 kernels are compared on the fftw backend only.
+          if (quick && vec == 1 && b != FftBackend::fftw) continue;
           Variant v;
           v.prec = p, v.fft = b, v.vec_request = vec, v.prune = pr;
           try {
