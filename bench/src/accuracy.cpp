@@ -130,8 +130,9 @@ int run(int argc, char** argv) {
     for (FftBackend b : backends)
       for (int vec : vecs)
         for (bool pr : {false, true}) {
-          // --quick keeps the budget: the plain width-1 kernels are compared on the fftw backend only.
-          if (quick && vec == 1 && b != FftBackend::fftw) continue;
+          // --quick keeps the budget from a cold kernel cache: width-1 kernels on fftw only, and no clFFT (its
+          // plans compile for a minute; bench_fft still times it).
+          if (quick && ((vec == 1 && b != FftBackend::fftw) || b == FftBackend::clfft)) continue;
           Variant v;
           v.prec = p, v.fft = b, v.vec_request = vec, v.prune = pr;
           try {
