@@ -77,7 +77,7 @@ class FftwPlan final : public FftPlan {
  public:
   FftwPlan(FftShape shape, Precision p, int threads) : FftPlan(shape, p, FftBackend::fftw), threads_(threads) {
     // A batch of 2-D transforms runs slice by slice through a one-slice plan: FFTW's batched 2-D plan walks every
-    // slice in each of its passes and loses the cache (3×1080×1920 float: 1.45× the time of three single
+    // slice in each of its passes and loses the cache (3×1080×1920 float pairs: 1.43× the time of three single
     // transforms on this project's machine). HOLOCL_FFTW_BATCH=batched keeps FFTW's own batched plan.
     const char* env = std::getenv("HOLOCL_FFTW_BATCH");
     slices_ = shape.rows > 1 && shape.cols > 1 && shape.batch > 1 && !(env && std::string(env) == "batched");
