@@ -16,7 +16,6 @@ struct Row {
   double bytes;
 };
 
-
 }  // namespace
 
 int run(int argc, char** argv) {
