@@ -68,6 +68,27 @@ __kernel void ls_partials(const int rows, const int cols, const int channels, co
   partials[(size_t)yc * stride + g] = (real2)(it, ii);
 }
 
+// out[r] = Σ_x x[r·cols + x]² of row r: the target's energy for the pruned path's out-of-band loss term. One row per
+// work-item in eight compensated lanes of contiguous loads (ls_partials(T, T), strided and scalar, took ≈ 4× as
+// long on PoCL); the host sums the rows in double.
+#define METRICS_REAL8 HOLOCL_CAT(HOLOCL_REAL, 8)
+__kernel void row_sum_squares(const int rows, const int cols, __global const real* x, __global real* out) {
+  const int r = get_global_id(0);
+  if (r >= rows) return;
+  __global const real* p = x + (size_t)r * cols;
+  METRICS_REAL8 s = (METRICS_REAL8)(REAL_C(0.0)), e = (METRICS_REAL8)(REAL_C(0.0));
+  int i = 0;
+  for (; i + 8 <= cols; i += 8) {
+    const METRICS_REAL8 v = vload8(0, p + i);
+    const METRICS_REAL8 y = v * v - e, t = s + y;
+    e = (t - s) - y;
+    s = t;
+  }
+  real tail = 0;
+  for (; i < cols; ++i) tail += p[i] * p[i];
+  out[r] = ((s.s0 + s.s1) + (s.s2 + s.s3)) + ((s.s4 + s.s5) + (s.s6 + s.s7)) + tail;
+}
+
 // SSIM, first (horizontal) pass of the separable Gaussian window, 'valid' part only: for output column
 // x' ∈ [0, cols − W + 1) of row y, the window covers input columns x' … x' + W − 1. Writes five planes
 // [5][channels][rows][vcols] of filtered a, b, a², b², a·b with a = normalized(s·I), b = normalized(T).

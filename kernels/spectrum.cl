@@ -50,14 +50,15 @@ inline realV pupil_amplitude_v(const realV X, const real Y, const real px, const
   return p;
 }
 
-// G = P·H at bins (k, l0 .. l0 + HOLOCL_VEC − 1) for wavelength lambda (all lengths in mm), split re/im.
-// Returns 0 when every lane is exactly 0 (outside the pupil or the band limit), before the transfer phase's sincos:
-// a pupil covers a few per cent of the spectrum, so most bins skip the math and, in the kernels, their memory too.
-inline int pupil_transfer_v(const int k, const int l0, const int mrows, const int mcols, const real lambda,
+// G = P·H at the bins of signed index (ks, ls), one column per lane, for wavelength lambda (all lengths in mm),
+// split re/im. Returns 0 when every lane is exactly 0 (outside the pupil or the band limit), before the transfer
+// phase's sincos: a pupil covers a few per cent of the spectrum, so most bins skip the math and, in the kernels,
+// their memory too.
+inline int pupil_transfer_sv(const int ks, const intV ls, const int mrows, const int mcols, const real lambda,
                              const real dx_mm, const real f1_mm, const real px, const real py, const real pz,
                              const real d, const real soft, const real filter_r, const int kind, realV* gre,
                              realV* gim) {
-  const real fy = (real)fft_signed_index(k, mrows) / ((real)mrows * dx_mm);
+  const real fy = (real)ks / ((real)mrows * dx_mm);
 #if HOLOCL_PUPIL_SKIP
   // A row the pupil does not reach is 0 at every bin: skip it before any per-bin work.
   const real reach = kind == PUPIL_HANN ? REAL_C(0.5) * d : REAL_C(0.5) * d + (soft > 0 ? REAL_C(0.5) * soft : 0);
@@ -67,8 +68,6 @@ inline int pupil_transfer_v(const int k, const int l0, const int mrows, const in
     return 0;
   }
 #endif
-  const intV l = (intV)l0 + LANE_OFFSETS;
-  const intV ls = SELECT(l, l - mcols, l >= (mcols + 1) / 2);
   const realV fx = convert_realV(ls) / ((real)mcols * dx_mm);
   const realV p = pupil_amplitude_v(lambda * f1_mm * fx, lambda * f1_mm * fy, px, py, d, soft, filter_r, kind);
   if (pz == 0) {
@@ -93,6 +92,16 @@ inline int pupil_transfer_v(const int k, const int l0, const int mrows, const in
   *gre = a * c;
   *gim = a * s;
   return 1;
+}
+
+// The same at stored bins (k, l0 .. l0 + HOLOCL_VEC − 1) of an mrows × mcols grid in fftfreq order.
+inline int pupil_transfer_v(const int k, const int l0, const int mrows, const int mcols, const real lambda,
+                            const real dx_mm, const real f1_mm, const real px, const real py, const real pz,
+                            const real d, const real soft, const real filter_r, const int kind, realV* gre,
+                            realV* gim) {
+  const intV l = (intV)l0 + LANE_OFFSETS;
+  return pupil_transfer_sv(fft_signed_index(k, mrows), SELECT(l, l - mcols, l >= (mcols + 1) / 2), mrows, mcols,
+                           lambda, dx_mm, f1_mm, px, py, pz, d, soft, filter_r, kind, gre, gim);
 }
 
 #define PUPIL_ARGS                                                                                           \
@@ -152,49 +161,62 @@ __kernel void pupil_gain(__global real2* out, PUPIL_ARGS) {
 // to twice that: the per-pupil work runs on a small grid ms × ns (fftfreq order) holding the box, frequency-shifted
 // to the centre bin (kc, lc) of each channel. Small bin (κ, ν) is full bin (kc + κ, lc + ν) when that bin exists
 // (signed index inside the full grid's range), and nothing otherwise: bins never wrap around the full grid.
-// Built with HOLOCL_VEC = 1 (the small grid's bin → full bin map is not contiguous across its wrap point).
-#if HOLOCL_VEC == 1
+// The box kernels take HOLOCL_VEC neighbouring box columns per work-item: the transfer function (its sincos is most
+// of their cost) on vectors, the loads and stores per lane, since the small grid's and the full grid's storage
+// wrap at different bins.
 
+inline int on_grid(const int ks, const int m) { return ks >= -(m / 2) && ks <= (m + 1) / 2 - 1; }
 inline int full_bin(const int ks, const int m) {  // signed full index → storage index, −1 when not on the grid
-  if (ks < -(m / 2) || ks > (m + 1) / 2 - 1) return -1;
+  if (!on_grid(ks, m)) return -1;
   return ks < 0 ? ks + m : ks;
 }
 
 #define BAND_ARGS                                                                                             \
   const int ms, const int ns, __global const int *centre /* [channels][2]: kc, lc */, const real gain,        \
-      const int mrows, const int mcols, const int channels, __global const real *lambda_mm, const real dx_mm, \
-      const real f1_mm, const real px, const real py, const real pz, const real d, const real soft,           \
-      const real filter_r, const int kind
+      const int row_lo, const int row_n, const int col_lo, const int col_n, const int mrows, const int mcols, \
+      const int channels, __global const real *lambda_mm, const real dx_mm, const real f1_mm, const real px,  \
+      const real py, const real pz, const real d, const real soft, const real filter_r, const int kind
 
-// small = gain·P·H·U on the pupil's box (gain = ms·ns/(M·N) makes the small inverse FFT sample the full field).
+// Work-item (a, b) covers the bins at signed offsets (row_lo + b mod row_n, col_lo + a·VEC + lane) from the centre:
+// the launch spans the pupil's box only (about a quarter of the small grid), whose other bins the pupil passes
+// nothing to. Leaves the row's full-grid storage offset, the small row and the transfer function per lane;
+// returns from the kernel where the row is off the full grid or the pupil passes nothing in this run.
+#define BOX_INDEX                                                                                              \
+  const int a0 = get_global_id(0) * HOLOCL_VEC, bc_ = get_global_id(1);                                       \
+  if (a0 >= col_n || bc_ >= row_n * channels) return;                                                          \
+  const int c = bc_ / row_n, ks = row_lo + (bc_ - c * row_n), kf = centre[2 * c] + ks;                        \
+  if (!on_grid(kf, mrows)) return;                                                                             \
+  const int lf0 = centre[2 * c + 1] + col_lo + a0;                                                            \
+  realV gre_v, gim_v;                                                                                          \
+  if (!pupil_transfer_sv(kf, (intV)lf0 + LANE_OFFSETS, mrows, mcols, lambda_mm[c], dx_mm, f1_mm, px, py, pz, d, \
+                         soft, filter_r, kind, &gre_v, &gim_v))                                                \
+    return;                                                                                                    \
+  real gre[HOLOCL_VEC], gim[HOLOCL_VEC];                                                                       \
+  VSTORE(gre_v, 0, gre);                                                                                       \
+  VSTORE(gim_v, 0, gim);                                                                                       \
+  const size_t frow = ((size_t)c * mrows + (kf < 0 ? kf + mrows : kf)) * mcols;                               \
+  const size_t srow = ((size_t)c * ms + (ks < 0 ? ks + ms : ks)) * ns
+
+// small = gain·P·H·U on the pupil's box (gain = ms·ns/(M·N) makes the small inverse FFT sample the full field);
+// the host zeroes the small grid first.
 __kernel void crop_pupil(__global const real2* U, __global real2* small, BAND_ARGS) {
-  const int nu = get_global_id(0), kc_ = get_global_id(1);
-  if (nu >= ns || kc_ >= ms * channels) return;
-  const int c = kc_ / ms, kap = kc_ - c * ms;
-  const int k = full_bin(centre[2 * c] + fft_signed_index(kap, ms), mrows);
-  const int l = full_bin(centre[2 * c + 1] + fft_signed_index(nu, ns), mcols);
-  real2 out = (real2)(0, 0);
-  if (k >= 0 && l >= 0) {
-    realV gre, gim;
-    pupil_transfer_v(k, l, mrows, mcols, lambda_mm[c], dx_mm, f1_mm, px, py, pz, d, soft, filter_r, kind, &gre, &gim);
-    out = gain * cmul((real2)(gre, gim), U[((size_t)c * mrows + k) * mcols + l]);
+  BOX_INDEX;
+  for (int i = 0; i < HOLOCL_VEC; ++i) {
+    const int lf = lf0 + i, ls = col_lo + a0 + i;
+    if (a0 + i >= col_n || !on_grid(lf, mcols)) continue;
+    small[srow + (ls < 0 ? ls + ns : ls)] = gain * cmul((real2)(gre[i], gim[i]), U[frow + (lf < 0 ? lf + mcols : lf)]);
   }
-  small[(size_t)kc_ * ns + nu] = out;
 }
 
-// acc[full bin] += gain·conj(P·H)·W_small: the adjoint of crop_pupil (gain = M·N/(ms·ns)). Each small bin maps
-// to its own full bin, so there are no write conflicts.
+// acc[full bin] += gain·conj(P·H)·W_small: the adjoint of crop_pupil (gain = M·N/(ms·ns)). Each box bin maps to its
+// own full bin, so there are no write conflicts.
 __kernel void accumulate_box(__global const real2* w, __global real2* acc, BAND_ARGS) {
-  const int nu = get_global_id(0), kc_ = get_global_id(1);
-  if (nu >= ns || kc_ >= ms * channels) return;
-  const int c = kc_ / ms, kap = kc_ - c * ms;
-  const int k = full_bin(centre[2 * c] + fft_signed_index(kap, ms), mrows);
-  const int l = full_bin(centre[2 * c + 1] + fft_signed_index(nu, ns), mcols);
-  if (k < 0 || l < 0) return;
-  realV gre, gim;
-  pupil_transfer_v(k, l, mrows, mcols, lambda_mm[c], dx_mm, f1_mm, px, py, pz, d, soft, filter_r, kind, &gre, &gim);
-  const size_t i = ((size_t)c * mrows + k) * mcols + l;
-  acc[i] += gain * cmul_conj(w[(size_t)kc_ * ns + nu], (real2)(gre, gim));
+  BOX_INDEX;
+  for (int i = 0; i < HOLOCL_VEC; ++i) {
+    const int lf = lf0 + i, ls = col_lo + a0 + i;
+    if (a0 + i >= col_n || !on_grid(lf, mcols)) continue;
+    acc[frow + (lf < 0 ? lf + mcols : lf)] += gain * cmul_conj(w[srow + (ls < 0 ? ls + ns : ls)], (real2)(gre[i], gim[i]));
+  }
 }
 
 // The target low-passed to the small grid's band around 0 without its full 2-D spectrum: row FFTs, then the band's
@@ -206,52 +228,63 @@ __kernel void accumulate_box(__global const real2* w, __global real2* acc, BAND_
 // mcols/2 complex values (x[2n] + i·x[2n+1]), a transform of half the length, and X[a] is recovered by the split
 // of a real sequence into even and odd samples: X[a] = E[a] + e^{−i2πa/N}·O[a], with X[−a] = conj(X[a]).
 // packed = 0: Z holds X itself (mcols complex per row).
-// Work-item (g, h) fills a BAND_TILE × BAND_TILE tile (rows 8g.., band columns 8h.. of one channel): one element per
-// work-item made every read (or, transposed, every write) a cache miss, ≈ 5× slower on PoCL.
-#define BAND_TILE 8
+// Work-item (m, r) writes band columns +m and −m (one read serves both) over a run of BAND_RUN rows; its neighbours
+// along m read the next bins of the same rows, which stay in cache. One element per work-item made every read (or,
+// transposed, every write) a cache miss; 8 × 8 tiles per work-item took ≈ 2× as long as these runs on PoCL.
+#define BAND_RUN 32
 __kernel void band_columns(__global const real2* Z, __global real2* out, const int ns, const int mrows,
                            const int mcols, const int channels, const int packed) {
-  const int tiles = (ns + BAND_TILE - 1) / BAND_TILE;
-  const int k0 = get_global_id(0) * BAND_TILE, cn = get_global_id(1);
-  if (k0 >= mrows || cn >= tiles * channels) return;
-  const int c = cn / tiles, nu0 = (cn - c * tiles) * BAND_TILE;
-  const int kn = min(BAND_TILE, mrows - k0), nn = min(BAND_TILE, ns - nu0);
-  const int h = mcols / 2;
-  for (int b = 0; b < nn; ++b) {
-    const int ls = fft_signed_index(nu0 + b, ns), l = full_bin(ls, mcols);
-    __global real2* o = out + ((size_t)c * ns + nu0 + b) * mrows + k0;
-    if (l < 0 || 2 * abs(ls) == ns) {
-      for (int a = 0; a < kn; ++a) o[a] = (real2)(0, 0);
-      continue;
-    }
-    if (!packed) {
-      for (int a = 0; a < kn; ++a) o[a] = Z[((size_t)c * mrows + k0 + a) * mcols + l];
-      continue;
-    }
-    const int m = abs(ls), i = m % h, j = (h - i) % h;
-    const real t = (real)(2 * m) / (real)mcols;
-    const real2 w = (real2)(cospi(t), -sinpi(t));
-    for (int a = 0; a < kn; ++a) {
-      const size_t row = ((size_t)c * mrows + k0 + a) * h;
-      const real2 z1 = Z[row + i], z2 = cconj(Z[row + j]);
+  const int runs = (mrows + BAND_RUN - 1) / BAND_RUN;
+  const int m = get_global_id(0), cr = get_global_id(1);
+  if (m > ns / 2 || cr >= runs * channels) return;
+  const int c = cr / runs, k0 = (cr - c * runs) * BAND_RUN;
+  const int kn = min(BAND_RUN, mrows - k0);
+  __global real2* op = out + ((size_t)c * ns + m) * mrows + k0;                   // column +m
+  __global real2* on = out + ((size_t)c * ns + (ns - m) % ns) * mrows + k0;       // column −m
+  const int pos = 2 * m != ns && full_bin(m, mcols) >= 0, neg = m > 0 && 2 * m != ns && full_bin(-m, mcols) >= 0;
+  if (!pos && !neg) {  // the Nyquist column of an even ns, or both off the full grid: zero
+    for (int a = 0; a < kn; ++a) op[a] = (real2)(0, 0);
+    if (m > 0 && 2 * m != ns)
+      for (int a = 0; a < kn; ++a) on[a] = (real2)(0, 0);
+    return;
+  }
+  const int h = mcols / 2, i = m % h, j = (h - i) % h;
+  const real t = (real)(2 * m) / (real)mcols;
+  const real2 w = (real2)(cospi(t), -sinpi(t));
+  __global const real2* zr = Z + ((size_t)c * mrows + k0) * (packed ? h : mcols);
+  for (int a = 0; a < kn; ++a) {
+    real2 x;
+    if (packed) {
+      const real2 z1 = zr[(size_t)a * h + i], z2 = cconj(zr[(size_t)a * h + j]);
       const real2 dz = z1 - z2;
       // E + w·O with E = (z1 + z2)/2, O = (z1 − z2)/(2i)
-      const real2 x = REAL_C(0.5) * (z1 + z2) + cmul(w, (real2)(REAL_C(0.5) * dz.y, -REAL_C(0.5) * dz.x));
-      o[a] = ls < 0 ? cconj(x) : x;
+      x = REAL_C(0.5) * (z1 + z2) + cmul(w, (real2)(REAL_C(0.5) * dz.y, -REAL_C(0.5) * dz.x));
+    } else {
+      x = zr[(size_t)a * mcols + m];
     }
+    // A real row: X[−m] = conj(X[m]), so both columns come from one read.
+    op[a] = pos ? x : (real2)(0, 0);
+    if (m > 0 && 2 * m != ns) on[a] = neg ? cconj(x) : (real2)(0, 0);
   }
 }
 
 // small[c][κ][ν] = gain·Y[c][ν][k(κ)]: the band's rows of the column spectra in the small grid's layout
-// (gain = ms·ns/(M·N) makes the small inverse FFT sample the low-passed target).
+// (gain = ms·ns/(M·N) makes the small inverse FFT sample the low-passed target). A transpose: work-item (κ, r)
+// writes a run of BAND_RUN band columns of small row κ, and its neighbours along κ read the next bins of the
+// same column spectra, so the lines stay in cache (one element per work-item, or 8 × 8 tiles, took longer).
 __kernel void band_rows(__global const real2* Y, __global real2* small, const int ms, const int ns, const real gain,
                         const int mrows, const int channels) {
-  const int nu = get_global_id(0), kc_ = get_global_id(1);
-  if (nu >= ns || kc_ >= ms * channels) return;
-  const int c = kc_ / ms, kap = kc_ - c * ms;
+  const int runs = (ns + BAND_RUN - 1) / BAND_RUN;
+  const int kap = get_global_id(0), cr = get_global_id(1);
+  if (kap >= ms || cr >= runs * channels) return;
+  const int c = cr / runs, nu0 = (cr - c * runs) * BAND_RUN;
+  const int nn = min(BAND_RUN, ns - nu0);
   const int ks = fft_signed_index(kap, ms), k = full_bin(ks, mrows);
-  real2 out = (real2)(0, 0);
-  if (k >= 0 && 2 * abs(ks) != ms) out = gain * Y[((size_t)c * ns + nu) * mrows + k];
-  small[(size_t)kc_ * ns + nu] = out;
+  __global real2* o = small + ((size_t)c * ms + kap) * ns + nu0;
+  if (k < 0 || 2 * abs(ks) == ms) {
+    for (int b = 0; b < nn; ++b) o[b] = (real2)(0, 0);
+    return;
+  }
+  __global const real2* y = Y + ((size_t)c * ns + nu0) * mrows + k;
+  for (int b = 0; b < nn; ++b) o[b] = gain * y[(size_t)b * mrows];
 }
-#endif  // HOLOCL_VEC == 1

@@ -99,14 +99,16 @@ BOOST_AUTO_TEST_CASE(large_pupils_and_padding_fall_back_to_the_full_grid) {
   m.set_pruning(true, 0.5);
   BOOST_TEST(!m.prune_plan(pupil(0, 0, 0, o.eyebox_min_mm() / 1.2)).pruned);
   BOOST_TEST(m.prune_plan(pupil(0, 0, 0, o.eyebox_min_mm() / 8)).pruned);
-  // At the prototype's size the default bar (0.15 of the pixels, the measured break-even) prunes small pupils only.
+  // At the prototype's size the default bar (0.3 of the pixels, below the measured break-even) prunes pupils up to
+  // E_b/4 (0.28 of the pixels) and not those of 3E_b/8 (0.64).
   Optics proto;
   proto.wavelengths_nm = {520};
   proto.phase_range_pi = {2};
   CoherentModel mf(device(), proto, Precision::f32);
   mf.set_pruning(true);
   BOOST_TEST(mf.prune_plan(pupil(1, 1, 5, proto.eyebox_min_mm() / 16)).pruned);
-  BOOST_TEST(!mf.prune_plan(pupil(1, 1, 5, proto.eyebox_min_mm() / 4)).pruned);
+  BOOST_TEST(mf.prune_plan(pupil(1, 1, 5, proto.eyebox_min_mm() / 4)).pruned);
+  BOOST_TEST(!mf.prune_plan(pupil(1, 1, 5, proto.eyebox_min_mm() * 3 / 8)).pruned);
   o.padding = 2;
   CoherentModel mp(device(), o, Precision::f32);
   mp.set_pruning(true, 0.5);
@@ -138,9 +140,10 @@ BOOST_AUTO_TEST_CASE(pruning_buffers_only_when_a_pupil_prunes) {
   BOOST_TEST(plan.pruned);
   BOOST_TEST(m.loss_and_gradient(ph, scale, small, targets, g).pruned_pupils == 1u);
   // Row spectra of the target (even width: half-length complex rows, the size of the target), the band's column
-  // spectra, two complex and one real small grid, the centres.
+  // spectra, two complex and one real small grid, the centres, the target's per-row energies.
   const std::size_t cells = C * plan.rows * plan.cols;
-  const std::size_t pruned = n * 4 + C * plan.cols * o.rows * 2 * 4 + cells * (2 + 2 + 1) * 4 + 2 * C * sizeof(cl_int);
+  const std::size_t pruned = n * 4 + C * plan.cols * o.rows * 2 * 4 + cells * (2 + 2 + 1) * 4 + 2 * C * sizeof(cl_int) +
+                             C * o.rows * 4;
   BOOST_TEST(m.device_bytes() == base + pruned);
   m.loss_and_gradient(ph, scale, small, targets, g);
   BOOST_TEST(m.device_bytes() == base + pruned);  // the same size again: reused, not reallocated

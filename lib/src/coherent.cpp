@@ -174,16 +174,24 @@ PrunePlan CoherentModel::prune_plan(const Pupil& p) const {
   const std::size_t wy = 2 * std::size_t(std::ceil(hy) + 1) + 1, wx = 2 * std::size_t(std::ceil(hx) + 1) + 1;
   plan.rows = friendly_size(2 * wy + 1);
   plan.cols = friendly_size(2 * wx + 1);
+  plan.row_lo = -int(wy / 2);
+  plan.col_lo = -int(wx / 2);
+  plan.box_rows = wy;
+  plan.box_cols = wx;
+  if (plan.cols % std::size_t(vec_) != 0) plan.cols = N;  // the residual kernel's width must divide the columns
   // An axis the small grid would not shrink keeps the full length and no shift, so every bin maps to itself.
   if (plan.rows >= M) {
     plan.rows = M;
+    plan.row_lo = -int(M / 2);
+    plan.box_rows = M;
     for (std::size_t c = 0; c < C; ++c) plan.centre[2 * c] = 0;
   }
   if (plan.cols >= N) {
     plan.cols = N;
+    plan.col_lo = -int(N / 2);
+    plan.box_cols = N;
     for (std::size_t c = 0; c < C; ++c) plan.centre[2 * c + 1] = 0;
   }
-  if (plan.cols % std::size_t(vec_) != 0) plan.cols = N;  // the residual kernel's width must divide the columns
   // The target's low-pass costs its row FFTs over the full grid and the box kernels run scalar, so a pruned pupil
   // pays off only below a share of the pixels (prune_max_fraction_, the break-even bench_pruning measured).
   plan.pruned = pruning() && double(plan.rows * plan.cols) <= prune_max_fraction_ * double(M * N);
@@ -227,20 +235,23 @@ void CoherentModel::sum_partials(std::size_t mrows, std::vector<double>& host, s
 }
 
 double CoherentModel::target_energy(const bc::buffer& target, std::size_t rows, std::size_t cols,
-                                    std::vector<double>& host_partials) {
-  // ls_partials(T, T) gives (Σ T², Σ T²) per lane, in the residual's partials layout.
-  k_energy_.set_arg(0, int(rows));
+                                    std::vector<double>& host_rows) {
+  const std::size_t n = optics_.channels() * rows, rs = real_size(precision_);
+  k_energy_.set_arg(0, int(n));
   k_energy_.set_arg(1, int(cols));
-  k_energy_.set_arg(2, int(optics_.channels()));
-  k_energy_.set_arg(3, int(stride_));
-  k_energy_.set_arg(4, target);
-  k_energy_.set_arg(5, target);
-  k_energy_.set_arg(6, partials_);
-  launch_2d(device_.queue(), k_energy_, stride_, rows * optics_.channels());
-  std::vector<double> rr, ri;
-  sum_partials(rows, host_partials, rr, ri);
+  k_energy_.set_arg(2, target);
+  k_energy_.set_arg(3, energy_);
+  launch_1d(device_.queue(), k_energy_, n);
   double e = 0;
-  for (double x : rr) e += x;
+  if (precision_ == Precision::f64) {
+    host_rows.resize(n);
+    device_.queue().enqueue_read_buffer(energy_, 0, n * rs, host_rows.data());
+    for (double x : host_rows) e += x;
+  } else {
+    std::vector<float> f(n);
+    device_.queue().enqueue_read_buffer(energy_, 0, n * rs, f.data());
+    for (float x : f) e += x;
+  }
   return e;
 }
 
@@ -254,7 +265,7 @@ void reserve(bc::buffer& b, const bc::context& ctx, std::size_t bytes) {
 std::size_t CoherentModel::device_bytes() const {
   std::size_t n = 0;
   for (const bc::buffer* b : {&lambda_, &spectrum_, &work_, &adjoint_, &target_, &scale_, &partials_, &small_,
-                              &small_t_, &small_treal_, &rowspec_, &colspec_, &centre_})
+                              &small_t_, &small_treal_, &rowspec_, &colspec_, &centre_, &energy_})
     if (b->get() != nullptr) n += b->size();
   return n;
 }
@@ -263,6 +274,13 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
                                     std::vector<double>& host_partials, double& loss_j,
                                     std::vector<double>& grad_scale) {
   auto& q = device_.queue();
+  // With a stage hook set (bench_pruning --stages), each stage is waited for and reported by name.
+  auto stage = [&](const char* name) {
+    if (!stage_hook_) return;
+    q.finish();
+    stage_hook_(name);
+  };
+  stage("target");  // the TargetFn's work and whatever else was queued before this pupil
   auto& ctx = device_.context();
   const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols();
   const std::size_t ms = plan.rows, ns = plan.cols, rs = real_size(precision_);
@@ -270,15 +288,17 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
   const bool half = N % 2 == 0;
   if (!k_crop_.get()) {
     Programs& pr = device_.programs();
-    const std::string v1 = vec_define(1);
-    k_crop_ = pr.kernel("spectrum.cl", "crop_pupil", precision_, v1);
-    k_accbox_ = pr.kernel("spectrum.cl", "accumulate_box", precision_, v1);
-    k_bandcols_ = pr.kernel("spectrum.cl", "band_columns", precision_, v1);
-    k_bandrows_ = pr.kernel("spectrum.cl", "band_rows", precision_, v1);
+    // The spectrum.cl program the full path already built (same defines): no further build.
+    const std::string v = vec_define(vec_);
+    k_crop_ = pr.kernel("spectrum.cl", "crop_pupil", precision_, v);
+    k_accbox_ = pr.kernel("spectrum.cl", "accumulate_box", precision_, v);
+    k_bandcols_ = pr.kernel("spectrum.cl", "band_columns", precision_, v);
+    k_bandrows_ = pr.kernel("spectrum.cl", "band_rows", precision_, v);
     if (!half) k_r2c_ = pr.kernel("blas.cl", "real_to_complex", precision_);
     k_re_ = pr.kernel("blas.cl", "complex_real_part", precision_);
-    k_energy_ = pr.kernel("metrics.cl", "ls_partials", precision_);
+    k_energy_ = pr.kernel("metrics.cl", "row_sum_squares", precision_);
     rowspec_ = bc::buffer(ctx, C * M * N * (half ? 1 : 2) * rs);
+    energy_ = bc::buffer(ctx, C * M * rs);
     centre_ = bc::buffer(ctx, 2 * C * sizeof(cl_int));
   }
   reserve(small_, ctx, C * ms * ns * 2 * rs);
@@ -293,6 +313,10 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
     k.set_arg(i++, int(ns));
     k.set_arg(i++, centre_);
     set_real_arg(k, i++, gain, precision_);
+    k.set_arg(i++, plan.row_lo);
+    k.set_arg(i++, int(plan.box_rows));
+    k.set_arg(i++, plan.col_lo);
+    k.set_arg(i++, int(plan.box_cols));
     set_pupil_args(k, i, p);
   };
   // Plans are cached by the planner: after the first pupil of a size these are lookups.
@@ -303,9 +327,14 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
   // The pupil's field, sampled on the small grid (frequency-shifted to the pupil's centre bin).
   k_crop_.set_arg(0, spectrum_);
   k_crop_.set_arg(1, small_);
+  const int zero = 0;
+  q.enqueue_fill_buffer(small_, &zero, 1, 0, C * ms * ns * 2 * rs);
   band_args(k_crop_, 2, to_small);
-  launch_2d(q, k_crop_, ns, ms * C);
+  const std::size_t box_items = (plan.box_cols + vec_ - 1) / vec_;
+  launch_2d(q, k_crop_, box_items, plan.box_rows * C);
+  stage("crop_pupil");
   small_fft->inverse(q, small_);
+  stage("small inverse FFT, field");
   // The target low-passed to the small grid's band: row FFTs (the target itself read as complex pairs when half),
   // the band's ns columns, their column FFTs, the band's ms rows. Exact: the separable 2-D DFT restricted to the
   // band's bins.
@@ -318,6 +347,7 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
     launch_1d(q, k_r2c_, C * M * N);
     row_fft->forward(q, rowspec_);
   }
+  stage("target row FFTs");
   k_bandcols_.set_arg(0, rowspec_);
   k_bandcols_.set_arg(1, colspec_);
   k_bandcols_.set_arg(2, int(ns));
@@ -325,8 +355,10 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
   k_bandcols_.set_arg(4, int(N));
   k_bandcols_.set_arg(5, int(C));
   k_bandcols_.set_arg(6, int(half));
-  launch_2d(q, k_bandcols_, (M + 7) / 8, (ns + 7) / 8 * C);  // 8 × 8 tiles (BAND_TILE)
+  launch_2d(q, k_bandcols_, ns / 2 + 1, (M + 31) / 32 * C);  // column pair ±m × runs of BAND_RUN rows
+  stage("band_columns");
   col_fft->forward(q, colspec_);
+  stage("target column FFTs");
   k_bandrows_.set_arg(0, colspec_);
   k_bandrows_.set_arg(1, small_t_);
   k_bandrows_.set_arg(2, int(ms));
@@ -334,22 +366,29 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
   set_real_arg(k_bandrows_, 4, to_small, precision_);
   k_bandrows_.set_arg(5, int(M));
   k_bandrows_.set_arg(6, int(C));
-  launch_2d(q, k_bandrows_, ns, ms * C);
+  launch_2d(q, k_bandrows_, ms, (ns + 31) / 32 * C);  // small row × runs of BAND_RUN columns
+  stage("band_rows");
   small_fft->inverse(q, small_t_);
+  stage("small inverse FFT, target");
   k_re_.set_arg(0, int(C * ms * ns));
   k_re_.set_arg(1, small_t_);
   k_re_.set_arg(2, small_treal_);
   launch_1d(q, k_re_, C * ms * ns);
+  stage("real part");
   // The loss stays the full-grid loss: add the target's energy outside the band, Σ_x T² − (M·N/(ms·ns))·Σ T_lp².
   const double energy_out =
       target_energy(target_, M, N, host_partials) - to_full * target_energy(small_treal_, ms, ns, host_partials);
+  stage("target energies");
   // Residual and adjoint source on the small grid; sums scale back to the full grid by M·N/(ms·ns).
   residual(ms, ns, ms, ns, coef, scale_, small_treal_, small_);
+  stage("residual_adjoint");
   small_fft->forward(q, small_);
+  stage("small FFT, adjoint");
   k_accbox_.set_arg(0, small_);
   k_accbox_.set_arg(1, adjoint_);
   band_args(k_accbox_, 2, to_full);
-  launch_2d(q, k_accbox_, ns, ms * C);
+  launch_2d(q, k_accbox_, box_items, plan.box_rows * C);
+  stage("accumulate_box");
   small_fft_count_ += 5 * C;  // three on the small grid, the target's row and column passes
   std::vector<double> rr, ri;
   sum_partials(ms, host_partials, rr, ri);

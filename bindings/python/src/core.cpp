@@ -342,12 +342,12 @@ void bind_core(nb::module_& m) {
       .def_prop_ro("fft_count", [](PyModel& s) { return s.model->fft_count(); })
       .def_prop_rw(
           "pruning", [](PyModel& s) { return s.model->pruning(); },
-          [](PyModel& s, bool on) { s.model->set_pruning(on); },
+          [](PyModel& s, bool on) { s.model->set_pruning(on, s.model->prune_max_fraction()); },
           "pupil-band-limited loss_and_gradient (exact; padding 1 only; off by default)")
       .def_prop_rw(
           "prune_max_fraction", [](PyModel& s) { return s.model->prune_max_fraction(); },
           [](PyModel& s, double f) { s.model->set_pruning(s.model->pruning(), f); },
-          "a pupil prunes only when its small grid has at most this share of the pixels (default 0.15, ≤ 1/2)")
+          "a pupil prunes only when its small grid has at most this share of the pixels (default 0.3, ≤ 1/2)")
       .def_prop_ro("device", [](PyModel& s) { return s.device; })
       .def(
           "set_phase",

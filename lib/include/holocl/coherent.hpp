@@ -32,6 +32,10 @@ struct PrunePlan {
   bool pruned = false;
   std::size_t rows = 0, cols = 0;
   std::vector<int> centre;  ///< [channel][2]: the full-grid bin (signed row, column) the small grid is centred on
+  /// The pupil's box: signed bin offsets [row_lo, row_lo + box_rows) × [col_lo, col_lo + box_cols) from the centre,
+  /// every bin the pupil can pass in any channel (the whole axis where the small grid keeps the full length).
+  int row_lo = 0, col_lo = 0;
+  std::size_t box_rows = 0, box_cols = 0;
 };
 
 /// Fills `target` ([channels][rows][cols] reals of the model's precision) with pupil j's target image.
@@ -74,7 +78,10 @@ class CoherentModel {
   /// `max_fraction` (≤ 1/2): a pupil prunes only when its small grid has at most this share of the full grid's
   /// pixels; the default is the break-even bench_pruning measured on PoCL (tests lower the bar to exercise
   /// small grids).
-  void set_pruning(bool on, double max_fraction = 0.15) noexcept {
+  /// The default bar: bench_pruning at 1080×1920×3 on PoCL measured a pruned pupil 1.22× faster at 0.28 of the
+  /// pixels and 0.87× at 0.44 (docs/pruning.md).
+  static constexpr double default_prune_max_fraction = 0.3;
+  void set_pruning(bool on, double max_fraction = default_prune_max_fraction) noexcept {
     prune_ = on;
     prune_max_fraction_ = std::min(0.5, std::max(0.0, max_fraction));
   }
@@ -95,8 +102,12 @@ class CoherentModel {
   /// and grow to the largest small grid seen, so after a run this is the run's peak. FFT plans' own work buffers
   /// (VkFFT, clFFT temporaries; FFTW's are host memory) are not counted: the plans do not report them.
   std::size_t device_bytes() const;
+  /// Diagnostics: called after each stage of a pruned pupil, with the stage's name, once the queue has finished
+  /// it (so the hook can time stages; it serializes the queue). Empty (the default): no waits, no calls.
+  void set_stage_hook(std::function<void(const char* stage)> hook) { stage_hook_ = std::move(hook); }
 
  private:
+  std::function<void(const char*)> stage_hook_;
   void check_image(const boost::compute::buffer& b, const char* what) const;
   void set_pupil_args(boost::compute::kernel& k, unsigned first, const Pupil& p);
 
@@ -110,7 +121,7 @@ class CoherentModel {
                        double& loss_j, std::vector<double>& grad_scale);
   std::size_t stride_ = 64;
   bool prune_ = false;
-  double prune_max_fraction_ = 0.15;
+  double prune_max_fraction_ = default_prune_max_fraction;
   void residual(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols, double coef,
                 const boost::compute::buffer& scale, const boost::compute::buffer& target,
                 const boost::compute::buffer& v);
@@ -119,6 +130,7 @@ class CoherentModel {
                        std::vector<double>& host_partials);
   boost::compute::buffer small_, small_t_, small_treal_, rowspec_, colspec_, centre_;
   boost::compute::kernel k_crop_, k_accbox_, k_bandcols_, k_bandrows_, k_r2c_, k_re_, k_energy_;
+  boost::compute::buffer energy_;  ///< per-row sums of squares (row_sum_squares)
   int vec_ = 1;
   std::size_t fft_count_ = 0, small_fft_count_ = 0;
   bool have_phase_ = false;
