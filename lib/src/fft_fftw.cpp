@@ -159,10 +159,13 @@ class FftwPlan final : public FftPlan {
     const std::size_t elements = slices_ ? s.rows * s.cols : s.elements();
     typename F::complex* a = F::alloc(elements);
     typename F::complex* b = inplace ? a : F::alloc(elements);
-    // Small transforms (the pruned pupils' grids, of many sizes) are planned by estimate: FFTW_MEASURE spends
-    // 0.1–0.3 s per new size, which made a cold 200-iteration optimize at 540×960 with pruning 1.7× slower than
-    // without, while the transforms themselves take well under a millisecond either way.
-    const bool small = s.rows * s.cols < (std::size_t(1) << 18);
+    // Small transforms (under 2^18 points with the batch) are planned by estimate: FFTW_MEASURE spends 0.1–0.3 s
+    // per new size, which made a cold 200-iteration optimize at 540×960 with pruning 1.7× slower than without,
+    // while they take well under a millisecond either way. Larger ones are measured, batches included: the
+    // pruned pupils' 1-D row and column passes over 3·1080 lines (each line short) took 1.3–1.5× as long planned
+    // by estimate (bench_pruning's stage table). A measured plan is kept in the wisdom file, so a size pays once
+    // per cache directory.
+    const bool small = s.elements() < (std::size_t(1) << 18);
     unsigned flags = (small ? FFTW_ESTIMATE : FFTW_MEASURE) | (aligned ? 0u : unsigned(FFTW_UNALIGNED));
     typename F::plan p = F::many(rank, n, slices_ ? 1 : int(s.batch), a, b,
                                  dir == FftDirection::forward ? FFTW_FORWARD : FFTW_BACKWARD, flags);
