@@ -170,6 +170,23 @@ def goals(benches):
             ok = r["ratio_holocl_to_floor"] <= 1.5
             out.append(f"- Goal, ≤ 1.5× the FFT floor (B = 4): {r['ratio_holocl_to_floor']:.2f}× — "
                        + ("**met**." if ok else "**missed** (docs/cpu-path.md says what limits it)."))
+    prun = benches.get("pruning", {}).get("json", {})
+    full_size = (prun.get("slm_rows"), prun.get("slm_cols")) == (1080, 1920)
+    for r in prun.get("rows", []):
+        if not full_size:
+            break
+        if r.get("case") == "per_pupil" and abs(r.get("d_over_Eb", 0) - 0.25) < 1e-9:
+            ok = r["speedup"] >= 3
+            out.append(f"- Goal, pruned pupil at d = E_b/4 ≥ 3× the full one: {r['speedup']:.2f}× "
+                       + ("— **met**." if ok else "— **missed** (docs/pruning.md: the target's low-pass and the "
+                          "quarter-size grid's FFTs bound it)."))
+    scen = [r for r in prun.get("rows", []) if r.get("case") == "scene_iteration" and r.get("channels") == 3]
+    if full_size and scen:
+        best = max(r["speedup"] for r in scen)
+        ok = best >= 2
+        out.append(f"- Goal, a whole SLFH iteration with the default sampler ≥ 2× with pruning: "
+                   + ", ".join(f"{r['scene']} {r['speedup']:.2f}×" for r in scen)
+                   + (" — **met**." if ok else " — **missed** (docs/pruning.md derives the bound for this sampler)."))
     kern = benches.get("kernels", {}).get("json", {})
     rows = [r for r in kern.get("rows", []) if r.get("kernel") in POINTWISE and r.get("precision") == "float"]
     if rows:

@@ -1,14 +1,34 @@
-// bench_pruning: what pupil-band-limited evaluation saves. Per pupil diameter: the marginal cost of one more
-// pupil, (t(B = 4) − t(B = 1))/3, with pruning off and on; and a whole SLFH loss-and-gradient with the default
-// pupil sampler (B = 4). Same inputs, same kernels, same FFT backend; targets are a fixed image copied per pupil.
+// bench_pruning: what leaving out what a scene does not need saves (docs/pruning.md).
+//  1. per pupil diameter: the marginal cost of one more pupil, (t(B = 5) − t(B = 1))/4, pruning off and on, and
+//     where the pruned pupil's time goes (each stage waited for and timed alone);
+//  2. the whole SLFH loss and gradient with the default pupil sampler, per built-in scene, with the light field's
+//     refocused targets, pruning off and on;
+//  3. each scene-driven saving on its own: one channel for a grey scene, no transfer function at z = 0.
+// Same inputs, same kernels, same FFT backend on both sides of every ratio.
+#include <functional>
+#include <map>
+
 #include "bench_common.hpp"
+#include "holocl/scenes.hpp"
+#include "holocl/targets.hpp"
 
 namespace bc = boost::compute;
 using namespace holocl;
 using namespace holocl::bench;
 
+namespace {
+
+Optics mono_of(Optics o) {
+  o.wavelengths_nm = {520.0};
+  o.phase_range_pi = {2.0};
+  return o;
+}
+
+}  // namespace
+
 int run(int argc, char** argv) {
-  Cli cli("bench_pruning", "Pupil-band-limited evaluation: per-pupil and per-iteration speed-up against pupil size.");
+  Cli cli("bench_pruning", "Pupil-band-limited evaluation and scene-driven pruning: speed-ups per pupil size, per "
+                           "scene, per saving.");
   cli.add_common();
   add_slm_size_options(cli, 1080, 1920, 540, 960);
   cli.value("max-fraction", "F", "prune pupils whose small grid has at most this share of the pixels (≤ 0.5; "
@@ -18,7 +38,7 @@ int run(int argc, char** argv) {
   if (printed_slug(cli, dev)) return 0;
   const bool quick = cli.has("quick");
   const Optics o = slm_optics(cli, 1080, 1920, 540, 960);
-  const int reps = quick ? 5 : 10;
+  const int reps = quick ? 8 : 10;
   const std::string dir = results_dir(cli, dev);
   Json m = meta(dev, cli, "pruning");
   CoherentModel model(dev, o, Precision::f32);
@@ -37,42 +57,73 @@ int run(int argc, char** argv) {
   bc::buffer phase = model.make_image(), grad = model.make_image(), target = model.make_image();
   dev.queue().enqueue_write_buffer(phase, 0, ph.size() * 4, ph.data());
   dev.queue().enqueue_write_buffer(target, 0, tg.size() * 4, tg.data());
-  const TargetFn targets = [&](std::size_t, const Pupil&, bc::buffer& t) {
-    dev.queue().enqueue_copy_buffer(target, t, 0, 0, model.image_size() * 4);
-  };
   const std::vector<double> scale(o.channels(), 1.0);
-  auto time_lg = [&](const std::vector<Pupil>& pupils) {
-    model.loss_and_gradient(phase, scale, pupils, targets, grad);  // warm-up: kernels and small plans
+  // Configurations timed round-robin, each run closed by a finish, min per configuration: the machine's
+  // run-to-run noise (±20 % on medians here) hits every configuration alike, and the min is what the code costs.
+  auto round_robin = [&](int n, const std::vector<std::function<void()>>& fs) {
+    std::vector<double> best(fs.size(), INFINITY);
+    for (auto& f : fs) f();  // warm-up: kernels, plans
     dev.queue().finish();
-    std::vector<double> ms;
-    for (int r = 0; r < reps; ++r) {
-      const double t0 = now_ms();
-      model.loss_and_gradient(phase, scale, pupils, targets, grad);
-      dev.queue().finish();
-      ms.push_back(now_ms() - t0);
-    }
-    return stats(ms);
+    for (int r = 0; r < n; ++r)
+      for (std::size_t k = 0; k < fs.size(); ++k) {
+        const double t0 = now_ms();
+        fs[k]();
+        dev.queue().finish();
+        best[k] = std::min(best[k], now_ms() - t0);
+      }
+    return best;
   };
+  // Marginal cost of one more pupil, (t(B = 5) − t(B = 1))/4, for each (model, pupil, pruning) case, round-robin.
+  struct Case {
+    CoherentModel* model;
+    const bc::buffer* phase;
+    const bc::buffer* target;
+    bc::buffer* grad;
+    Pupil pupil;
+    bool prune;
+  };
+  auto per_pupil = [&](const std::vector<Case>& cases) {
+    std::vector<std::function<void()>> fs;
+    for (const Case& c : cases)
+      for (std::size_t b : {1, 5})
+        fs.push_back([&dev, &c, b, mf = max_fraction] {
+          c.model->set_pruning(c.prune, mf);
+          const std::vector<Pupil> pupils(b, c.pupil);
+          const std::vector<double> sc(c.model->optics().channels(), 1.0);
+          const TargetFn targets = [&](std::size_t, const Pupil&, bc::buffer& t) {
+            dev.queue().enqueue_copy_buffer(*c.target, t, 0, 0, c.model->image_size() * 4);
+          };
+          c.model->loss_and_gradient(*c.phase, sc, pupils, targets, *c.grad);
+        });
+    const std::vector<double> t = round_robin(reps, fs);
+    std::vector<double> out;
+    for (std::size_t k = 0; k < cases.size(); ++k) out.push_back((t[2 * k + 1] - t[2 * k]) / 4);
+    return out;
+  };
+
+  // ---- 1. per pupil diameter --------------------------------------------------------------------------------
   const double Eb = o.eyebox_min_mm();
   Json rows = Json::array();
   MdTable t({"pupil d", "small grid", "share of pixels", "per pupil, off (ms)", "per pupil, on (ms)", "speed-up"});
   const std::vector<std::pair<double, std::string>> sizes{
-      {1.0 / 16, "E_b/16"}, {1.0 / 8, "E_b/8"}, {3.0 / 16, "3E_b/16"}, {1.0 / 4, "E_b/4"}, {1.0 / 2, "E_b/2"}};
+      {1.0 / 16, "E_b/16"}, {1.0 / 8, "E_b/8"},  {3.0 / 16, "3E_b/16"}, {1.0 / 4, "E_b/4"},
+      {5.0 / 16, "5E_b/16"}, {3.0 / 8, "3E_b/8"}, {1.0 / 2, "E_b/2"}};
+  const CpuSample c0 = cpu_sample();
+  std::vector<std::string> stage_names;
+  std::map<std::string, std::vector<double>> stage_ms;  // per stage: min over reps, per pruned size
+  std::vector<std::string> stage_sizes;
   for (const auto& [frac, label] : sizes) {
     Pupil p;
     p.x = 0.1 * Eb;
     p.y = -0.05 * Eb;
     p.z = 10;
     p.d = frac * Eb;
-    const std::vector<Pupil> one{p}, four{p, p, p, p};
-    double per[2];
-    for (int on : {0, 1}) {
-      model.set_pruning(on, max_fraction);
-      std::cerr << "bench_pruning: d = E_b·" << frac << ", pruning " << (on ? "on" : "off") << "\n";
-      const Stats s1 = time_lg(one), s4 = time_lg(four);
-      per[on] = (s4.median - s1.median) / 3;
-    }
+    std::cerr << "bench_pruning: d = E_b·" << frac << ", pruning off and on\n";
+    const std::vector<double> per =
+        per_pupil({{&model, &phase, &target, &grad, p, false}, {&model, &phase, &target, &grad, p, true}});
+    model.set_pruning(true, max_fraction);
     const PrunePlan plan = model.prune_plan(p);
+    const double share = double(plan.rows * plan.cols) / double(o.rows * o.cols);
     const std::string grid = plan.pruned ? std::to_string(plan.rows) + "×" + std::to_string(plan.cols) : "full";
     rows.push(Json::object()
                   .set("case", "per_pupil")
@@ -80,49 +131,198 @@ int run(int argc, char** argv) {
                   .set("small_rows", plan.rows)
                   .set("small_cols", plan.cols)
                   .set("pruned", plan.pruned)
-                  .set("pixel_share", double(plan.rows * plan.cols) / double(o.rows * o.cols))
+                  .set("pixel_share", share)
                   .set("per_pupil_ms_off", per[0])
                   .set("per_pupil_ms_on", per[1])
                   .set("speedup", per[0] / per[1])
                   .set("time_unit", "ms"));
-    t.row({label, grid, fmt(double(plan.rows * plan.cols) / double(o.rows * o.cols)), fmt(per[0]), fmt(per[1]),
-           fmt(per[0] / per[1])});
+    t.row({label, grid, fmt(share), fmt(per[0]), fmt(per[1]), fmt(per[0] / per[1])});
+    if (!plan.pruned) continue;
+    // Where the pruned pupil's time goes: every stage waited for (which serializes the queue), min over reps.
+    std::map<std::string, double> best;
+    double last = 0;
+    model.set_stage_hook([&](const char* name) {
+      const double now = now_ms();
+      if (std::string(name) != "target") {
+        const double dt = now - last;
+        auto it = best.find(name);
+        if (it == best.end())
+          best.emplace(name, dt);
+        else
+          it->second = std::min(it->second, dt);
+        if (stage_sizes.empty() && std::find(stage_names.begin(), stage_names.end(), name) == stage_names.end())
+          stage_names.push_back(name);
+      }
+      last = now;
+    });
+    const TargetFn copy = [&](std::size_t, const Pupil&, bc::buffer& tt) {
+      dev.queue().enqueue_copy_buffer(target, tt, 0, 0, model.image_size() * 4);
+    };
+    for (int r = 0; r < reps + 1; ++r) model.loss_and_gradient(phase, scale, {p}, copy, grad);
+    dev.queue().finish();
+    model.set_stage_hook({});
+    for (const auto& n : stage_names) stage_ms[n].push_back(best.count(n) ? best[n] : NAN);
+    stage_sizes.push_back(label + " (" + grid + ")");
   }
-  PupilSampler sampler(o, SamplerSettings{}, 7);
-  const std::vector<Pupil> batch = sampler.sample(4);
-  double it[2];
-  Stats st[2];
-  for (int on : {0, 1}) {
-    model.set_pruning(on, max_fraction);
-    st[on] = time_lg(batch);
-    it[on] = st[on].median;
+  const CpuSample c1 = cpu_sample();
+  Json stages = Json::array();
+  std::vector<std::string> head{"stage"};
+  for (const auto& s : stage_sizes) head.push_back(s + " ms");
+  MdTable st(head);
+  std::vector<double> total(stage_sizes.size(), 0.0);
+  for (const auto& n : stage_names) {
+    std::vector<std::string> row{n};
+    Json js = Json::array();
+    for (std::size_t k = 0; k < stage_sizes.size(); ++k) {
+      row.push_back(fmt(stage_ms[n][k]));
+      js.push(stage_ms[n][k]);
+      total[k] += stage_ms[n][k];
+    }
+    st.row(row);
+    stages.push(Json::object().set("stage", n).set("ms", js));
   }
-  std::size_t pruned = 0;
-  for (const Pupil& p : batch) pruned += model.prune_plan(p).pruned;
-  rows.push(Json::object()
-                .set("case", "iteration_default_sampler")
-                .set("pupils", 4)
-                .set("pruned_pupils", pruned)
-                .set("median_ms_off", it[0])
-                .set("median_ms_on", it[1])
-                .set("min_ms_off", st[0].min)
-                .set("min_ms_on", st[1].min)
-                .set("speedup", it[0] / it[1])
-                .set("time_unit", "ms"));
+  {
+    std::vector<std::string> row{"**sum**"};
+    for (double v : total) row.push_back("**" + fmt(v) + "**");
+    st.row(row);
+  }
+
+  // ---- 2. per scene: the whole SLFH loss and gradient, default sampler, refocused targets -------------------
+  MdTable ts({"scene", "channels", "pupils pruned", "iteration, off (ms)", "iteration, on (ms)", "speed-up"});
+  const int batches = quick ? 4 : 8;
+  std::vector<std::pair<std::string, std::size_t>> scenes;
+  for (const auto& n : builtin_scenes()) scenes.push_back({n, 3});
+  scenes.push_back({"layers", 1});
+  const CpuSample c2 = cpu_sample();
+  for (const auto& [name, channels] : scenes) {
+    const Optics so_optics = channels == 1 ? mono_of(o) : o;
+    const LightFieldGeometry g = LightFieldGeometry::for_optics(so_optics, 7, 7);
+    SceneOptions so;
+    so.rows = so_optics.rows;
+    so.cols = so_optics.cols;
+    so.channels = channels;
+    std::cerr << "bench_pruning: scene " << name << " (" << channels << " channel" << (channels == 1 ? "" : "s")
+              << "), rendering 7×7 views\n";
+    LightFieldTargets lft(dev, render_scene(make_scene(name, so, g), g), so_optics, Precision::f32, name);
+    CoherentModel sm(dev, so_optics, Precision::f32);
+    bc::buffer sph = sm.make_image(), sgr = sm.make_image();
+    std::vector<float> p0(sm.image_size());
+    for (auto& v : p0) v = float(M_PI * rng.normal());
+    dev.queue().enqueue_write_buffer(sph, 0, p0.size() * 4, p0.data());
+    const TargetFn targets = [&](std::size_t, const Pupil& p, bc::buffer& tt) { lft.refocus(p, tt); };
+    PupilSampler sampler(so_optics, SamplerSettings{}, 7);
+    std::vector<std::vector<Pupil>> draws;
+    for (int b = 0; b < batches; ++b) draws.push_back(sampler.sample(4));
+    const std::vector<double> sc(so_optics.channels(), 1.0);
+    std::size_t pruned = 0;
+    auto all_batches = [&](bool on) {
+      return [&, on] {
+        sm.set_pruning(on, max_fraction);
+        for (const auto& batch : draws) {
+          const LossResult r = sm.loss_and_gradient(sph, sc, batch, targets, sgr);
+          if (on) pruned = pruned + r.pruned_pupils;
+        }
+      };
+    };
+    // Every batch in each timed run: kernels and the FFT plans of each small-grid size are warm, as in a long run
+    // (a cold FFTW_MEASURE plan of a new size costs 0.1–0.3 s once; docs/pruning.md).
+    const std::vector<double> tt = round_robin(quick ? 2 : 3, {all_batches(false), all_batches(true)});
+    pruned /= std::size_t(quick ? 3 : 4);  // the warm-up and the timed runs all counted
+    const double med[2] = {tt[0] / batches, tt[1] / batches};
+    const std::string label = name + (channels == 1 ? " (grey)" : "");
+    rows.push(Json::object()
+                  .set("case", "scene_iteration")
+                  .set("scene", name)
+                  .set("channels", channels)
+                  .set("pupils", 4 * batches)
+                  .set("pruned_pupils", pruned)
+                  .set("median_ms_off", med[0])
+                  .set("median_ms_on", med[1])
+                  .set("speedup", med[0] / med[1])
+                  .set("time_unit", "ms"));
+    ts.row({label, std::to_string(channels), std::to_string(pruned) + " of " + std::to_string(4 * batches),
+            fmt(med[0]), fmt(med[1]), fmt(med[0] / med[1])});
+  }
+  const CpuSample c3 = cpu_sample();
+
+  // ---- 3. each scene-driven saving on its own -------------------------------------------------------------
+  MdTable tv({"saving", "case", "without (ms)", "with (ms)", "ratio"});
+  {
+    // One channel for a grey scene: the per-pupil work of a mono model against the RGB one (pruning off).
+    const Optics mo = mono_of(o);
+    CoherentModel mm(dev, mo, Precision::f32);
+    bc::buffer mph = mm.make_image(), mgr = mm.make_image(), mtg = mm.make_image();
+    dev.queue().enqueue_write_buffer(mph, 0, mm.image_size() * 4, ph.data());
+    dev.queue().enqueue_write_buffer(mtg, 0, mm.image_size() * 4, tg.data());
+    Pupil p;
+    p.d = Eb / 4;
+    p.z = 10;
+    Pupil p0 = p;
+    p0.z = 0;
+    std::cerr << "bench_pruning: one channel against three; z = 0 against 10 mm\n";
+    const std::vector<double> r = per_pupil({{&model, &phase, &target, &grad, p, false},
+                                             {&mm, &mph, &mtg, &mgr, p, false},
+                                             {&model, &phase, &target, &grad, p0, false}});
+    const double rgb = r[0], mono = r[1], z10 = r[0], z0 = r[2];
+    tv.row({"one channel for a grey scene", "per pupil, d = E_b/4, z = 10 mm, full grid", fmt(rgb), fmt(mono),
+            fmt(rgb / mono) + "×"});
+    rows.push(Json::object()
+                  .set("case", "saving_mono")
+                  .set("ms_rgb", rgb)
+                  .set("ms_mono", mono)
+                  .set("ratio", rgb / mono)
+                  .set("time_unit", "ms"));
+    // No transfer function at z = 0: the same pupil at z = 10 mm and at z = 0 (no sincos per bin).
+    tv.row({"no transfer function at z = 0", "per pupil, d = E_b/4, RGB, full grid, z = 10 mm against 0",
+            fmt(z10), fmt(z0), fmt(z10 / z0) + "×"});
+    rows.push(Json::object()
+                  .set("case", "saving_z0")
+                  .set("ms_z10", z10)
+                  .set("ms_z0", z0)
+                  .set("ratio", z10 / z0)
+                  .set("time_unit", "ms"));
+  }
+
   Json root = Json::object();
-  root.set("bench", "pruning").set("schema", 1).set("meta", m).set("max_fraction", max_fraction).set("rows", rows);
+  root.set("bench", "pruning")
+      .set("schema", 2)
+      .set("meta", m)
+      .set("max_fraction", max_fraction)
+      .set("slm_rows", o.rows)
+      .set("slm_cols", o.cols)
+      .set("rows", rows)
+      .set("stages", Json::object()
+                         .set("sizes", [&] {
+                           Json a = Json::array();
+                           for (const auto& s : stage_sizes) a.push(s);
+                           return a;
+                         }())
+                         .set("rows", stages))
+      .set("others_cpu_share_per_pupil", others_cpu_share(c0, c1))
+      .set("others_cpu_share_scenes", others_cpu_share(c2, c3));
   std::ostringstream md;
-  md << "## Pupil-band-limited evaluation at " << o.rows << "×" << o.cols << "×" << o.channels() << " (bench_pruning)\n\n"
+  md << "## Leaving out what a scene does not need at " << o.rows << "×" << o.cols << " (bench_pruning)\n\n"
      << md_device_line(dev) << "\n\n"
-     << "Per pupil: (t(B = 4) − t(B = 1))/3 of `loss_and_gradient` (FFT " << to_string(model.fft_backend())
-     << ", float), the marginal cost of one more pupil of diameter d at (0.1, −0.05)·E_b, z = 10 mm, medians of " << reps
-     << ", pruning below " << fmt(max_fraction) << " of the pixels. With pruning its inverse FFT, residual, FFT "
-     << "back and accumulation run on the small grid; the target's low-pass costs its row FFTs (half length: the "
-     << "target is real) and the band columns' FFTs. Targets are a fixed image copied per pupil (the refocus is the "
-     << "same either way).\n\n"
-     << t.str() << "\nWhole `loss_and_gradient` with the default sampler (B = 4, d ~ U[E_b/8, E_b/2], " << pruned
-     << " of 4 pupils pruned): " << fmt(it[0]) << " ms off, " << fmt(it[1]) << " ms on, speed-up "
-     << fmt(it[0] / it[1]) << "×.\n";
+     << "### Per pupil diameter\n\n"
+     << "(t(B = 5) − t(B = 1))/4 of `loss_and_gradient` (FFT " << to_string(model.fft_backend())
+     << ", float, RGB): the marginal cost of one more pupil of diameter d at (0.1, −0.05)·E_b, z = 10 mm, min of "
+     << reps << " runs of each, off and on taken in turn, pruning below " << fmt(max_fraction) << " of the pixels. Targets are a fixed image copied per "
+     << "pupil. Others' CPU during this part: " << percent(others_cpu_share(c0, c1)) << ".\n\n"
+     << t.str() << "\n"
+     << "Where a pruned pupil's time goes (B = 1, every stage waited for, min of " << reps + 1
+     << "; `target` — the copy of the target image — is left out):\n\n"
+     << st.str() << "\n"
+     << "### Per scene\n\n"
+     << "The whole `loss_and_gradient` of SLFH: B = 4 pupils from the default sampler (d ~ U[E_b/8, E_b/2], seed 7), "
+     << batches << " batches, targets refocused from the scene's 7×7-view light field; all batches per run, off and "
+     << "on in turn, min of " << (quick ? 2 : 3) << " runs, per batch. Others' "
+     << "CPU during this part: " << percent(others_cpu_share(c2, c3)) << ".\n\n"
+     << ts.str() << "\n"
+     << "### Each saving on its own\n\n"
+     << tv.str() << "\n"
+     << "Views with zero weight are never read: `bench_kernels` times the refocus by views touched. Kernels and "
+     << "buffers: the pruned path's kernels are in the program the full path builds (no further build) and its "
+     << "buffers are allocated on the first pruned pupil (`holocl optimize` prints the peak device memory).\n";
   atomic_write(dir + "/pruning.json", root.dump(2, true) + "\n");
   atomic_write(dir + "/pruning.md", md.str());
   std::cout << md.str() << "\nwrote " << dir << "/pruning.json and pruning.md\n";
