@@ -252,6 +252,10 @@ void bind_optimize(nb::module_& m) {
       .def_prop_ro("optics", [](PyOptimizer& o) { return o.optics; })
       .def_prop_ro("probe_set", [](PyOptimizer& o) { return o.optimizer->probe_set(); })
       .def_prop_ro("device", [](PyOptimizer& o) { return o.device; })
+      .def_prop_ro(
+          "device_bytes", [](PyOptimizer& o) { return o.optimizer->device_bytes(); },
+          "Bytes of device buffers held now (model, targets, Adam moments, images); buffers only grow, so after "
+          "run() the peak: metrics.json's device_memory_bytes")
       .def("phase", &PyOptimizer::phase, nb::arg("wrapped") = true,
            "[channels, rows, cols]: float32 wrapped to (−π, π] (wrapped=True), else the raw phase in the precision")
       .def("view", &PyOptimizer::view, nb::arg("pupil"), "What the current phase shows through the pupil (no scale)")

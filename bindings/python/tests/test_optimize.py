@@ -197,3 +197,14 @@ def test_focus_range_comes_from_the_lightfield(lf, optics):
                          families=["focal_stack"])
     zs = [p.pupil.z for p in ev.pupils]
     assert min(zs) == pytest.approx(2.0) and max(zs) == pytest.approx(7.5)
+
+
+def test_device_bytes_grow_with_a_pruned_pupil_only(lf, optics):
+    # Pupils of d ≤ 0.06·E_b use 16 × 16 small grids here (1/12 of the pixels): they prune at any bar in use;
+    # pruning off never allocates the pruned path's buffers.
+    small = dict(iterations=2, pupils=1, probe_every=0, d_min_frac=0.05, d_max_frac=0.06)
+    off = holocl.optimize(lf, optics, prune=False, **small).optimizer.device_bytes
+    on = holocl.optimize(lf, optics, prune=True, **small).optimizer.device_bytes
+    assert off > 0 and on > off, (off, on)
+    # the same run gives the same figure (what metrics.json records as device_memory_bytes)
+    assert holocl.optimize(lf, optics, prune=True, **small).optimizer.device_bytes == on
