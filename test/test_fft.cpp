@@ -2,6 +2,7 @@
 #define BOOST_TEST_MODULE fft
 #include <boost/test/data/test_case.hpp>
 #include <boost/test/unit_test.hpp>
+#include <algorithm>
 #include <cmath>
 
 #include "support/support.hpp"
@@ -122,4 +123,29 @@ BOOST_AUTO_TEST_CASE(buffer_too_small_is_an_error) {
   auto plan = device().fft().plan({16, 16, 1}, Precision::f32, FftBackend::vkfft);
   bc::buffer small(device().context(), 16);
   BOOST_CHECK_THROW(plan->forward(device().queue(), small), Error);
+}
+
+// A transient FFTW plan (the pruned pupils' small grids) starts from wisdom or an estimate and is replaced by a
+// measured plan after fftw_measure_after_runs executions: the transform must stay the same across the swap.
+BOOST_AUTO_TEST_CASE(transient_fftw_plan_stays_exact_when_measured) {
+  const auto list = device().fft().available();
+  if (std::find(list.begin(), list.end(), FftBackend::fftw) == list.end()) {
+    BOOST_TEST_MESSAGE("skipped: no FFTW backend on this device");
+    return;
+  }
+  const std::size_t rows = 64, cols = 64, batch = 64, n = rows * cols * batch;  // 2^18 points: a large plan
+  auto x = test::random_complex(n, 11);
+  auto ref = x;
+  host::fft2d(ref, rows, cols, batch, FftDirection::forward);
+  auto transient = device().fft().plan({rows, cols, batch}, Precision::f32, FftBackend::fftw, FftPlanning::transient);
+  auto thorough = device().fft().plan({rows, cols, batch}, Precision::f32, FftBackend::fftw);
+  BOOST_TEST(transient.get() != thorough.get());  // cached apart: different planning
+  bc::buffer in = test::upload(x, Precision::f32), out(device().context(), n * 2 * sizeof(float));
+  double worst = 0;
+  for (std::size_t r = 0; r < fftw_measure_after_runs + 2; ++r) {
+    transient->execute(device().queue(), FftDirection::forward, in, out);
+    if (r == 0 || r + 2 >= fftw_measure_after_runs)
+      worst = std::max(worst, host::rel_l2(test::download(out, n, Precision::f32), ref));
+  }
+  BOOST_TEST(worst <= tolerance(Precision::f32));
 }

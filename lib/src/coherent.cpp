@@ -321,9 +321,11 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
   };
   // Plans are cached by the planner: after the first pupil of a size these are lookups.
   auto& planner = device_.fft();
-  auto small_fft = planner.plan({ms, ns, C}, precision_, fft_->backend());
+  // The small grid and the band's columns come in one size per pupil size: transient (no measuring on first use).
+  // The row pass has one shape per model and is worth measuring.
+  auto small_fft = planner.plan({ms, ns, C}, precision_, fft_->backend(), FftPlanning::transient);
   auto row_fft = planner.plan({1, half ? N / 2 : N, C * M}, precision_, fft_->backend());
-  auto col_fft = planner.plan({1, M, C * ns}, precision_, fft_->backend());
+  auto col_fft = planner.plan({1, M, C * ns}, precision_, fft_->backend(), FftPlanning::transient);
   // The pupil's field, sampled on the small grid (frequency-shifted to the pupil's centre bin).
   k_crop_.set_arg(0, spectrum_);
   k_crop_.set_arg(1, small_);

@@ -118,7 +118,8 @@ FftBackend FftPlanner::resolve(FftShape shape, Precision precision, FftBackend r
   return FftBackend::vkfft;
 }
 
-std::shared_ptr<FftPlan> FftPlanner::plan(FftShape shape, Precision precision, FftBackend requested) {
+std::shared_ptr<FftPlan> FftPlanner::plan(FftShape shape, Precision precision, FftBackend requested,
+                                          FftPlanning planning) {
   if (shape.rows == 0 || shape.cols == 0 || shape.batch == 0)
     throw Error("FftPlanner::plan", "FFT shape " + std::to_string(shape.batch) + "×" + std::to_string(shape.rows) +
                                         "×" + std::to_string(shape.cols) +
@@ -134,7 +135,9 @@ std::shared_ptr<FftPlan> FftPlanner::plan(FftShape shape, Precision precision, F
                                                    "transform; use HOLOCL_FFT=vkfft or auto");
   }
   std::lock_guard<std::mutex> lock(mutex_);
-  auto key = std::make_tuple(shape, precision, backend);
+  // Only FFTW plans differently for a transient shape; the others share one plan per shape.
+  if (backend != FftBackend::fftw) planning = FftPlanning::thorough;
+  auto key = std::make_tuple(shape, precision, backend, planning);
   if (auto it = plans_.find(key); it != plans_.end()) return it->second;
   std::shared_ptr<FftPlan> p;
   if (shape.rows * shape.cols == 1) {
@@ -149,7 +152,7 @@ std::shared_ptr<FftPlan> FftPlanner::plan(FftShape shape, Precision precision, F
       if (!detail::fftw_usable(device_))
         throw Error("FftPlanner::plan(fftw)", "the host FFT backend needs a CPU device whose buffers live in host "
                                               "memory; this device is not one");
-      p = detail::make_fftw_plan(context_, device_, queue_, shape, precision);
+      p = detail::make_fftw_plan(context_, device_, queue_, shape, precision, planning);
       break;
     case FftBackend::automatic: break;
   }

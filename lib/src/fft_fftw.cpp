@@ -75,7 +75,8 @@ class FftwPlan final : public FftPlan {
   using F = Fftw<T>;
 
  public:
-  FftwPlan(FftShape shape, Precision p, int threads) : FftPlan(shape, p, FftBackend::fftw), threads_(threads) {
+  FftwPlan(FftShape shape, Precision p, int threads, FftPlanning planning)
+      : FftPlan(shape, p, FftBackend::fftw), threads_(threads), transient_(planning == FftPlanning::transient) {
     // A batch of 2-D transforms runs slice by slice through a one-slice plan: FFTW's batched 2-D plan walks every
     // slice in each of its passes and loses the cache (3×1080×1920 float pairs: 1.43× the time of three single
     // transforms on this project's machine). HOLOCL_FFTW_BATCH=batched keeps FFTW's own batched plan.
@@ -84,7 +85,7 @@ class FftwPlan final : public FftPlan {
   }
   ~FftwPlan() override {
     std::lock_guard<std::mutex> lock(planner_mutex());
-    for (auto& kv : plans_) F::destroy(kv.second);
+    for (auto& kv : plans_) F::destroy(kv.second.plan);
   }
 
  protected:
@@ -111,6 +112,7 @@ class FftwPlan final : public FftPlan {
     for (std::size_t k = 0; k < count; ++k)
       F::execute(plan, static_cast<typename F::complex*>(pin) + k * slice,
                  static_cast<typename F::complex*>(pout) + k * slice);
+    ran(dir, same, aligned);
     if (dir == FftDirection::inverse) {
       // FFTW leaves the 1/N out. The pass over the buffer is memory-bound: on one thread it left the other cores
       // idle for as long as a third of the transform, so it is split over the plan's threads like the FFT.
@@ -132,10 +134,57 @@ class FftwPlan final : public FftPlan {
   }
 
  private:
+  struct Entry {
+    typename F::plan plan;
+    bool measured;     ///< planned by measure (or from measured wisdom): never re-planned
+    std::size_t runs;  ///< executions so far, for a transient plan planned by estimate
+  };
+
+  static int key_of(FftDirection dir, bool inplace, bool aligned) {
+    return (dir == FftDirection::forward ? 1 : 0) | (inplace ? 2 : 0) | (aligned ? 4 : 0);
+  }
+
   typename F::plan get(FftDirection dir, bool inplace, bool aligned) {
-    const int key = (dir == FftDirection::forward ? 1 : 0) | (inplace ? 2 : 0) | (aligned ? 4 : 0);
+    const int key = key_of(dir, inplace, aligned);
     std::lock_guard<std::mutex> lock(planner_mutex());
-    if (auto it = plans_.find(key); it != plans_.end()) return it->second;
+    if (auto it = plans_.find(key); it != plans_.end()) return it->second.plan;
+    // Small transforms (under 2^18 points, the batch counted) are planned by estimate: they take well under a
+    // millisecond either way. Larger thorough ones are measured once per cache directory (wisdom). A transient
+    // shape (one pruned-pupil size among many) takes a measured plan only from wisdom: measuring each new size on
+    // its first use (0.1–0.5 s) made a cold 60-iteration optimize at 1080×1920, B = 4, take 52.5 s with pruning
+    // against 36.9 s without. Its estimate plan is measured once it has run fftw_measure_after_runs times.
+    const bool large = shape().elements() >= (std::size_t(1) << 18);
+    Entry e{nullptr, true, 0};
+    if (large && transient_) {
+      e.plan = make(dir, inplace, aligned, FFTW_MEASURE | FFTW_WISDOM_ONLY);
+      if (!e.plan) {
+        e.plan = make(dir, inplace, aligned, FFTW_ESTIMATE);
+        e.measured = false;
+      }
+    } else {
+      e.plan = make(dir, inplace, aligned, large ? FFTW_MEASURE : FFTW_ESTIMATE);
+    }
+    if (!e.plan) throw Error("fftw_plan_many_dft", "FFTW could not plan this transform");
+    plans_.emplace(key, e);
+    return e.plan;
+  }
+
+  // After each execution: a transient estimate plan that has run often enough is replaced by a measured one.
+  void ran(FftDirection dir, bool inplace, bool aligned) {
+    std::lock_guard<std::mutex> lock(planner_mutex());
+    auto it = plans_.find(key_of(dir, inplace, aligned));
+    if (it == plans_.end() || it->second.measured || ++it->second.runs < fftw_measure_after_runs) return;
+    typename F::plan p = make(dir, inplace, aligned, FFTW_MEASURE);
+    it->second.measured = true;  // whatever happens, planned once
+    if (!p) return;               // keep the estimate plan
+    F::destroy(it->second.plan);
+    it->second.plan = p;
+  }
+
+  // A plan with `flags` (+ unaligned where needed) on scratch arrays (measuring overwrites them), executed later
+  // on the mapped buffers through the new-array interface; wisdom is imported first and saved after a measure.
+  // Null when FFTW_WISDOM_ONLY finds no wisdom. Called with planner_mutex() held.
+  typename F::plan make(FftDirection dir, bool inplace, bool aligned, unsigned flags) {
     static bool threads_ready = false;
     if (!threads_ready) {
       F::init_threads();
@@ -154,24 +203,15 @@ class FftwPlan final : public FftPlan {
       n[0] = int(s.rows);
       n[1] = int(s.cols);
     }
-    // Plan on scratch arrays (MEASURE overwrites them), then execute on the mapped buffers with the
-    // new-array interface; FFTW_UNALIGNED covers a mapped pointer whose SIMD alignment differs.
     const std::size_t elements = slices_ ? s.rows * s.cols : s.elements();
     typename F::complex* a = F::alloc(elements);
     typename F::complex* b = inplace ? a : F::alloc(elements);
-    // Small transforms (under 2^18 points with the batch) are planned by estimate: FFTW_MEASURE spends 0.1–0.3 s
-    // per new size, which made a cold 200-iteration optimize at 540×960 with pruning 1.7× slower than without,
-    // while they take well under a millisecond either way. Larger ones are measured, batches included: the
-    // pruned pupils' 1-D row and column passes over 3·1080 lines (each line short) took 1.3–1.5× as long planned
-    // by estimate (bench_pruning's stage table). A measured plan is kept in the wisdom file, so a size pays once
-    // per cache directory.
-    const bool small = s.elements() < (std::size_t(1) << 18);
-    unsigned flags = (small ? FFTW_ESTIMATE : FFTW_MEASURE) | (aligned ? 0u : unsigned(FFTW_UNALIGNED));
+    flags |= aligned ? 0u : unsigned(FFTW_UNALIGNED);
     typename F::plan p = F::many(rank, n, slices_ ? 1 : int(s.batch), a, b,
                                  dir == FftDirection::forward ? FFTW_FORWARD : FFTW_BACKWARD, flags);
     if (b != a) F::free(b);
     F::free(a);
-    if (!p) throw Error("fftw_plan_many_dft", "FFTW could not plan this transform");
+    if (!p || (flags & FFTW_ESTIMATE) || (flags & FFTW_WISDOM_ONLY)) return p;  // FFTW_MEASURE is 0
     std::error_code ec;
     std::filesystem::create_directories(Programs::default_cache_dir(), ec);
     const std::string tmp = wisdom + "." + std::to_string(::getpid()) + ".tmp";
@@ -179,13 +219,13 @@ class FftwPlan final : public FftPlan {
       std::filesystem::rename(tmp, wisdom, ec);
     else
       std::filesystem::remove(tmp, ec);  // a full disk: no wisdom this time, and no half-written temporary left
-    plans_.emplace(key, p);
     return p;
   }
 
   int threads_;
+  bool transient_ = false;
   bool slices_ = false;
-  std::map<int, typename F::plan> plans_;
+  std::map<int, Entry> plans_;
 };
 
 }  // namespace
@@ -196,10 +236,10 @@ bool fftw_usable(const bc::device& d) {
 }
 
 std::shared_ptr<FftPlan> make_fftw_plan(const bc::context&, const bc::device& d, bc::command_queue&, FftShape shape,
-                                        Precision precision) {
+                                        Precision precision, FftPlanning planning) {
   const int threads = int(std::max<cl_uint>(1, d.compute_units()));
-  if (precision == Precision::f32) return std::make_shared<FftwPlan<float>>(shape, precision, threads);
-  return std::make_shared<FftwPlan<double>>(shape, precision, threads);
+  if (precision == Precision::f32) return std::make_shared<FftwPlan<float>>(shape, precision, threads, planning);
+  return std::make_shared<FftwPlan<double>>(shape, precision, threads, planning);
 }
 }  // namespace detail
 

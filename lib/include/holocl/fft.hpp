@@ -68,6 +68,14 @@ class FftPlan {
   FftBackend backend_;
 };
 
+/// How much planning a shape is worth. `thorough`: the backend may time candidate plans (FFTW_MEASURE for
+/// transforms of 2^18 points or more, the batch counted; kept in the wisdom file beside the kernel cache).
+/// `transient`: one of many short-lived shapes (the pruned pupils' small grids, one per pupil size): FFTW takes a
+/// measured plan only from wisdom, else plans by estimate and measures once the plan has run
+/// fftw_measure_after_runs times. clFFT and VkFFT plan the same either way.
+enum class FftPlanning { thorough, transient };
+inline constexpr std::size_t fftw_measure_after_runs = 64;
+
 /// True when clFFT 2.12 can transform length n (only prime factors 2, 3, 5, 7, 11, 13).
 bool clfft_supports_length(std::size_t n);
 
@@ -79,7 +87,8 @@ class FftPlanner {
 
   /// A cached plan. `backend` automatic resolves through resolve(); a shape of 0, a length clFFT cannot do
   /// when clFFT is forced, or double on a device without fp64 throws holocl::Error naming the length/precision.
-  std::shared_ptr<FftPlan> plan(FftShape shape, Precision precision, FftBackend backend = FftBackend::automatic);
+  std::shared_ptr<FftPlan> plan(FftShape shape, Precision precision, FftBackend backend = FftBackend::automatic,
+                                FftPlanning planning = FftPlanning::thorough);
 
   /// The backend `automatic` stands for: $HOLOCL_FFT if set, else the fastest backend measured by the bench for
   /// this device, precision and the nearest size (stored in <cache dir>/fft-choice.tsv), else the built-in default
@@ -94,7 +103,7 @@ class FftPlanner {
   boost::compute::context context_;
   boost::compute::device device_;
   boost::compute::command_queue queue_;
-  std::map<std::tuple<FftShape, Precision, FftBackend>, std::shared_ptr<FftPlan>> plans_;
+  std::map<std::tuple<FftShape, Precision, FftBackend, FftPlanning>, std::shared_ptr<FftPlan>> plans_;
   std::mutex mutex_;
 };
 
@@ -104,7 +113,7 @@ std::shared_ptr<FftPlan> make_clfft_plan(const boost::compute::context&, const b
 std::shared_ptr<FftPlan> make_vkfft_plan(const boost::compute::context&, const boost::compute::device&,
                                          boost::compute::command_queue&, FftShape, Precision);
 std::shared_ptr<FftPlan> make_fftw_plan(const boost::compute::context&, const boost::compute::device&,
-                                        boost::compute::command_queue&, FftShape, Precision);
+                                        boost::compute::command_queue&, FftShape, Precision, FftPlanning);
 bool fftw_usable(const boost::compute::device&);
 }  // namespace detail
 
