@@ -148,3 +148,27 @@ BOOST_AUTO_TEST_CASE(pruning_buffers_only_when_a_pupil_prunes) {
   m.loss_and_gradient(ph, scale, small, targets, g);
   BOOST_TEST(m.device_bytes() == base + pruned);  // the same size again: reused, not reallocated
 }
+
+// Scene-driven pruning builds nothing extra: the box and band kernels live in the spectrum.cl program the full path
+// already built (same defines), and the real-part and energy kernels in blas.cl and metrics.cl, which every
+// optimization builds anyway (Adam's scale, the metrics).
+BOOST_AUTO_TEST_CASE(pruned_path_builds_no_program) {
+  const Optics o = optics(96, 128, {660, 520, 440});
+  const std::size_t n = o.channels() * o.rows * o.cols;
+  CoherentModel m(device(), o, Precision::f32);
+  const std::vector<bc::buffer> targets{test::upload_real(std::vector<double>(n, 0.3), Precision::f32)};
+  bc::buffer ph = test::upload_real(std::vector<double>(n, 0.5), Precision::f32), g = m.make_image();
+  const std::vector<double> scale(o.channels(), 1.0);
+  const std::vector<Pupil> small{pupil(1, -1, 4, o.eyebox_min_mm() / 8)};
+  m.set_pruning(false);
+  m.loss_and_gradient(ph, scale, small, targets, g);
+  Programs& pr = device().programs();
+  pr.program("blas.cl", Precision::f32);
+  pr.program("metrics.cl", Precision::f32);
+  const ProgramStats before = pr.stats();
+  m.set_pruning(true, 0.5);
+  BOOST_TEST(m.loss_and_gradient(ph, scale, small, targets, g).pruned_pupils == 1u);
+  const ProgramStats after = pr.stats();
+  BOOST_TEST(after.built_from_source == before.built_from_source);
+  BOOST_TEST(after.loaded_from_disk == before.loaded_from_disk);
+}
