@@ -69,7 +69,7 @@ __kernel void ls_partials(const int rows, const int cols, const int channels, co
 }
 
 // out[r] = Σ_x x[r·cols + x]² of row r: the target's energy for the pruned path's out-of-band loss term. One row per
-// work-item in eight compensated lanes of contiguous loads (ls_partials(T, T), strided and scalar, took ≈ 4× as
+// work-item in eight compensated lanes of contiguous loads (ls_partials(T, T), strided and scalar, took ≈ 3.5× as
 // long on PoCL); the host sums the rows in double.
 #define METRICS_REAL8 HOLOCL_CAT(HOLOCL_REAL, 8)
 __kernel void row_sum_squares(const int rows, const int cols, __global const real* x, __global real* out) {

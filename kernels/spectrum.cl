@@ -271,7 +271,7 @@ __kernel void band_columns(__global const real2* Z, __global real2* out, const i
 // small[c][κ][ν] = gain·Y[c][ν][k(κ)]: the band's rows of the column spectra in the small grid's layout
 // (gain = ms·ns/(M·N) makes the small inverse FFT sample the low-passed target). A transpose: work-item (κ, r)
 // writes a run of BAND_RUN band columns of small row κ, and its neighbours along κ read the next bins of the
-// same column spectra, so the lines stay in cache (one element per work-item, or 8 × 8 tiles, took longer).
+// same column spectra, so the lines stay in cache (8 × 8 tiles per work-item measured about the same).
 __kernel void band_rows(__global const real2* Y, __global real2* small, const int ms, const int ns, const real gain,
                         const int mrows, const int channels) {
   const int runs = (ns + BAND_RUN - 1) / BAND_RUN;

@@ -245,6 +245,29 @@ int run(int argc, char** argv) {
   }
   const CpuSample c3 = cpu_sample();
 
+  // ---- bound: what exact pruning could give the default sampler at best ------------------------------------
+  // Per pupil, no pruned evaluation can cost less than its small grid's share of the full one's work (the same
+  // three transforms and pointwise passes on fewer points, nothing else), and the iteration's fixed part (the
+  // phase's FFT, the adjoint's inverse FFT, the gradient) does not shrink. So with zero overhead the iteration's
+  // speed-up is at most 1 / E[min(1, share)] over the sampler's pupils, whatever B.
+  double bound_share = 0;
+  {
+    PupilSampler bs(o, SamplerSettings{}, 11);
+    CoherentModel& bm = model;
+    bm.set_pruning(true, 0.5);
+    const int n = 20000;
+    for (int k = 0; k < n; ++k) {
+      const PrunePlan pl = bm.prune_plan(bs.next());
+      const double share = double(pl.rows * pl.cols) / double(o.rows * o.cols);
+      bound_share += std::min(1.0, pl.rows < o.rows || pl.cols < o.cols ? share : 1.0) / n;
+    }
+    bm.set_pruning(true, max_fraction);
+  }
+  rows.push(Json::object()
+                .set("case", "bound_default_sampler")
+                .set("mean_share", bound_share)
+                .set("max_speedup", 1 / bound_share));
+
   // ---- 3. each scene-driven saving on its own -------------------------------------------------------------
   MdTable tv({"saving", "case", "without (ms)", "with (ms)", "ratio"});
   {
@@ -318,6 +341,10 @@ int run(int argc, char** argv) {
      << "on in turn, min of " << (quick ? 2 : 3) << " runs, per batch. Others' "
      << "CPU during this part: " << percent(others_cpu_share(c2, c3)) << ".\n\n"
      << ts.str() << "\n"
+     << "Bound: a pupil's small grid has on average " << fmt(bound_share) << " of the full grid's pixels under the "
+     << "default sampler (20 000 draws, every pupil whose grid shrinks counted as pruned), so even a pruned "
+     << "evaluation with no overhead and no fixed per-iteration work would make an iteration at most "
+     << fmt(1 / bound_share) << "× faster.\n\n"
      << "### Each saving on its own\n\n"
      << tv.str() << "\n"
      << "Views with zero weight are never read: `bench_kernels` times the refocus by views touched. Kernels and "

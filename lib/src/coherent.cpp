@@ -192,8 +192,9 @@ PrunePlan CoherentModel::prune_plan(const Pupil& p) const {
     plan.box_cols = N;
     for (std::size_t c = 0; c < C; ++c) plan.centre[2 * c + 1] = 0;
   }
-  // The target's low-pass costs its row FFTs over the full grid and the box kernels run scalar, so a pruned pupil
-  // pays off only below a share of the pixels (prune_max_fraction_, the break-even bench_pruning measured).
+  // The target's low-pass costs its row FFTs over the full grid and a read of the whole target for its energy, so
+  // a pruned pupil pays off only below a share of the pixels (prune_max_fraction_, below the break-even
+  // bench_pruning measured).
   plan.pruned = pruning() && double(plan.rows * plan.cols) <= prune_max_fraction_ * double(M * N);
   return plan;
 }
@@ -274,7 +275,7 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
                                     std::vector<double>& host_partials, double& loss_j,
                                     std::vector<double>& grad_scale) {
   auto& q = device_.queue();
-  // With a stage hook set (bench_pruning --stages), each stage is waited for and reported by name.
+  // With a stage hook set (bench_pruning's stage table), each stage is waited for and reported by name.
   auto stage = [&](const char* name) {
     if (!stage_hook_) return;
     q.finish();
