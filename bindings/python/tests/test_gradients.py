@@ -121,3 +121,13 @@ def test_pruned_evaluation_gives_the_same_gradient(rng, fp64):
     assert b.loss == pytest.approx(a.loss, rel=1e-10)
     assert np.abs(b.grad_phase - a.grad_phase).max() < 1e-10 * np.abs(a.grad_phase).max()
     assert b.grad_scale == pytest.approx(a.grad_scale, rel=1e-10)
+
+
+def test_pruning_switch_keeps_the_bar():
+    m = holocl.Model(small_optics(rows=32, cols=48), "float")
+    assert m.prune_max_fraction == pytest.approx(0.3)  # CoherentModel::default_prune_max_fraction
+    m.prune_max_fraction = 0.45
+    m.pruning = True
+    m.pruning = False
+    m.pruning = True
+    assert m.pruning and m.prune_max_fraction == pytest.approx(0.45)
