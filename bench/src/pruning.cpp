@@ -286,24 +286,22 @@ int run(int argc, char** argv) {
     const std::vector<double> r = per_pupil({{&model, &phase, &target, &grad, p, false},
                                              {&mm, &mph, &mtg, &mgr, p, false},
                                              {&model, &phase, &target, &grad, p0, false}});
-    const double rgb = r[0], mono = r[1], z10 = r[0], z0 = r[2];
-    tv.row({"one channel for a grey scene", "per pupil, d = E_b/4, z = 10 mm, full grid", fmt(rgb), fmt(mono),
-            fmt(rgb / mono) + "×"});
-    rows.push(Json::object()
-                  .set("case", "saving_mono")
-                  .set("ms_rgb", rgb)
-                  .set("ms_mono", mono)
-                  .set("ratio", rgb / mono)
-                  .set("time_unit", "ms"));
+    // One row per saving: the time without it, the time with it.
+    auto saving = [&](const char* label, const char* what, const char* tag, const char* without_key,
+                      const char* with_key, double without, double with) {
+      tv.row({label, what, fmt(without), fmt(with), fmt(without / with) + "×"});
+      rows.push(Json::object()
+                    .set("case", tag)
+                    .set(without_key, without)
+                    .set(with_key, with)
+                    .set("ratio", without / with)
+                    .set("time_unit", "ms"));
+    };
+    saving("one channel for a grey scene", "per pupil, d = E_b/4, z = 10 mm, full grid", "saving_mono", "ms_rgb",
+           "ms_mono", r[0], r[1]);
     // No transfer function at z = 0: the same pupil at z = 10 mm and at z = 0 (no sincos per bin).
-    tv.row({"no transfer function at z = 0", "per pupil, d = E_b/4, RGB, full grid, z = 10 mm against 0",
-            fmt(z10), fmt(z0), fmt(z10 / z0) + "×"});
-    rows.push(Json::object()
-                  .set("case", "saving_z0")
-                  .set("ms_z10", z10)
-                  .set("ms_z0", z0)
-                  .set("ratio", z10 / z0)
-                  .set("time_unit", "ms"));
+    saving("no transfer function at z = 0", "per pupil, d = E_b/4, RGB, full grid, z = 10 mm against 0", "saving_z0",
+           "ms_z10", "ms_z0", r[0], r[2]);
   }
 
   Json root = Json::object();
