@@ -171,6 +171,7 @@ class FftwPlan final : public FftPlan {
 
   // After each execution: a transient estimate plan that has run often enough is replaced by a measured one.
   void ran(FftDirection dir, bool inplace, bool aligned) {
+    if (!transient_) return;  // only transient plans are ever re-planned: no lock on the full-grid transforms
     std::lock_guard<std::mutex> lock(planner_mutex());
     auto it = plans_.find(key_of(dir, inplace, aligned));
     if (it == plans_.end() || it->second.measured || ++it->second.runs < fftw_measure_after_runs) return;
