@@ -61,3 +61,77 @@ __kernel void residual_adjoint(const int rows, const int cols, const int mrows, 
 #endif
   partials[((size_t)c * mrows + y) * stride + g] = (real2)(rr, ri);
 }
+
+// Incoherent modes (docs/conventions.md): the image is I = Σ_m w_m·|v_m|² over the modes (frames and spectral
+// lines), accumulated mode by mode; `first` starts the sum.
+__kernel void accumulate_intensity(const int rows, const int cols, const int mrows, const int mcols,
+                                   const int channels, const real weight, const int first, __global const real2* v,
+                                   __global real* out) {
+  const int x = get_global_id(0) * HOLOCL_VEC, yc = get_global_id(1);
+  if (x >= cols || yc >= rows * channels) return;
+  const int c = yc / rows, y = yc - c * rows;
+  const size_t o = ((size_t)c * rows + y) * cols + x;
+  realV re, im;
+  CLOAD(((size_t)c * mrows + y) * mcols + x, v, re, im);
+  realV I = weight * (re * re + im * im);
+  if (!first) I += VLOAD(o, out);
+  VSTORE(I, o, out);
+}
+
+// The residual of a multi-mode image, r = s·I − T, as residual_adjoint computes it for one mode, but over the
+// image: I is replaced by g = coef·s·r (coef = 4/(B·C·N)), which weight_field turns into each mode's adjoint
+// source; partials[c][y][g] = (Σ r², Σ r·I) as in residual_adjoint.
+__kernel void residual_image(const int rows, const int cols, const int channels, const int stride, const real coef,
+                             __global const real* scale, __global const real* target, __global real* image,
+                             __global real2* partials) {
+  const int g = get_global_id(0), yc = get_global_id(1);
+  if (g >= stride || yc >= rows * channels) return;
+  const int c = yc / rows;
+  const real s = scale[c];
+  const size_t row = (size_t)yc * cols;
+  __global const real* t = target + row;
+  __global real* im = image + row;
+  const int step = stride * HOLOCL_VEC;
+  realV srr = 0, crr = 0, sri = 0, cri = 0;
+  for (int x = g * HOLOCL_VEC; x < cols; x += step) {
+    const realV I = VLOAD(x, im);
+    const realV r = s * I - VLOAD(x, t);
+    VSTORE((coef * s) * r, x, im);
+    realV a = r * r - crr, b = srr + a;
+    crr = (b - srr) - a;
+    srr = b;
+    a = r * I - cri;
+    b = sri + a;
+    cri = (b - sri) - a;
+    sri = b;
+  }
+  real rr = 0, ri = 0;
+#if HOLOCL_VEC == 1
+  rr = srr;
+  ri = sri;
+#else
+  for (int lane = 0; lane < HOLOCL_VEC; ++lane) {
+    rr += ((real*)&srr)[lane];
+    ri += ((real*)&sri)[lane];
+  }
+#endif
+  partials[(size_t)yc * stride + g] = (real2)(rr, ri);
+}
+
+// One mode's adjoint source from the image's g: v ← w·g·v on the SLM block (w = the mode's weight, from
+// I = Σ w_m |v_m|²), 0 in the padding.
+__kernel void weight_field(const int rows, const int cols, const int mrows, const int mcols, const int channels,
+                           const real weight, __global const real* g, __global real2* v) {
+  const int x = get_global_id(0) * HOLOCL_VEC, yc = get_global_id(1);
+  if (x >= mcols || yc >= mrows * channels) return;
+  const int c = yc / mrows, y = yc - c * mrows;
+  const size_t i = ((size_t)c * mrows + y) * mcols + x;
+  realV re = 0, im = 0;
+  if (x < cols && y < rows) {
+    CLOAD(i, v, re, im);
+    const realV k = weight * VLOAD(((size_t)c * rows + y) * cols + x, g);
+    re *= k;
+    im *= k;
+  }
+  CSTORE(re, im, i, v);
+}

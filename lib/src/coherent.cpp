@@ -12,20 +12,31 @@ namespace bc = boost::compute;
 
 namespace holocl {
 
-CoherentModel::CoherentModel(Device& device, const Optics& optics, Precision precision, FftBackend fft)
-    : device_(device), optics_(optics), precision_(precision) {
+CoherentModel::CoherentModel(Device& device, const Optics& optics, Precision precision, FftBackend fft,
+                             std::size_t frames)
+    : device_(device), optics_(optics), precision_(precision), frames_(frames) {
   optics_.validate();
+  if (frames_ < 1 || frames_ > max_frames)
+    throw Error("CoherentModel(frames)", "expected 1 to " + std::to_string(max_frames) + " frames, got " +
+                                             std::to_string(frames_));
   device_.require(precision_, "CoherentModel");
   const std::size_t C = optics_.channels(), M = optics_.grid_rows() * optics_.grid_cols();
-  const std::size_t rs = real_size(precision_);
+  const std::size_t rs = real_size(precision_), L = optics_.lines();
+  for (std::size_t k = 0; k < frames_; ++k)
+    for (std::size_t m = 0; m < L; ++m)
+      modes_.push_back(Mode{k, m, optics_.spectral_lines(0)[m].weight / double(frames_)});
+  const std::size_t nm = modes_.size();
   // Too large for the device: say so with the sizes before any plan or buffer exists, instead of a bare
   // CL_INVALID_BUFFER_SIZE (or an out-of-memory) from whichever allocation happens to fail first.
   {
-    const std::size_t spectrum = C * M * 2 * rs, total = 3 * spectrum + image_size() * rs;
+    const std::size_t spectrum = C * M * 2 * rs;
+    const std::size_t total = 3 * nm * spectrum + (nm > 1 ? 2 : 1) * image_size() * rs;
     const DeviceInfo& info = device_.info();
     auto mib = [](std::size_t b) { return std::to_string((b + (1 << 20) - 1) >> 20) + " MiB"; };
-    const std::string what = std::to_string(C) + " channel(s) of a " + std::to_string(optics_.grid_rows()) + "×" +
-                             std::to_string(optics_.grid_cols()) + " " + to_string(precision_) + " grid";
+    std::string what = std::to_string(C) + " channel(s) of a " + std::to_string(optics_.grid_rows()) + "×" +
+                       std::to_string(optics_.grid_cols()) + " " + to_string(precision_) + " grid";
+    if (nm > 1) what += " in " + std::to_string(nm) + " modes (" + std::to_string(frames_) + " frames × " +
+                        std::to_string(L) + " spectral lines)";
     if (spectrum > info.max_alloc_bytes)
       throw Error("CoherentModel(optics)", "one spectrum buffer for " + what + " needs " + mib(spectrum) +
                                                ", more than the device's largest allocation of " +
@@ -40,36 +51,65 @@ CoherentModel::CoherentModel(Device& device, const Optics& optics, Precision pre
   // One batched plan transforms every channel at once: same FFT count per channel, fewer launches.
   fft_ = device_.fft().plan({optics_.grid_rows(), optics_.grid_cols(), C}, precision_, fft);
   auto& ctx = device_.context();
-  spectrum_ = bc::buffer(ctx, C * M * 2 * rs);
-  work_ = bc::buffer(ctx, C * M * 2 * rs);
-  adjoint_ = bc::buffer(ctx, C * M * 2 * rs);
+  for (std::size_t i = 0; i < nm; ++i) {
+    spectrum_.emplace_back(ctx, C * M * 2 * rs);
+    work_.emplace_back(ctx, C * M * 2 * rs);
+    adjoint_.emplace_back(ctx, C * M * 2 * rs);
+  }
   target_ = bc::buffer(ctx, image_size() * rs);
   scale_ = bc::buffer(ctx, C * rs);
   partials_ = bc::buffer(ctx, C * optics_.grid_rows() * stride_ * 2 * rs);
-  lambda_ = bc::buffer(ctx, C * rs);
-  std::vector<double> lam(C);
-  for (std::size_t c = 0; c < C; ++c) lam[c] = optics_.wavelength_mm(c);
-  if (precision_ == Precision::f64) {
-    device_.queue().enqueue_write_buffer(lambda_, 0, C * rs, lam.data());
-  } else {
-    std::vector<float> f(lam.begin(), lam.end());
-    device_.queue().enqueue_write_buffer(lambda_, 0, C * rs, f.data());
+  if (nm > 1) image_ = bc::buffer(ctx, image_size() * rs);
+  for (std::size_t m = 0; m < L; ++m) {
+    std::vector<double> lam(C), alpha(C);
+    for (std::size_t c = 0; c < C; ++c) {
+      const double line_nm = optics_.spectral_lines(c)[m].wavelength_nm;
+      lam[c] = line_nm * 1e-6;
+      alpha[c] = optics_.wavelengths_nm[c] / line_nm;
+    }
+    lambda_.emplace_back(ctx, C * rs);
+    write_reals(device_.queue(), lambda_.back(), lam, precision_);
+    if (nm == 1) continue;  // one coherent field: e^{iφ} itself, no scale
+    alpha_.emplace_back(ctx, C * rs);
+    write_reals(device_.queue(), alpha_.back(), alpha, precision_);
   }
   Programs& p = device_.programs();
   vec_ = vector_width_for(kernel_params(device_.info()).vec, optics_.cols);
   const std::string v = vec_define(vec_);
-  k_field_ = p.kernel("field.cl", "phase_to_field", precision_, v);
-  k_grad_ = p.kernel("field.cl", "phase_gradient", precision_, v);
   k_apply_ = p.kernel("spectrum.cl", "apply_pupil", precision_, v);
   k_accumulate_ = p.kernel("spectrum.cl", "accumulate_adjoint", precision_, v);
   k_gain_ = p.kernel("spectrum.cl", "pupil_gain", precision_, v);
   // The pruned path's kernels are built on first use: a run without pruning never compiles them.
-  k_intensity_ = p.kernel("intensity.cl", "intensity", precision_);
-  k_residual_ = p.kernel("intensity.cl", "residual_adjoint", precision_, v);
+  if (single_mode()) {
+    k_field_ = p.kernel("field.cl", "phase_to_field", precision_, v);
+    k_grad_ = p.kernel("field.cl", "phase_gradient", precision_, v);
+    k_intensity_ = p.kernel("intensity.cl", "intensity", precision_);
+    k_residual_ = p.kernel("intensity.cl", "residual_adjoint", precision_, v);
+  } else {
+    k_field_mode_ = p.kernel("field.cl", "phase_to_field_mode", precision_, v);
+    k_grad_mode_ = p.kernel("field.cl", "phase_gradient_mode", precision_, v);
+    k_acc_intensity_ = p.kernel("intensity.cl", "accumulate_intensity", precision_, v);
+    k_residual_image_ = p.kernel("intensity.cl", "residual_image", precision_, v);
+    k_weight_field_ = p.kernel("intensity.cl", "weight_field", precision_, v);
+  }
 }
 
 bc::buffer CoherentModel::make_image() const {
   return bc::buffer(device_.context(), image_size() * real_size(precision_));
+}
+
+bc::buffer CoherentModel::make_phase() const {
+  return bc::buffer(device_.context(), phase_size() * real_size(precision_));
+}
+
+void CoherentModel::check_phase(const bc::buffer& b, const char* what) const {
+  if (frames_ == 1) return check_image(b, what);
+  const std::size_t need = phase_size() * real_size(precision_);
+  if (b.get() == nullptr || b.size() < need)
+    throw Error(what, "expected a buffer of " + std::to_string(frames_) + " frames of " +
+                          std::to_string(optics_.channels()) + "×" + std::to_string(optics_.rows) + "×" +
+                          std::to_string(optics_.cols) + " " + to_string(precision_) + " values (" +
+                          std::to_string(need) + " bytes), got " + std::to_string(b.get() ? b.size() : 0) + " bytes");
 }
 
 void CoherentModel::check_image(const bc::buffer& b, const char* what) const {
@@ -80,11 +120,11 @@ void CoherentModel::check_image(const bc::buffer& b, const char* what) const {
                           std::to_string(need) + " bytes), got " + std::to_string(b.get() ? b.size() : 0) + " bytes");
 }
 
-void CoherentModel::set_pupil_args(bc::kernel& k, unsigned i, const Pupil& p) {
+void CoherentModel::set_pupil_args(bc::kernel& k, unsigned i, const Pupil& p, std::size_t line) {
   k.set_arg(i++, int(optics_.grid_rows()));
   k.set_arg(i++, int(optics_.grid_cols()));
   k.set_arg(i++, int(optics_.channels()));
-  k.set_arg(i++, lambda_);
+  k.set_arg(i++, lambda_.at(line));
   set_real_arg(k, i++, optics_.pitch_mm(), precision_);
   set_real_arg(k, i++, optics_.f1_mm, precision_);
   set_real_arg(k, i++, p.x, precision_);
@@ -97,19 +137,59 @@ void CoherentModel::set_pupil_args(bc::kernel& k, unsigned i, const Pupil& p) {
 }
 
 void CoherentModel::set_phase(const bc::buffer& phase) {
-  check_image(phase, "CoherentModel::set_phase(phase)");
+  check_phase(phase, "CoherentModel::set_phase(phase)");
   const int C = int(optics_.channels());
-  k_field_.set_arg(0, int(optics_.rows));
-  k_field_.set_arg(1, int(optics_.cols));
-  k_field_.set_arg(2, int(optics_.grid_rows()));
-  k_field_.set_arg(3, int(optics_.grid_cols()));
-  k_field_.set_arg(4, C);
-  k_field_.set_arg(5, phase);
-  k_field_.set_arg(6, spectrum_);
-  launch_2d(device_.queue(), k_field_, optics_.grid_cols() / vec_, optics_.grid_rows() * C);
-  fft_->forward(device_.queue(), spectrum_);
-  fft_count_ += C;
+  const std::size_t gx = optics_.grid_cols() / vec_, gy = optics_.grid_rows() * C;
+  if (single_mode()) {
+    k_field_.set_arg(0, int(optics_.rows));
+    k_field_.set_arg(1, int(optics_.cols));
+    k_field_.set_arg(2, int(optics_.grid_rows()));
+    k_field_.set_arg(3, int(optics_.grid_cols()));
+    k_field_.set_arg(4, C);
+    k_field_.set_arg(5, phase);
+    k_field_.set_arg(6, spectrum_[0]);
+    launch_2d(device_.queue(), k_field_, gx, gy);
+    fft_->forward(device_.queue(), spectrum_[0]);
+    fft_count_ += C;
+  } else {
+    for (std::size_t i = 0; i < modes_.size(); ++i) {
+      k_field_mode_.set_arg(0, int(optics_.rows));
+      k_field_mode_.set_arg(1, int(optics_.cols));
+      k_field_mode_.set_arg(2, int(optics_.grid_rows()));
+      k_field_mode_.set_arg(3, int(optics_.grid_cols()));
+      k_field_mode_.set_arg(4, C);
+      k_field_mode_.set_arg(5, cl_ulong(modes_[i].frame * image_size()));
+      k_field_mode_.set_arg(6, alpha_[modes_[i].line]);
+      k_field_mode_.set_arg(7, int(lines() > 1));
+      k_field_mode_.set_arg(8, phase);
+      k_field_mode_.set_arg(9, spectrum_[i]);
+      launch_2d(device_.queue(), k_field_mode_, gx, gy);
+      fft_->forward(device_.queue(), spectrum_[i]);
+      fft_count_ += C;
+    }
+  }
   have_phase_ = true;
+}
+
+void CoherentModel::apply_pupil(std::size_t mode, const Pupil& p, bc::buffer& out) {
+  k_apply_.set_arg(0, spectrum_[mode]);
+  k_apply_.set_arg(1, out);
+  set_pupil_args(k_apply_, 2, p, modes_[mode].line);
+  launch_2d(device_.queue(), k_apply_, optics_.grid_cols() / vec_, optics_.grid_rows() * optics_.channels());
+}
+
+void CoherentModel::accumulate_intensity(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols,
+                                         double weight, bool first, const bc::buffer& v, bc::buffer& image) {
+  k_acc_intensity_.set_arg(0, int(rows));
+  k_acc_intensity_.set_arg(1, int(cols));
+  k_acc_intensity_.set_arg(2, int(mrows));
+  k_acc_intensity_.set_arg(3, int(mcols));
+  k_acc_intensity_.set_arg(4, int(optics_.channels()));
+  set_real_arg(k_acc_intensity_, 5, weight, precision_);
+  k_acc_intensity_.set_arg(6, int(first));
+  k_acc_intensity_.set_arg(7, v);
+  k_acc_intensity_.set_arg(8, image);
+  launch_2d(device_.queue(), k_acc_intensity_, cols / vec_, rows * optics_.channels());
 }
 
 void CoherentModel::view(const Pupil& pupil, bc::buffer& intensity) {
@@ -117,20 +197,47 @@ void CoherentModel::view(const Pupil& pupil, bc::buffer& intensity) {
   check_image(intensity, "CoherentModel::view(intensity)");
   if (!have_phase_) throw Error("CoherentModel::view", "no phase: call set_phase first");
   const int C = int(optics_.channels());
-  k_apply_.set_arg(0, spectrum_);
-  k_apply_.set_arg(1, work_);
-  set_pupil_args(k_apply_, 2, pupil);
-  launch_2d(device_.queue(), k_apply_, optics_.grid_cols() / vec_, optics_.grid_rows() * C);
-  fft_->inverse(device_.queue(), work_);
+  if (!single_mode()) {
+    for (std::size_t i = 0; i < modes_.size(); ++i) {
+      apply_pupil(i, pupil, work_[0]);
+      fft_->inverse(device_.queue(), work_[0]);
+      fft_count_ += C;
+      accumulate_intensity(optics_.rows, optics_.cols, optics_.grid_rows(), optics_.grid_cols(), modes_[i].weight,
+                           i == 0, work_[0], intensity);
+    }
+    return;
+  }
+  apply_pupil(0, pupil, work_[0]);
+  fft_->inverse(device_.queue(), work_[0]);
   fft_count_ += C;
   k_intensity_.set_arg(0, int(optics_.rows));
   k_intensity_.set_arg(1, int(optics_.cols));
   k_intensity_.set_arg(2, int(optics_.grid_rows()));
   k_intensity_.set_arg(3, int(optics_.grid_cols()));
   k_intensity_.set_arg(4, C);
-  k_intensity_.set_arg(5, work_);
+  k_intensity_.set_arg(5, work_[0]);
   k_intensity_.set_arg(6, intensity);
   launch_2d(device_.queue(), k_intensity_, optics_.cols, optics_.rows * C);
+}
+
+void CoherentModel::view_frame(std::size_t frame, const Pupil& pupil, bc::buffer& intensity) {
+  if (frame >= frames_)
+    throw Error("CoherentModel::view_frame(frame)", "expected a frame in [0, " + std::to_string(frames_ - 1) +
+                                                        "], got " + std::to_string(frame));
+  if (single_mode()) return view(pupil, intensity);
+  pupil.validate(optics_);
+  check_image(intensity, "CoherentModel::view_frame(intensity)");
+  if (!have_phase_) throw Error("CoherentModel::view_frame", "no phase: call set_phase first");
+  bool first = true;
+  for (std::size_t i = 0; i < modes_.size(); ++i) {
+    if (modes_[i].frame != frame) continue;
+    apply_pupil(i, pupil, work_[0]);
+    fft_->inverse(device_.queue(), work_[0]);
+    fft_count_ += optics_.channels();
+    accumulate_intensity(optics_.rows, optics_.cols, optics_.grid_rows(), optics_.grid_cols(),
+                         modes_[i].weight * double(frames_), first, work_[0], intensity);
+    first = false;
+  }
 }
 
 void CoherentModel::pupil_gain(const Pupil& pupil, bc::buffer& out) {
@@ -156,18 +263,23 @@ std::size_t friendly_size(std::size_t n) {
 
 PrunePlan CoherentModel::prune_plan(const Pupil& p) const {
   PrunePlan plan;
-  const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols();
-  plan.centre.assign(2 * C, 0);
-  // Half-width of the pupil's box in bins, per axis, over every channel (the shortest λ spans the most bins).
+  const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols(), L = lines();
+  plan.centre.assign(2 * C * L, 0);
+  // Half-width of the pupil's box in bins, per axis, over every channel and spectral line (the shortest λ spans
+  // the most bins). Each line's field is centred on its own bin; the intensity, a modulus, does not see the shift.
   const double reach = 0.5 * p.d + 0.5 * p.soft_mm;
   double hy = 0, hx = 0;
   for (std::size_t c = 0; c < C; ++c) {
-    const double bins_per_mm_y = double(M) * optics_.pitch_mm() / (optics_.wavelength_mm(c) * optics_.f1_mm);
-    const double bins_per_mm_x = double(N) * optics_.pitch_mm() / (optics_.wavelength_mm(c) * optics_.f1_mm);
-    hy = std::max(hy, reach * bins_per_mm_y);
-    hx = std::max(hx, reach * bins_per_mm_x);
-    plan.centre[2 * c] = int(std::lround(p.y * bins_per_mm_y));
-    plan.centre[2 * c + 1] = int(std::lround(p.x * bins_per_mm_x));
+    const std::vector<SpectralLine> spectral = optics_.spectral_lines(c);
+    for (std::size_t m = 0; m < L; ++m) {
+      const double lambda_mm = L == 1 ? optics_.wavelength_mm(c) : spectral[m].wavelength_nm * 1e-6;
+      const double bins_per_mm_y = double(M) * optics_.pitch_mm() / (lambda_mm * optics_.f1_mm);
+      const double bins_per_mm_x = double(N) * optics_.pitch_mm() / (lambda_mm * optics_.f1_mm);
+      hy = std::max(hy, reach * bins_per_mm_y);
+      hx = std::max(hx, reach * bins_per_mm_x);
+      plan.centre[2 * (m * C + c)] = int(std::lround(p.y * bins_per_mm_y));
+      plan.centre[2 * (m * C + c) + 1] = int(std::lround(p.x * bins_per_mm_x));
+    }
   }
   // The box is the centre bin ± (ceil(h) + 1) (one bin of margin for the rounding of the centre): width W.
   // Intensity and adjoint are exact on a small grid of m ≥ 2·W + 1 (docs/pruning.md).
@@ -184,13 +296,13 @@ PrunePlan CoherentModel::prune_plan(const Pupil& p) const {
     plan.rows = M;
     plan.row_lo = -int(M / 2);
     plan.box_rows = M;
-    for (std::size_t c = 0; c < C; ++c) plan.centre[2 * c] = 0;
+    for (std::size_t c = 0; c < C * L; ++c) plan.centre[2 * c] = 0;
   }
   if (plan.cols >= N) {
     plan.cols = N;
     plan.col_lo = -int(N / 2);
     plan.box_cols = N;
-    for (std::size_t c = 0; c < C; ++c) plan.centre[2 * c + 1] = 0;
+    for (std::size_t c = 0; c < C * L; ++c) plan.centre[2 * c + 1] = 0;
   }
   // The target's low-pass costs its row FFTs over the full grid and a read of the whole target for its energy, so
   // a pruned pupil pays off only below a share of the pixels (prune_max_fraction_, below the break-even
@@ -213,6 +325,41 @@ void CoherentModel::residual(std::size_t rows, std::size_t cols, std::size_t mro
   k_residual_.set_arg(9, v);
   k_residual_.set_arg(10, partials_);
   launch_2d(device_.queue(), k_residual_, stride_, mrows * optics_.channels());
+}
+
+void CoherentModel::residual_image(std::size_t rows, std::size_t cols, double coef, const bc::buffer& target,
+                                   bc::buffer& image) {
+  k_residual_image_.set_arg(0, int(rows));
+  k_residual_image_.set_arg(1, int(cols));
+  k_residual_image_.set_arg(2, int(optics_.channels()));
+  k_residual_image_.set_arg(3, int(stride_));
+  set_real_arg(k_residual_image_, 4, coef, precision_);
+  k_residual_image_.set_arg(5, scale_);
+  k_residual_image_.set_arg(6, target);
+  k_residual_image_.set_arg(7, image);
+  k_residual_image_.set_arg(8, partials_);
+  launch_2d(device_.queue(), k_residual_image_, stride_, rows * optics_.channels());
+}
+
+void CoherentModel::weight_field(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols,
+                                 double weight, const bc::buffer& g, bc::buffer& v) {
+  k_weight_field_.set_arg(0, int(rows));
+  k_weight_field_.set_arg(1, int(cols));
+  k_weight_field_.set_arg(2, int(mrows));
+  k_weight_field_.set_arg(3, int(mcols));
+  k_weight_field_.set_arg(4, int(optics_.channels()));
+  set_real_arg(k_weight_field_, 5, weight, precision_);
+  k_weight_field_.set_arg(6, g);
+  k_weight_field_.set_arg(7, v);
+  launch_2d(device_.queue(), k_weight_field_, mcols / vec_, mrows * optics_.channels());
+}
+
+void CoherentModel::accumulate_adjoint(std::size_t mode, const Pupil& p, bool add) {
+  k_accumulate_.set_arg(0, work_[mode]);
+  k_accumulate_.set_arg(1, adjoint_[mode]);
+  k_accumulate_.set_arg(2, int(add));
+  set_pupil_args(k_accumulate_, 3, p, modes_[mode].line);
+  launch_2d(device_.queue(), k_accumulate_, optics_.grid_cols() / vec_, optics_.grid_rows() * optics_.channels());
 }
 
 // The partials are small (C·rows·64 pairs); summing them in double on the host keeps L and ∂L/∂s exact to double
@@ -265,9 +412,12 @@ void reserve(bc::buffer& b, const bc::context& ctx, std::size_t bytes) {
 
 std::size_t CoherentModel::device_bytes() const {
   std::size_t n = 0;
-  for (const bc::buffer* b : {&lambda_, &spectrum_, &work_, &adjoint_, &target_, &scale_, &partials_, &small_,
-                              &small_t_, &small_treal_, &rowspec_, &colspec_, &centre_, &energy_})
+  for (const bc::buffer* b :
+       {&target_, &scale_, &partials_, &image_, &small_t_, &small_treal_, &small_image_, &rowspec_, &colspec_, &energy_})
     if (b->get() != nullptr) n += b->size();
+  for (const auto* list : {&lambda_, &alpha_, &spectrum_, &work_, &adjoint_, &small_, &centre_})
+    for (const bc::buffer& b : *list)
+      if (b.get() != nullptr) n += b.size();
   return n;
 }
 
@@ -283,8 +433,8 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
   };
   stage("target");  // the TargetFn's work and whatever else was queued before this pupil
   auto& ctx = device_.context();
-  const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols();
-  const std::size_t ms = plan.rows, ns = plan.cols, rs = real_size(precision_);
+  const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols(), L = lines();
+  const std::size_t ms = plan.rows, ns = plan.cols, rs = real_size(precision_), nm = modes_.size();
   // A real row of even length is transformed as N/2 complex values (half the work, no complex copy of the target).
   const bool half = N % 2 == 0;
   if (!k_crop_.get()) {
@@ -300,25 +450,30 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
     k_energy_ = pr.kernel("metrics.cl", "row_sum_squares", precision_);
     rowspec_ = bc::buffer(ctx, C * M * N * (half ? 1 : 2) * rs);
     energy_ = bc::buffer(ctx, C * M * rs);
-    centre_ = bc::buffer(ctx, 2 * C * sizeof(cl_int));
+    for (std::size_t m = 0; m < L; ++m) centre_.emplace_back(ctx, 2 * C * sizeof(cl_int));
+    small_.resize(nm);
   }
-  reserve(small_, ctx, C * ms * ns * 2 * rs);
+  for (bc::buffer& b : small_) reserve(b, ctx, C * ms * ns * 2 * rs);
   reserve(small_t_, ctx, C * ms * ns * 2 * rs);
   reserve(small_treal_, ctx, C * ms * ns * rs);
+  if (nm > 1) reserve(small_image_, ctx, C * ms * ns * rs);
   reserve(colspec_, ctx, C * ns * M * 2 * rs);
-  std::vector<cl_int> centre(plan.centre.begin(), plan.centre.end());
-  q.enqueue_write_buffer(centre_, 0, centre.size() * sizeof(cl_int), centre.data());
+  for (std::size_t m = 0; m < L; ++m) {
+    std::vector<cl_int> centre(plan.centre.begin() + 2 * C * m, plan.centre.begin() + 2 * C * (m + 1));
+    q.enqueue_write_buffer(centre_[m], 0, centre.size() * sizeof(cl_int), centre.data());
+  }
   const double to_small = double(ms * ns) / double(M * N), to_full = 1.0 / to_small;
-  auto band_args = [&](bc::kernel& k, unsigned i, double gain) {
+  auto band_args = [&](bc::kernel& k, unsigned i, double gain, std::size_t mode) {
+    const std::size_t line = modes_[mode].line;
     k.set_arg(i++, int(ms));
     k.set_arg(i++, int(ns));
-    k.set_arg(i++, centre_);
+    k.set_arg(i++, centre_[line]);
     set_real_arg(k, i++, gain, precision_);
     k.set_arg(i++, plan.row_lo);
     k.set_arg(i++, int(plan.box_rows));
     k.set_arg(i++, plan.col_lo);
     k.set_arg(i++, int(plan.box_cols));
-    set_pupil_args(k, i, p);
+    set_pupil_args(k, i, p, line);
   };
   // Plans are cached by the planner: after the first pupil of a size these are lookups.
   auto& planner = device_.fft();
@@ -327,17 +482,19 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
   auto small_fft = planner.plan({ms, ns, C}, precision_, fft_->backend(), FftPlanning::transient);
   auto row_fft = planner.plan({1, half ? N / 2 : N, C * M}, precision_, fft_->backend());
   auto col_fft = planner.plan({1, M, C * ns}, precision_, fft_->backend(), FftPlanning::transient);
-  // The pupil's field, sampled on the small grid (frequency-shifted to the pupil's centre bin).
-  k_crop_.set_arg(0, spectrum_);
-  k_crop_.set_arg(1, small_);
-  const int zero = 0;
-  q.enqueue_fill_buffer(small_, &zero, 1, 0, C * ms * ns * 2 * rs);
-  band_args(k_crop_, 2, to_small);
+  // Each mode's field, sampled on the small grid (frequency-shifted to the pupil's centre bin for its line).
   const std::size_t box_items = (plan.box_cols + vec_ - 1) / vec_;
-  launch_2d(q, k_crop_, box_items, plan.box_rows * C);
-  stage("crop_pupil");
-  small_fft->inverse(q, small_);
-  stage("small inverse FFT, field");
+  for (std::size_t i = 0; i < nm; ++i) {
+    k_crop_.set_arg(0, spectrum_[i]);
+    k_crop_.set_arg(1, small_[i]);
+    const int zero = 0;
+    q.enqueue_fill_buffer(small_[i], &zero, 1, 0, C * ms * ns * 2 * rs);
+    band_args(k_crop_, 2, to_small, i);
+    launch_2d(q, k_crop_, box_items, plan.box_rows * C);
+    stage("crop_pupil");
+    small_fft->inverse(q, small_[i]);
+    stage("small inverse FFT, field");
+  }
   // The target low-passed to the small grid's band: row FFTs (the target itself read as complex pairs when half),
   // the band's ns columns, their column FFTs, the band's ms rows. Exact: the separable 2-D DFT restricted to the
   // band's bins.
@@ -383,16 +540,25 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
       target_energy(target_, M, N, host_partials) - to_full * target_energy(small_treal_, ms, ns, host_partials);
   stage("target energies");
   // Residual and adjoint source on the small grid; sums scale back to the full grid by M·N/(ms·ns).
-  residual(ms, ns, ms, ns, coef, scale_, small_treal_, small_);
+  if (nm == 1) {
+    residual(ms, ns, ms, ns, coef, scale_, small_treal_, small_[0]);
+  } else {
+    for (std::size_t i = 0; i < nm; ++i)
+      accumulate_intensity(ms, ns, ms, ns, modes_[i].weight, i == 0, small_[i], small_image_);
+    residual_image(ms, ns, coef, small_treal_, small_image_);
+    for (std::size_t i = 0; i < nm; ++i) weight_field(ms, ns, ms, ns, modes_[i].weight, small_image_, small_[i]);
+  }
   stage("residual_adjoint");
-  small_fft->forward(q, small_);
-  stage("small FFT, adjoint");
-  k_accbox_.set_arg(0, small_);
-  k_accbox_.set_arg(1, adjoint_);
-  band_args(k_accbox_, 2, to_full);
-  launch_2d(q, k_accbox_, box_items, plan.box_rows * C);
-  stage("accumulate_box");
-  small_fft_count_ += 5 * C;  // three on the small grid, the target's row and column passes
+  for (std::size_t i = 0; i < nm; ++i) {
+    small_fft->forward(q, small_[i]);
+    stage("small FFT, adjoint");
+    k_accbox_.set_arg(0, small_[i]);
+    k_accbox_.set_arg(1, adjoint_[i]);
+    band_args(k_accbox_, 2, to_full, i);
+    launch_2d(q, k_accbox_, box_items, plan.box_rows * C);
+    stage("accumulate_box");
+  }
+  small_fft_count_ += (2 * nm + 3) * C;  // per mode two on the small grid; the target's row, column and small passes
   std::vector<double> rr, ri;
   sum_partials(ms, host_partials, rr, ri);
   loss_j = energy_out * norm;
@@ -424,8 +590,8 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
                                             bc::buffer& grad_phase) {
   const std::size_t C = optics_.channels();
   // Everything is checked before the first kernel is enqueued.
-  check_image(phase, "CoherentModel::loss_and_gradient(phase)");
-  check_image(grad_phase, "CoherentModel::loss_and_gradient(grad_phase)");
+  check_phase(phase, "CoherentModel::loss_and_gradient(phase)");
+  check_phase(grad_phase, "CoherentModel::loss_and_gradient(grad_phase)");
   if (pupils.empty()) throw Error("CoherentModel::loss_and_gradient(pupils)", "expected at least one pupil");
   if (scale.size() != C)
     throw Error("CoherentModel::loss_and_gradient(scale)",
@@ -436,13 +602,7 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
   for (std::size_t j = 0; j < pupils.size(); ++j) pupils[j].validate(optics_, "pupil " + std::to_string(j));
 
   auto& q = device_.queue();
-  const std::size_t rs = real_size(precision_);
-  if (precision_ == Precision::f64) {
-    q.enqueue_write_buffer(scale_, 0, C * rs, scale.data());
-  } else {
-    std::vector<float> f(scale.begin(), scale.end());
-    q.enqueue_write_buffer(scale_, 0, C * rs, f.data());
-  }
+  write_reals(q, scale_, scale, precision_);
   set_phase(phase);
 
   const std::size_t B = pupils.size(), N = optics_.rows * optics_.cols;
@@ -462,8 +622,9 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
   // Pruned pupils add into their boxes only, so the accumulator starts from zero instead of the first pupil.
   if (any_pruned) {
     const int zero = 0;
-    q.enqueue_fill_buffer(adjoint_, &zero, 1, 0, adjoint_.size());
+    for (bc::buffer& a : adjoint_) q.enqueue_fill_buffer(a, &zero, 1, 0, a.size());
   }
+  const std::size_t nm = modes_.size();
   for (std::size_t j = 0; j < B; ++j) {
     targets(j, pupils[j], target_);
     if (plans[j].pruned) {
@@ -474,24 +635,31 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
       ++out.pruned_pupils;
       continue;
     }
-    k_apply_.set_arg(0, spectrum_);
-    k_apply_.set_arg(1, work_);
-    set_pupil_args(k_apply_, 2, pupils[j]);
-    launch_2d(q, k_apply_, mcols / vec_, mrows * C);
-    fft_->inverse(q, work_);
-
-    residual(optics_.rows, optics_.cols, mrows, mcols, coef, scale_, target_, work_);
-
-    fft_->forward(q, work_);
-    k_accumulate_.set_arg(0, work_);
-    k_accumulate_.set_arg(1, adjoint_);
-    k_accumulate_.set_arg(2, int(j > 0 || any_pruned));
-    set_pupil_args(k_accumulate_, 3, pupils[j]);
-    launch_2d(q, k_accumulate_, mcols / vec_, mrows * C);
-    fft_count_ += 2 * C;
-
     std::vector<double> rr, ri;
-    sum_partials(mrows, host_partials, rr, ri);
+    if (nm == 1) {
+      apply_pupil(0, pupils[j], work_[0]);
+      fft_->inverse(q, work_[0]);
+      residual(optics_.rows, optics_.cols, mrows, mcols, coef, scale_, target_, work_[0]);
+      fft_->forward(q, work_[0]);
+      accumulate_adjoint(0, pupils[j], j > 0 || any_pruned);
+      fft_count_ += 2 * C;
+      sum_partials(mrows, host_partials, rr, ri);
+    } else {
+      // Every mode's field through the pupil first: the residual is that of their weighted intensity sum.
+      for (std::size_t i = 0; i < nm; ++i) {
+        apply_pupil(i, pupils[j], work_[i]);
+        fft_->inverse(q, work_[i]);
+        accumulate_intensity(optics_.rows, optics_.cols, mrows, mcols, modes_[i].weight, i == 0, work_[i], image_);
+      }
+      residual_image(optics_.rows, optics_.cols, coef, target_, image_);
+      for (std::size_t i = 0; i < nm; ++i) {
+        weight_field(optics_.rows, optics_.cols, mrows, mcols, modes_[i].weight, image_, work_[i]);
+        fft_->forward(q, work_[i]);
+        accumulate_adjoint(i, pupils[j], j > 0 || any_pruned);
+      }
+      fft_count_ += 2 * nm * C;
+      sum_partials(optics_.rows, host_partials, rr, ri);
+    }
     double lj = 0;
     for (std::size_t c = 0; c < C; ++c) {
       lj += rr[c] * norm;
@@ -501,17 +669,38 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
     out.loss += lj;
   }
 
-  fft_->inverse(q, adjoint_);
-  fft_count_ += C;
-  k_grad_.set_arg(0, int(optics_.rows));
-  k_grad_.set_arg(1, int(optics_.cols));
-  k_grad_.set_arg(2, int(mrows));
-  k_grad_.set_arg(3, int(mcols));
-  k_grad_.set_arg(4, int(C));
-  k_grad_.set_arg(5, phase);
-  k_grad_.set_arg(6, adjoint_);
-  k_grad_.set_arg(7, grad_phase);
-  launch_2d(q, k_grad_, optics_.cols / vec_, optics_.rows * C);
+  if (nm == 1) {
+    fft_->inverse(q, adjoint_[0]);
+    fft_count_ += C;
+    k_grad_.set_arg(0, int(optics_.rows));
+    k_grad_.set_arg(1, int(optics_.cols));
+    k_grad_.set_arg(2, int(mrows));
+    k_grad_.set_arg(3, int(mcols));
+    k_grad_.set_arg(4, int(C));
+    k_grad_.set_arg(5, phase);
+    k_grad_.set_arg(6, adjoint_[0]);
+    k_grad_.set_arg(7, grad_phase);
+    launch_2d(q, k_grad_, optics_.cols / vec_, optics_.rows * C);
+  } else {
+    // Each mode's adjoint into its frame's slice; a frame's further lines add to it.
+    for (std::size_t i = 0; i < nm; ++i) {
+      fft_->inverse(q, adjoint_[i]);
+      fft_count_ += C;
+      k_grad_mode_.set_arg(0, int(optics_.rows));
+      k_grad_mode_.set_arg(1, int(optics_.cols));
+      k_grad_mode_.set_arg(2, int(mrows));
+      k_grad_mode_.set_arg(3, int(mcols));
+      k_grad_mode_.set_arg(4, int(C));
+      k_grad_mode_.set_arg(5, cl_ulong(modes_[i].frame * image_size()));
+      k_grad_mode_.set_arg(6, alpha_[modes_[i].line]);
+      k_grad_mode_.set_arg(7, int(lines() > 1));
+      k_grad_mode_.set_arg(8, int(modes_[i].line > 0));
+      k_grad_mode_.set_arg(9, phase);
+      k_grad_mode_.set_arg(10, adjoint_[i]);
+      k_grad_mode_.set_arg(11, grad_phase);
+      launch_2d(q, k_grad_mode_, optics_.cols / vec_, optics_.rows * C);
+    }
+  }
   if (!std::isfinite(out.loss))
     throw Error("CoherentModel::loss_and_gradient", "the loss is not finite (NaN or Inf in the phase, targets or scale)");
   return out;

@@ -1,5 +1,6 @@
 #include "holocl/launch.hpp"
 
+#include <algorithm>
 #include <boost/compute/exception/opencl_error.hpp>
 
 #include "holocl/error.hpp"
@@ -33,6 +34,27 @@ void set_real_arg(bc::kernel& kernel, unsigned index, double value, Precision pr
     kernel.set_arg(index, static_cast<float>(value));
   else
     kernel.set_arg(index, value);
+}
+
+void write_reals(bc::command_queue& q, bc::buffer& b, const std::vector<double>& v, Precision p) {
+  if (p == Precision::f64) {
+    q.enqueue_write_buffer(b, 0, v.size() * sizeof(double), v.data());
+  } else {
+    std::vector<float> f(v.begin(), v.end());
+    q.enqueue_write_buffer(b, 0, f.size() * sizeof(float), f.data());
+  }
+}
+
+std::vector<double> read_reals(bc::command_queue& q, const bc::buffer& b, std::size_t n, Precision p) {
+  std::vector<double> out(n);
+  if (p == Precision::f64) {
+    q.enqueue_read_buffer(b, 0, n * sizeof(double), out.data());
+  } else {
+    std::vector<float> f(n);
+    q.enqueue_read_buffer(b, 0, n * sizeof(float), f.data());
+    std::copy(f.begin(), f.end(), out.begin());
+  }
+  return out;
 }
 
 }  // namespace holocl

@@ -13,30 +13,6 @@ namespace bc = boost::compute;
 
 namespace holocl {
 
-namespace {
-
-void write_reals(bc::command_queue& q, bc::buffer& b, const std::vector<double>& v, Precision p) {
-  if (p == Precision::f64) {
-    q.enqueue_write_buffer(b, 0, v.size() * sizeof(double), v.data());
-  } else {
-    std::vector<float> f(v.begin(), v.end());
-    q.enqueue_write_buffer(b, 0, f.size() * sizeof(float), f.data());
-  }
-}
-
-std::vector<double> read_reals(bc::command_queue& q, const bc::buffer& b, std::size_t n, Precision p) {
-  std::vector<double> out(n);
-  if (p == Precision::f64) {
-    q.enqueue_read_buffer(b, 0, n * sizeof(double), out.data());
-  } else {
-    std::vector<float> f(n);
-    q.enqueue_read_buffer(b, 0, n * sizeof(float), f.data());
-    std::copy(f.begin(), f.end(), out.begin());
-  }
-  return out;
-}
-
-}  // namespace
 
 double psnr_from_mse(double mse) {
   if (!(mse >= 0)) throw Error("psnr_from_mse", "expected a finite MSE ≥ 0");

@@ -25,6 +25,24 @@ std::size_t Optics::shortest_channel() const {
 
 double Optics::eyebox_min_mm() const { return eyebox_mm(shortest_channel()); }
 
+std::vector<SpectralLine> Optics::spectral_lines(std::size_t c) const {
+  const double lambda = wavelengths_nm.at(c);
+  const std::size_t M = lines();
+  if (M == 1) return {SpectralLine{lambda, 1.0}};
+  // Offsets u = Δλ/FWHM from −1 to 1: the weights depend on u alone, so every channel (a zero FWHM too, whose
+  // lines then coincide) shares them, and the mode weights are one number per line.
+  std::vector<SpectralLine> out(M);
+  double total = 0;
+  for (std::size_t i = 0; i < M; ++i) {
+    const double u = -1.0 + 2.0 * double(i) / double(M - 1);
+    out[i].wavelength_nm = lambda + u * spectrum.fwhm_nm.at(c);
+    out[i].weight = std::exp(-4.0 * std::log(2.0) * u * u);
+    total += out[i].weight;
+  }
+  for (SpectralLine& l : out) l.weight /= total;
+  return out;
+}
+
 void Optics::validate() const {
   auto positive = [](double v, const std::string& key, const std::string& unit) {
     if (!std::isfinite(v) || v <= 0) {
@@ -61,6 +79,30 @@ void Optics::validate() const {
   for (std::size_t i = 0; i < phase_range_pi.size(); ++i)
     positive(phase_range_pi[i], "phase_range_pi[" + std::to_string(i) + "]", "units of π");
   if (padding != 1 && padding != 2) throw Error("optics.padding", "expected 1 or 2, got " + std::to_string(padding));
+  if (spectrum.lines < 1 || spectrum.lines > Spectrum::max_lines)
+    throw Error("optics.spectrum.lines", "expected an integer in [1, " + std::to_string(Spectrum::max_lines) +
+                                             "], got " + std::to_string(spectrum.lines));
+  if (!spectrum.fwhm_nm.empty()) {
+    if (spectrum.fwhm_nm.size() != wavelengths_nm.size())
+      throw Error("optics.spectrum.fwhm_nm", "expected one FWHM per wavelength (" +
+                                                 std::to_string(wavelengths_nm.size()) + "), got " +
+                                                 std::to_string(spectrum.fwhm_nm.size()));
+    for (std::size_t i = 0; i < spectrum.fwhm_nm.size(); ++i) {
+      const double w = spectrum.fwhm_nm[i];
+      const std::string key = "optics.spectrum.fwhm_nm[" + std::to_string(i) + "]";
+      if (!std::isfinite(w) || w < 0) {
+        std::ostringstream s;
+        s << "expected a finite bandwidth ≥ 0 nm, got " << w;
+        throw Error(key, s.str());
+      }
+      // The shortest line must stay a wavelength the kernels handle (the same bounds as wavelengths_nm).
+      if (wavelengths_nm[i] - w < 100 || wavelengths_nm[i] + w > 20000) {
+        std::ostringstream s;
+        s << "expected λ ± FWHM within 100 to 20000 nm, got " << wavelengths_nm[i] << " ± " << w;
+        throw Error(key, s.str());
+      }
+    }
+  }
 }
 
 namespace {
@@ -136,8 +178,25 @@ Optics Optics::from_json(const std::string& text, const std::string& source) {
       if (!it->is_number_integer() || (it->get<double>() != 1 && it->get<double>() != 2))
         throw Error(where, "expected the integer 1 or 2, got " + it->dump());
       o.padding = it->get<int>();
+    } else if (key == "spectrum") {
+      if (!it->is_object()) throw Error(where, "expected an object {fwhm_nm, lines}");
+      o.spectrum.fwhm_nm.clear();
+      for (auto s = it->begin(); s != it->end(); ++s) {
+        const std::string w = source + ": spectrum." + s.key();
+        if (s.key() == "fwhm_nm") {
+          o.spectrum.fwhm_nm = numbers(*s, w);
+        } else if (s.key() == "lines") {
+          if (!s->is_number_integer() || s->get<double>() < 1 || s->get<double>() > double(Spectrum::max_lines))
+            throw Error(w, "expected an integer in [1, " + std::to_string(Spectrum::max_lines) + "], got " + s->dump());
+          o.spectrum.lines = s->get<std::size_t>();
+        } else {
+          throw Error(w, "unknown key; expected fwhm_nm or lines");
+        }
+      }
+      if (o.spectrum.fwhm_nm.empty() && o.spectrum.lines > 1)
+        throw Error(where, "lines > 1 needs fwhm_nm, one bandwidth per wavelength");
     } else {
-      throw Error(where, "unknown key; expected slm, f1_mm, wavelengths_nm, phase_range_pi or padding");
+      throw Error(where, "unknown key; expected slm, f1_mm, wavelengths_nm, phase_range_pi, padding or spectrum");
     }
   }
   // Wavelengths other than the prototype's three, given without phase ranges, get 2π each: the least a
@@ -167,6 +226,8 @@ std::string Optics::to_json() const {
   j["wavelengths_nm"] = wavelengths_nm;
   j["phase_range_pi"] = phase_range_pi;
   j["padding"] = padding;
+  // Written only when given, so coherent optics keep the JSON (and the checkpoint fingerprints) they always had.
+  if (!spectrum.fwhm_nm.empty()) j["spectrum"] = {{"fwhm_nm", spectrum.fwhm_nm}, {"lines", spectrum.lines}};
   return j.dump(2);
 }
 

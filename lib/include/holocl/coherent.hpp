@@ -7,6 +7,12 @@
 // Loss:  L = (1/B)·Σ_j mean_{c,x} (s_c·I_j − T_j)²  (mean over channels and pixels, as PyTorch's mse_loss on a
 // [B, C, H, W] tensor). Gradients by the adjoint chain: the residual spectra of the B pupils are accumulated in
 // the Fourier domain and transformed back once: 2B + 2 FFTs per channel per evaluation.
+//
+// Incoherent modes (docs/conventions.md, "Incoherent modes"): with K frames (time multiplexing) and M spectral
+// lines per channel (Optics::spectrum), the image is I = Σ_k Σ_m (w_m/K)·|v_km|², each mode (k, m) propagated
+// with line m's wavelength from frame k's phase scaled by λ/λ_m; the residual of that mean is back-propagated into
+// every mode and each mode's adjoint lands in its own frame's phase: (2B + 2)·K·M FFTs per channel. K = M = 1 is
+// the single coherent field above, computed by the same kernels as always.
 #include <boost/compute/buffer.hpp>
 #include <algorithm>
 #include <functional>
@@ -27,11 +33,18 @@ struct LossResult {
   std::size_t pruned_pupils = 0;    ///< pupils evaluated on their band-limited small grid
 };
 
+/// One incoherent mode: frame k of the phase seen in spectral line m of every channel, with weight w_m/K.
+struct Mode {
+  std::size_t frame = 0, line = 0;
+  double weight = 1;
+};
+
 /// How a pupil is evaluated when pruning is on: its small grid (rows × cols) and whether that is worth it.
 struct PrunePlan {
   bool pruned = false;
   std::size_t rows = 0, cols = 0;
-  std::vector<int> centre;  ///< [channel][2]: the full-grid bin (signed row, column) the small grid is centred on
+  /// [line][channel][2]: the full-grid bin (signed row, column) the small grid is centred on, per spectral line
+  std::vector<int> centre;
   /// The pupil's box: signed bin offsets [row_lo, row_lo + box_rows) × [col_lo, col_lo + box_cols) from the centre,
   /// every bin the pupil can pass in any channel (the whole axis where the small grid keeps the full length).
   int row_lo = 0, col_lo = 0;
@@ -43,8 +56,11 @@ using TargetFn = std::function<void(std::size_t j, const Pupil& pupil, boost::co
 
 class CoherentModel {
  public:
+  /// `frames`: K phase patterns shown in sequence (1 to max_frames); the phase buffers the model takes hold K
+  /// images, frame after frame. Spectral lines come from optics.spectrum.
   CoherentModel(Device& device, const Optics& optics, Precision precision = Precision::f32,
-                FftBackend fft = FftBackend::automatic);
+                FftBackend fft = FftBackend::automatic, std::size_t frames = 1);
+  static constexpr std::size_t max_frames = 64;
 
   const Optics& optics() const noexcept { return optics_; }
   Precision precision() const noexcept { return precision_; }
@@ -54,15 +70,29 @@ class CoherentModel {
   int vector_width() const noexcept { return vec_; }
   /// Reals in one image [channels][rows][cols].
   std::size_t image_size() const { return optics_.channels() * optics_.rows * optics_.cols; }
-  /// A new device buffer for an image (phase, intensity, target or gradient) of the model's precision.
+  /// A new device buffer for an image (intensity, target) of the model's precision.
   boost::compute::buffer make_image() const;
+  /// K, the frames of a phase.
+  std::size_t frames() const noexcept { return frames_; }
+  /// M, the spectral lines of each channel.
+  std::size_t lines() const noexcept { return optics_.lines(); }
+  /// The K·M modes, frame-major (mode k·M + m).
+  const std::vector<Mode>& modes() const noexcept { return modes_; }
+  /// Reals in a phase (or its gradient): K images.
+  std::size_t phase_size() const { return frames_ * image_size(); }
+  /// A new device buffer for a phase or a phase gradient (K images) of the model's precision.
+  boost::compute::buffer make_phase() const;
 
-  /// Computes and keeps the spectrum U = FFT(e^{iφ}) of `phase` for the views that follow (1 FFT per channel).
+  /// Computes and keeps the spectra U_km = FFT(e^{iα_m·φ_k}) of `phase` (K images) for the views that follow
+  /// (K·M FFTs per channel).
   void set_phase(const boost::compute::buffer& phase);
-  /// I = |IFFT(P·H·U)|² for the phase last given to set_phase; `intensity` gets [channels][rows][cols].
+  /// I = Σ_km w_km·|IFFT(P·H·U_km)|² for the phase last given to set_phase (|IFFT(P·H·U)|² for one mode);
+  /// `intensity` gets [channels][rows][cols].
   void view(const Pupil& pupil, boost::compute::buffer& intensity);
+  /// Frame k alone, Σ_m w_m·|v_km|² (what the viewer would see if only frame k were shown).
+  void view_frame(std::size_t frame, const Pupil& pupil, boost::compute::buffer& intensity);
 
-  /// L, ∂L/∂s and ∂L/∂φ (into grad_phase, an image) for B pupils. targets(j, pupil, buffer) fills pupil j's
+  /// L, ∂L/∂s and ∂L/∂φ (into grad_phase, K images like the phase) for B pupils. targets(j, pupil, buffer) fills pupil j's
   /// target. Pupils are validated against the optics before any device work.
   LossResult loss_and_gradient(const boost::compute::buffer& phase, const std::vector<double>& scale,
                                const std::vector<Pupil>& pupils, const TargetFn& targets,
@@ -109,14 +139,33 @@ class CoherentModel {
  private:
   std::function<void(const char*)> stage_hook_;
   void check_image(const boost::compute::buffer& b, const char* what) const;
-  void set_pupil_args(boost::compute::kernel& k, unsigned first, const Pupil& p);
+  void check_phase(const boost::compute::buffer& b, const char* what) const;
+  void set_pupil_args(boost::compute::kernel& k, unsigned first, const Pupil& p, std::size_t line = 0);
+  bool single_mode() const noexcept { return modes_.size() == 1; }
+  // Multi-mode steps: the modes' fields through the pupil into work_, their weighted intensities into `image`.
+  void apply_pupil(std::size_t mode, const Pupil& p, boost::compute::buffer& out);
+  void accumulate_intensity(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols, double weight,
+                            bool first, const boost::compute::buffer& v, boost::compute::buffer& image);
+  void residual_image(std::size_t rows, std::size_t cols, double coef, const boost::compute::buffer& target,
+                      boost::compute::buffer& image);
+  void weight_field(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols, double weight,
+                    const boost::compute::buffer& g, boost::compute::buffer& v);
+  void accumulate_adjoint(std::size_t mode, const Pupil& p, bool add);
 
   Device& device_;
   Optics optics_;
   Precision precision_;
+  std::size_t frames_ = 1;
+  std::vector<Mode> modes_;
   std::shared_ptr<FftPlan> fft_;
-  boost::compute::buffer lambda_, spectrum_, work_, adjoint_, target_, scale_, partials_;
+  // Per spectral line: the wavelengths (mm) the pupil kernels see and the phase scale λ/λ_m, per channel.
+  std::vector<boost::compute::buffer> lambda_, alpha_;
+  // Per mode: the field's spectrum, the pupil's work buffer and the accumulated adjoint spectrum.
+  std::vector<boost::compute::buffer> spectrum_, work_, adjoint_;
+  boost::compute::buffer target_, scale_, partials_;
+  boost::compute::buffer image_;  ///< multi-mode only: the image Σ w|v|², then its residual term g
   boost::compute::kernel k_field_, k_grad_, k_apply_, k_accumulate_, k_gain_, k_intensity_, k_residual_;
+  boost::compute::kernel k_field_mode_, k_grad_mode_, k_acc_intensity_, k_residual_image_, k_weight_field_;
   void evaluate_pruned(const Pupil& p, const PrunePlan& plan, double coef, double norm, std::vector<double>& partials,
                        double& loss_j, std::vector<double>& grad_scale);
   std::size_t stride_ = 64;
@@ -128,7 +177,9 @@ class CoherentModel {
   void sum_partials(std::size_t mrows, std::vector<double>& host, std::vector<double>& rr, std::vector<double>& ri);
   double target_energy(const boost::compute::buffer& target, std::size_t rows, std::size_t cols,
                        std::vector<double>& host_partials);
-  boost::compute::buffer small_, small_t_, small_treal_, rowspec_, colspec_, centre_;
+  std::vector<boost::compute::buffer> small_;   ///< per mode: the pupil's field on the small grid
+  std::vector<boost::compute::buffer> centre_;  ///< per line: the small grid's centre bins
+  boost::compute::buffer small_t_, small_treal_, small_image_, rowspec_, colspec_;
   boost::compute::kernel k_crop_, k_accbox_, k_bandcols_, k_bandrows_, k_r2c_, k_re_, k_energy_;
   boost::compute::buffer energy_;  ///< per-row sums of squares (row_sum_squares)
   int vec_ = 1;

@@ -1,9 +1,11 @@
 #pragma once
 // Kernel launch helpers. PoCL refuses a global size that no local size divides, so 1-D launches are
 // rounded up to a multiple of 64 and every kernel guards its tail with an element count argument.
+#include <boost/compute/buffer.hpp>
 #include <boost/compute/command_queue.hpp>
 #include <boost/compute/kernel.hpp>
 #include <cstddef>
+#include <vector>
 
 #include "holocl/precision.hpp"
 
@@ -18,5 +20,12 @@ void launch_2d(boost::compute::command_queue& queue, const boost::compute::kerne
 
 /// Sets a `real` kernel argument in the kernel's precision.
 void set_real_arg(boost::compute::kernel& kernel, unsigned index, double value, Precision precision);
+
+/// Host doubles to a device buffer of reals in `precision` (converted to float for f32), and back: the one
+/// place that branches on the precision of a host copy.
+void write_reals(boost::compute::command_queue& queue, boost::compute::buffer& buffer, const std::vector<double>& v,
+                 Precision precision);
+std::vector<double> read_reals(boost::compute::command_queue& queue, const boost::compute::buffer& buffer,
+                               std::size_t n, Precision precision);
 
 }  // namespace holocl

@@ -12,6 +12,22 @@
 
 namespace holocl {
 
+/// One wavelength of a channel's source spectrum and its share of the channel's intensity.
+struct SpectralLine {
+  double wavelength_nm = 0;
+  double weight = 1;  ///< the lines of a channel sum to 1
+};
+
+/// Partial temporal coherence (docs/conventions.md, "Spectral lines"): each channel's source is `lines`
+/// wavelengths equally spaced over [λ − FWHM, λ + FWHM] with Gaussian weights exp(−4 ln 2 (Δλ/FWHM)²) that sum
+/// to 1. Empty `fwhm_nm` (the default): one line per channel at its wavelength, the fully coherent model.
+struct Spectrum {
+  std::vector<double> fwhm_nm;  ///< per channel, ≥ 0; empty = coherent
+  std::size_t lines = 1;        ///< M, 1 to 64 (max_lines)
+  static constexpr std::size_t max_lines = 64;
+  bool coherent() const { return fwhm_nm.empty() || lines == 1; }
+};
+
 struct Optics {
   std::size_t rows = 1080;  ///< SLM rows
   std::size_t cols = 1920;  ///< SLM columns
@@ -20,6 +36,7 @@ struct Optics {
   std::vector<double> wavelengths_nm = {660.0, 520.0, 440.0};
   std::vector<double> phase_range_pi = {2.0, 4.9, 6.1};  ///< SLM phase range per channel, in units of π
   int padding = 1;  ///< 1: circular convolution on the SLM grid; 2: zero-padded (linear) convolution
+  Spectrum spectrum;  ///< source bandwidth per channel (JSON key "spectrum"; absent: coherent)
 
   std::size_t channels() const { return wavelengths_nm.size(); }
   /// "R", "G", "B" for three wavelengths in that order, "Y" for one, "C<i>" otherwise.
@@ -33,6 +50,11 @@ struct Optics {
   /// The eyebox every colour shares: that of the shortest wavelength ("blue eyebox", E_b).
   double eyebox_min_mm() const;
   std::size_t shortest_channel() const;
+
+  /// M, the spectral lines per channel (1 unless a spectrum with lines > 1 is given).
+  std::size_t lines() const { return spectrum.coherent() ? 1 : spectrum.lines; }
+  /// Channel c's lines, shortest wavelength first; one line of weight 1 at the channel's wavelength when coherent.
+  std::vector<SpectralLine> spectral_lines(std::size_t c) const;
 
   /// Throws holocl::Error naming the offending key ("optics.wavelengths_nm[1]") and what was expected.
   void validate() const;
