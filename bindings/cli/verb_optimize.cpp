@@ -160,6 +160,9 @@ int optimize(int argc, char** argv) {
   a.option("method", "slfh, focal-stack or stft", "slfh");
   a.option("iterations", "maximum iterations", "500");
   a.option("pupils", "pupils per iteration B", "4");
+  a.option("frames", "K phase patterns shown in sequence, optimized jointly against their mean intensity", "1");
+  a.option("pupil-diameters", "diameter range MIN:MAX in mm of the training pupils and the random evaluation "
+                              "family (default E_b/8:E_b/2 of the blue eyebox E_b)");
   a.option("seed", "seed of the phase init and the pupil stream", "1");
   a.required("out", "output folder (created if missing)");
   a.option("time-budget", "stop after this many seconds of optimization (0 = none)", "0");
@@ -183,6 +186,9 @@ int optimize(int argc, char** argv) {
   s.method = parse_method(a.get("method"));
   s.iterations = std::size_t(a.get_int("iterations", 1, 100000000));
   s.pupils = std::size_t(a.get_int("pupils", 1, 64));
+  s.frames = std::size_t(a.get_int("frames", 1, std::int64_t(CoherentModel::max_frames)));
+  std::optional<std::pair<double, double>> diameters;
+  if (a.has("pupil-diameters")) diameters = parse_range(a.get("pupil-diameters"), "--pupil-diameters");
   s.seed = std::uint64_t(a.get_int("seed", 0, (1ll << 62)));
   s.time_budget_s = a.get_double("time-budget", 0, 1e9);
   s.plateau = std::size_t(a.get_int("plateau", 0, 1000000));
@@ -208,11 +214,20 @@ int optimize(int argc, char** argv) {
   const double t0 = now_s();
   SceneInput scene = load_scene(a);
   const char* range_source = focus_range(a, scene, &s.sampler.z_min_mm, &s.sampler.z_max_mm);
-  s.validate();
   es = eval_settings(a, s.sampler.z_min_mm, s.sampler.z_max_mm);
+  if (diameters) {
+    s.sampler.set_diameters_mm(scene.optics, diameters->first, diameters->second, "--pupil-diameters");
+    es.random_d_min_frac = s.sampler.d_min_frac;
+    es.random_d_max_frac = s.sampler.d_max_frac;
+  }
+  s.validate();
+  es.validate();
   std::fprintf(stderr, "optimize: %s on scene '%s' (%zux%zu views of %zux%zu, %zu channel(s)), B = %zu, focus %g..%g mm (%s)\n",
                to_string(s.method), scene.name.c_str(), scene.lf.view_rows(), scene.lf.view_cols(), scene.lf.rows(),
                scene.lf.cols(), scene.optics.channels(), s.pupils, s.sampler.z_min_mm, s.sampler.z_max_mm, range_source);
+  const double Eb = scene.optics.eyebox_min_mm();
+  std::fprintf(stderr, "optimize: K = %zu frame(s), M = %zu spectral line(s) per channel, pupil diameters %.3g..%.3g mm\n",
+               s.frames, scene.optics.lines(), s.sampler.d_min_frac * Eb, s.sampler.d_max_frac * Eb);
   Device dev = Device::select(a.get("device"));
   LightFieldTargets targets(dev, scene.lf, scene.optics, s.precision, scene.name);
   scene.lf = LightField();
@@ -279,6 +294,10 @@ int optimize(int argc, char** argv) {
   f.z_min_mm = s.sampler.z_min_mm;
   f.z_max_mm = s.sampler.z_max_mm;
   f.device_memory_bytes = device_bytes;
+  f.frames = s.frames;
+  f.spectrum = scene.optics.spectrum;
+  f.pupil_d_min_mm = s.sampler.d_min_frac * Eb;
+  f.pupil_d_max_mm = s.sampler.d_max_frac * Eb;
   {
     std::error_code ec;
     fs::create_directories(out, ec);
@@ -327,14 +346,10 @@ int evaluate_verb(int argc, char** argv) {
   PhaseFile pf = read_phase_exr(a.get("phase"), &scene.optics);
   Device dev = Device::select(a.get("device"));
   LightFieldTargets targets(dev, scene.lf, scene.optics, prec, scene.name);
-  CoherentModel model(dev, scene.optics, prec, fft);
-  bc::buffer phase = model.make_image();
-  if (prec == Precision::f32) {
-    dev.queue().enqueue_write_buffer(phase, 0, pf.phase.size() * 4, pf.phase.data());
-  } else {
-    std::vector<double> d(pf.phase.begin(), pf.phase.end());
-    dev.queue().enqueue_write_buffer(phase, 0, d.size() * 8, d.data());
-  }
+  CoherentModel model(dev, scene.optics, prec, fft, pf.frames);
+  bc::buffer phase = model.make_phase();
+  write_reals(dev.queue(), phase, std::vector<double>(pf.phase.begin(), pf.phase.end()), prec);
+  if (pf.frames > 1) std::fprintf(stderr, "evaluate: %zu frames, scored by their mean intensity\n", pf.frames);
   const double t0 = now_s();
   EvalResult ev = evaluate(model, phase, pf.scale, targets.target_fn(), es);
   std::fprintf(stderr, "evaluate: %zu pupils in %.1f s, focus range %g..%g mm\n", ev.pupils.size(), now_s() - t0,

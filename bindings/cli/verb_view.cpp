@@ -2,6 +2,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 #include <random>
 
 #include "cli.hpp"
@@ -21,28 +22,24 @@ int view(int argc, char** argv) {
   args.option("precision", "float or double", "float");
   args.option("fft", "FFT backend: auto, clfft, vkfft or fftw", "auto");
   args.option("device", "device filter (else $HOLOCL_DEVICE)");
+  args.option("frame", "show frame K alone of a multi-frame phase (default: the mean intensity of all frames)");
   if (!args.parse(argc, argv)) return 0;
 
   // Every input is read and checked before a device is touched.
   const Pupil pupil = parse_pupil(args.get("pupil"));
-  ExrAttributes attrs;
-  Image phase = read_exr(args.get("phase"), &attrs);
-  Optics optics;
-  if (args.has("optics"))
-    optics = Optics::load(args.get("optics"));
-  else if (attrs.strings.count("holocl.optics"))
-    optics = Optics::from_json(attrs.strings.at("holocl.optics"), args.get("phase") + " (holocl.optics)");
-  if (phase.rows != optics.rows || phase.cols != optics.cols)
-    throw Error(args.get("phase"), "is " + std::to_string(phase.rows) + "×" + std::to_string(phase.cols) +
-                                       " but the optics' SLM is " + std::to_string(optics.rows) + "×" +
-                                       std::to_string(optics.cols));
+  Optics given;
+  if (args.has("optics")) given = Optics::load(args.get("optics"));
+  // Single- or multi-frame (frame0 … frame<K−1> parts), checked against the optics.
+  PhaseFile pf = read_phase_exr(args.get("phase"), args.has("optics") ? &given : nullptr);
+  const Optics& optics = pf.optics;
   std::vector<std::string> want;
   for (std::size_t c = 0; c < optics.channels(); ++c) want.push_back(optics.channel_name(c));
-  if (phase.channels != want) {
-    std::string got, exp;
-    for (auto& s : phase.channels) got += s + " ";
-    for (auto& s : want) exp += s + " ";
-    throw Error(args.get("phase"), "has channels [ " + got + "] but the optics expect [ " + exp + "]");
+  std::optional<std::size_t> frame;
+  if (args.has("frame")) {
+    frame = std::size_t(args.get_int("frame", 0, 1000000));
+    if (*frame >= pf.frames)
+      throw Error("--frame", "expected a frame in 0.." + std::to_string(pf.frames - 1) + " of " + args.get("phase") +
+                                 ", got " + std::to_string(*frame));
   }
   pupil.validate(optics, "--pupil");
   const Precision prec = args.get("precision") == "double" ? Precision::f64 : Precision::f32;
@@ -54,16 +51,15 @@ int view(int argc, char** argv) {
 
   Device dev = Device::select(args.get("device"));
   const double t0 = now_s();
-  CoherentModel model(dev, optics, prec, fft);
-  std::vector<double> ph(phase.data.begin(), phase.data.end());
-  bc::buffer phase_buf = model.make_image(), img = model.make_image();
-  if (prec == Precision::f64)
-    dev.queue().enqueue_write_buffer(phase_buf, 0, ph.size() * 8, ph.data());
-  else
-    dev.queue().enqueue_write_buffer(phase_buf, 0, phase.data.size() * 4, phase.data.data());
+  CoherentModel model(dev, optics, prec, fft, pf.frames);
+  bc::buffer phase_buf = model.make_phase(), img = model.make_image();
+  write_reals(dev.queue(), phase_buf, std::vector<double>(pf.phase.begin(), pf.phase.end()), prec);
   const double t1 = now_s();
   model.set_phase(phase_buf);
-  model.view(pupil, img);
+  if (frame)
+    model.view_frame(*frame, pupil, img);
+  else
+    model.view(pupil, img);
   Image out(optics.rows, optics.cols, want);
   if (prec == Precision::f64) {
     std::vector<double> d(model.image_size());
@@ -77,6 +73,7 @@ int view(int argc, char** argv) {
     if (!std::isfinite(v)) throw Error("holocl view", "the simulated image has a non-finite value");
   ExrAttributes oa;
   oa.strings["holocl.pupil"] = pupil.to_string();
+  if (pf.frames > 1) oa.strings["holocl.frames"] = frame ? "frame " + std::to_string(*frame) : "mean of " + std::to_string(pf.frames);
   oa.strings["holocl.optics"] = optics.to_json();
   write_exr(out_path, out, oa);
   std::fprintf(stderr, "view: %zux%zu×%zu %s on %s (fft %s): %.1f ms (setup incl. kernel/plan load %.1f ms), peak RSS %.0f MiB\n",

@@ -104,6 +104,15 @@ void EvalSettings::validate() const {
   fraction(d_max_frac, "d_max_frac");
   fraction(focal_stack_d_frac, "focal_stack_d_frac");
   fraction(light_field_d_frac, "light_field_d_frac");
+  if (random_d_min_frac != 0 || random_d_max_frac != 0) {
+    fraction(random_d_min_frac, "random_d_min_frac");
+    fraction(random_d_max_frac, "random_d_max_frac");
+    if (random_d_max_frac < random_d_min_frac) {
+      std::ostringstream s;
+      s << "expected random_d_max_frac ≥ random_d_min_frac (" << random_d_min_frac << "), got " << random_d_max_frac;
+      throw Error("evaluate.random_d_max_frac", s.str());
+    }
+  }
   if (d_max_frac < d_min_frac) {
     std::ostringstream s;
     s << "expected d_max_frac ≥ d_min_frac (" << d_min_frac << "), got " << d_max_frac;
@@ -136,7 +145,8 @@ std::vector<Pupil> family_pupils(Family family, const Optics& optics, const Eval
     }
     case Family::random: {
       SplitMix rng{s.seed};
-      const double d_lo = E * s.d_min_frac, d_hi = E * s.d_max_frac;
+      const double d_lo = E * (s.random_d_min_frac > 0 ? s.random_d_min_frac : s.d_min_frac);
+      const double d_hi = E * (s.random_d_max_frac > 0 ? s.random_d_max_frac : s.d_max_frac);
       for (std::size_t i = 0; i < s.count; ++i) {
         const double d = d_lo + (d_hi - d_lo) * rng.uniform();
         const double h = E / 2 - d / 2;
@@ -168,9 +178,9 @@ EvalResult evaluate(CoherentModel& model, const bc::buffer& phase, const std::ve
   for (std::size_t c = 0; c < C; ++c)
     if (!std::isfinite(scale[c])) throw Error("evaluate(scale[" + std::to_string(c) + "])", "expected a finite number");
   if (!targets) throw Error("evaluate(targets)", "expected a target provider");
-  const std::size_t need = model.image_size() * real_size(model.precision());
+  const std::size_t need = model.phase_size() * real_size(model.precision());
   if (phase.get() == nullptr || phase.size() < need)
-    throw Error("evaluate(phase)", "expected a buffer of " + std::to_string(need) + " bytes (the model's image), got " +
+    throw Error("evaluate(phase)", "expected a buffer of " + std::to_string(need) + " bytes (the model's phase), got " +
                                        std::to_string(phase.get() ? phase.size() : 0));
 
   EvalResult result;

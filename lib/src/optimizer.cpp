@@ -37,6 +37,9 @@ Method parse_method(const std::string& t, const std::string& what) {
 void OptimizeSettings::validate() const {
   if (iterations == 0) throw Error("--iterations", "must be ≥ 1");
   if (pupils == 0 || pupils > 64) throw Error("--pupils", "expected 1 to 64 pupils per iteration, got " + std::to_string(pupils));
+  if (frames == 0 || frames > CoherentModel::max_frames)
+    throw Error("--frames", "expected 1 to " + std::to_string(CoherentModel::max_frames) + " frames, got " +
+                                std::to_string(frames));
   phase_adam.validate("--lr");
   scale_adam.validate("--lr-scale");
   if (!(init_sigma >= 0) || !std::isfinite(init_sigma)) throw Error("--init-sigma", "must be a finite number ≥ 0");
@@ -62,26 +65,22 @@ Optimizer::Optimizer(Device& device, const Optics& optics, TargetSource& scene, 
       optics_(optics),
       scene_(scene),
       settings_((settings.validate(), settings)),
-      model_(device, optics, settings.precision, settings.fft),
+      model_(device, optics, settings.precision, settings.fft, settings.frames),
       sampler_(optics, settings.sampler, settings.seed),
-      phase_adam_(device, settings.precision, model_.image_size(), settings.phase_adam),
+      phase_adam_(device, settings.precision, model_.phase_size(), settings.phase_adam),
       scale_adam_(optics.channels(), settings.scale_adam) {
   const Precision p = settings_.precision;
   model_.set_pruning(settings_.prune);
-  phase_ = model_.make_image();
-  grad_ = model_.make_image();
+  phase_ = model_.make_phase();
+  grad_ = model_.make_phase();
   probe_image_ = model_.make_image();
   probe_target_ = model_.make_image();
-  // The initial phase has its own stream: changing B or the method leaves φ0 unchanged for a seed.
+  // The initial phase has its own stream: changing B or the method leaves φ0 unchanged for a seed. Frames are
+  // drawn one after the other from it, so frame 0 of a K-frame run starts where a one-frame run does.
   Rng init(settings_.seed ^ 0x1234abcd5678ef01ull);
-  std::vector<double> phi(model_.image_size());
+  std::vector<double> phi(model_.phase_size());
   for (double& v : phi) v = settings_.init_sigma * init.normal();
-  if (p == Precision::f64) {
-    device_.queue().enqueue_write_buffer(phase_, 0, phi.size() * 8, phi.data());
-  } else {
-    std::vector<float> f(phi.begin(), phi.end());
-    device_.queue().enqueue_write_buffer(phase_, 0, f.size() * 4, f.data());
-  }
+  write_reals(device_.queue(), phase_, phi, p);
   scale_.assign(optics_.channels(), 1.0);
   PupilSampler probe_sampler(optics_, settings_.sampler, settings_.seed ^ 0x9e3779b97f4a7c15ull);
   probe_ = probe_sampler.sample(settings_.probe_pupils);
@@ -249,7 +248,7 @@ std::size_t Optimizer::run(const ProgressFn& progress, const std::atomic<bool>* 
 }
 
 std::vector<float> Optimizer::phase() const {
-  const std::size_t n = model_.image_size();
+  const std::size_t n = model_.phase_size();
   std::vector<float> out(n);
   if (settings_.precision == Precision::f64) {
     std::vector<double> d(n);
@@ -272,6 +271,7 @@ std::string Optimizer::fingerprint() const {
     << "," << settings_.sampler.d_max_frac << ";z=" << settings_.sampler.z_min_mm << "," << settings_.sampler.z_max_mm
     << ";prune=" << settings_.prune << ";J=" << settings_.focal_planes << ";stft=" << settings_.stft_filter_frac << ";scene=" << scene_.name()
     << ";optics=" << optics_.to_json();
+  if (settings_.frames > 1) s << ";K=" << settings_.frames;  // absent for one frame: older checkpoints still match
   return s.str();
 }
 
@@ -303,7 +303,7 @@ std::vector<unsigned char> get_bytes(std::istream& in, const std::string& path, 
 }  // namespace
 
 void Optimizer::save_checkpoint(const std::string& path) const {
-  const std::size_t bytes = model_.image_size() * real_size(settings_.precision);
+  const std::size_t bytes = model_.phase_size() * real_size(settings_.precision);
   std::vector<unsigned char> phase(bytes);
   device_.queue().enqueue_read_buffer(phase_, 0, bytes, phase.data());
   const auto adam = phase_adam_.save_state();
@@ -347,7 +347,7 @@ void Optimizer::resume(const std::string& path) {
   get(in, it, path);
   get(in, cur, path);
   get(in, el, path);
-  const std::size_t C = optics_.channels(), bytes = model_.image_size() * real_size(settings_.precision);
+  const std::size_t C = optics_.channels(), bytes = model_.phase_size() * real_size(settings_.precision);
   auto sc = get_bytes(in, path, C * 8), sm = get_bytes(in, path, C * 8), sv = get_bytes(in, path, C * 8);
   if (sc.size() != C * 8 || sm.size() != C * 8 || sv.size() != C * 8) throw Error(path, "scale records have the wrong size");
   get(in, ts, path);

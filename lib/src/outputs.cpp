@@ -47,35 +47,75 @@ Image download_image(CoherentModel& m, const bc::buffer& b) {
 
 void write_phase_exr(const std::string& path, const Optics& optics, const std::vector<float>& phase,
                      const std::vector<double>& scale, const RunFacts& facts) {
-  Image img(optics.rows, optics.cols, channel_names(optics));
-  if (phase.size() != img.data.size()) throw Error(path, "phase size does not match the optics");
-  img.data = phase;
+  const std::size_t image = optics.channels() * optics.rows * optics.cols;
+  if (phase.empty() || phase.size() % image != 0)
+    throw Error(path, "phase size " + std::to_string(phase.size()) + " is not a whole number of " +
+                          std::to_string(optics.channels()) + "×" + std::to_string(optics.rows) + "×" +
+                          std::to_string(optics.cols) + " frames");
+  const std::size_t K = phase.size() / image;
   ExrAttributes a;
   a.strings["holocl.optics"] = optics.to_json();
   a.strings["holocl.method"] = facts.method;
   a.strings["holocl.scene"] = facts.scene;
   a.float_vectors["holocl.scale"] = std::vector<float>(scale.begin(), scale.end());
-  write_exr(path, img, a);
+  std::vector<Image> frames;
+  std::vector<std::string> names;
+  for (std::size_t k = 0; k < K; ++k) {
+    frames.emplace_back(optics.rows, optics.cols, channel_names(optics));
+    std::copy(phase.begin() + long(k * image), phase.begin() + long((k + 1) * image), frames.back().data.begin());
+    names.push_back(frame_part_name(k));
+  }
+  // One frame keeps the single-part file every reader of phase.exr has always taken.
+  if (K == 1) return write_exr(path, frames[0], a);
+  write_exr_parts(path, frames, names, a);
 }
 
+std::string frame_part_name(std::size_t k) { return "frame" + std::to_string(k); }
+
+namespace {
+// One part of a phase file checked against the optics: size and channel names.
+void check_phase_part(const std::string& where, const Image& img, const Optics& optics) {
+  if (img.rows != optics.rows || img.cols != optics.cols)
+    throw Error(where, "is " + std::to_string(img.rows) + "×" + std::to_string(img.cols) + " but the optics' SLM is " +
+                           std::to_string(optics.rows) + "×" + std::to_string(optics.cols));
+  if (img.channels != channel_names(optics)) {
+    std::string got, want;
+    for (auto& c : img.channels) got += c + " ";
+    for (auto& c : channel_names(optics)) want += c + " ";
+    throw Error(where, "has channels [ " + got + "] but the optics expect [ " + want + "]");
+  }
+}
+}  // namespace
+
 PhaseFile read_phase_exr(const std::string& path, const Optics* optics) {
+  const std::vector<std::string> parts = exr_part_names(path);
   ExrAttributes a;
-  Image img = read_exr(path, &a);
+  Image img = parts.size() == 1 ? read_exr(path, &a) : read_exr_part(path, 0, &a);
   PhaseFile f;
   if (optics)
     f.optics = *optics;
   else if (a.strings.count("holocl.optics"))
     f.optics = Optics::from_json(a.strings.at("holocl.optics"), path + " (holocl.optics)");
-  if (img.rows != f.optics.rows || img.cols != f.optics.cols)
-    throw Error(path, "is " + std::to_string(img.rows) + "×" + std::to_string(img.cols) + " but the optics' SLM is " +
-                          std::to_string(f.optics.rows) + "×" + std::to_string(f.optics.cols));
-  if (img.channels != channel_names(f.optics)) {
-    std::string got, want;
-    for (auto& c : img.channels) got += c + " ";
-    for (auto& c : channel_names(f.optics)) want += c + " ";
-    throw Error(path, "has channels [ " + got + "] but the optics expect [ " + want + "]");
-  }
+  f.frames = parts.size();
+  const std::string where0 = parts.size() == 1 ? path : path + " (part " + parts[0] + ")";
+  if (parts.size() > 1 && parts[0] != frame_part_name(0))
+    throw Error(path, "is a multi-part file whose first part is '" + parts[0] + "'; expected frame parts frame0 … frame" +
+                          std::to_string(parts.size() - 1));
+  check_phase_part(where0, img, f.optics);
   f.phase = std::move(img.data);
+  // Every further frame must agree with the first: same size, channels and optics.
+  for (std::size_t k = 1; k < parts.size(); ++k) {
+    if (parts[k] != frame_part_name(k))
+      throw Error(path, "part " + std::to_string(k) + " is named '" + parts[k] + "'; expected '" + frame_part_name(k) +
+                            "' (frames frame0 … frame" + std::to_string(parts.size() - 1) +
+                            " in order; a frame is missing or out of place)");
+    ExrAttributes ak;
+    Image frame = read_exr_part(path, k, &ak);
+    check_phase_part(path + " (part " + parts[k] + ")", frame, f.optics);
+    if (ak.strings["holocl.optics"] != a.strings["holocl.optics"])
+      throw Error(path + " (part " + parts[k] + ")", "has other optics (holocl.optics) than part frame0");
+    f.phase.insert(f.phase.end(), frame.data.begin(), frame.data.end());
+  }
   f.scale.assign(f.optics.channels(), 1.0);
   if (auto it = a.float_vectors.find("holocl.scale"); it != a.float_vectors.end()) {
     if (it->second.size() != f.optics.channels())
@@ -89,17 +129,23 @@ PhaseFile read_phase_exr(const std::string& path, const Optics* optics) {
 }
 
 void write_slm_pngs(const std::string& dir, const Optics& optics, const std::vector<float>& phase) {
-  const std::size_t N = optics.rows * optics.cols;
-  for (std::size_t c = 0; c < optics.channels(); ++c) {
-    std::vector<std::uint8_t> px(N);
-    const double range = optics.phase_range_pi[c] * M_PI;
-    for (std::size_t i = 0; i < N; ++i) {
-      double p = std::fmod(double(phase[c * N + i]), 2 * M_PI);
-      if (p < 0) p += 2 * M_PI;
-      px[i] = std::uint8_t(std::lround(std::min(255.0, 255.0 * p / range)));
+  const std::size_t N = optics.rows * optics.cols, image = optics.channels() * N;
+  const std::size_t K = phase.size() / image;
+  if (phase.empty() || phase.size() % image != 0) throw Error(dir, "phase size does not match the optics");
+  for (std::size_t k = 0; k < K; ++k)
+    for (std::size_t c = 0; c < optics.channels(); ++c) {
+      std::vector<std::uint8_t> px(N);
+      const double range = optics.phase_range_pi[c] * M_PI;
+      const float* frame = phase.data() + k * image;
+      for (std::size_t i = 0; i < N; ++i) {
+        double p = std::fmod(double(frame[c * N + i]), 2 * M_PI);
+        if (p < 0) p += 2 * M_PI;
+        px[i] = std::uint8_t(std::lround(std::min(255.0, 255.0 * p / range)));
+      }
+      // One frame: slm_<ch>.png as always; K frames: slm_<ch>_<k>.png, in display order.
+      const std::string name = optics.channel_name(c) + (K > 1 ? "_" + std::to_string(k) : "");
+      write_png(dir + "/slm_" + name + ".png", px, optics.rows, optics.cols, 1);
     }
-    write_png(dir + "/slm_" + optics.channel_name(c) + ".png", px, optics.rows, optics.cols, 1);
-  }
 }
 
 void write_convergence(const std::string& dir, const std::vector<IterationRecord>& history) {
@@ -148,6 +194,10 @@ std::string metrics_json(const RunFacts& f, const std::vector<double>& scale, co
   j["precision"] = f.precision;
   j["fft_backend"] = f.fft_backend;
   j["focus_range_mm"] = {f.z_min_mm, f.z_max_mm};
+  j["frames"] = f.frames;
+  if (f.pupil_d_max_mm > 0) j["pupil_diameters_mm"] = {f.pupil_d_min_mm, f.pupil_d_max_mm};
+  if (!f.spectrum.fwhm_nm.empty())
+    j["spectrum"] = {{"fwhm_nm", f.spectrum.fwhm_nm}, {"lines", f.spectrum.lines}};
   if (f.device_memory_bytes) j["device_memory_bytes"] = f.device_memory_bytes;
   j["scale"] = scale;
   const nlohmann::json e = nlohmann::json::parse(eval_json(eval, settings));
@@ -166,6 +216,7 @@ void write_views_png(const std::string& path, CoherentModel& model, const bc::bu
                      std::size_t per_family) {
   bc::buffer img = model.make_image(), tgt = model.make_image();
   model.set_phase(phase);
+  const bool frames = model.frames() > 1;
   std::vector<std::vector<Tile>> rows;
   std::map<Family, std::size_t> shown;
   for (const PupilResult& r : eval.pupils) {
@@ -173,9 +224,12 @@ void write_views_png(const std::string& path, CoherentModel& model, const bc::bu
     model.view(r.pupil, img);
     targets.refocus(r.pupil, tgt);
     Image sim = download_image(model, img), t = download_image(model, tgt);
-    const std::size_t N = sim.pixels();
-    for (std::size_t c = 0; c < sim.channels.size(); ++c)
-      for (std::size_t i = 0; i < N; ++i) sim.data[c * N + i] = float(scale[c] * sim.data[c * N + i]);
+    auto apply_scale = [&](Image& im) {
+      const std::size_t N = im.pixels();
+      for (std::size_t c = 0; c < im.channels.size(); ++c)
+        for (std::size_t i = 0; i < N; ++i) im.data[c * N + i] = float(scale[c] * im.data[c * N + i]);
+    };
+    apply_scale(sim);
     double peak = 0;
     for (float v : t.data) peak = std::max(peak, double(v));
     std::ostringstream label;
@@ -183,8 +237,18 @@ void write_views_png(const std::string& path, CoherentModel& model, const bc::bu
     label << to_string(r.family) << " x" << r.pupil.x << " y" << r.pupil.y << " z" << r.pupil.z << " d" << r.pupil.d;
     std::ostringstream l2;
     l2.precision(3);
-    l2 << "simulated " << std::fixed << r.psnr << " dB";
-    rows.push_back({Tile{t, "target " + label.str(), peak}, Tile{sim, l2.str(), peak}});
+    if (!frames) {
+      l2 << "simulated " << std::fixed << r.psnr << " dB";
+      rows.push_back({Tile{t, "target " + label.str(), peak}, Tile{sim, l2.str(), peak}});
+      continue;
+    }
+    // K frames: frame 0 alone beside the K-frame mean the viewer integrates, so the gain of multiplexing shows.
+    model.view_frame(0, r.pupil, img);
+    Image first = download_image(model, img);
+    apply_scale(first);
+    l2 << "mean of " << model.frames() << " frames " << std::fixed << r.psnr << " dB";
+    rows.push_back({Tile{t, "target " + label.str(), peak}, Tile{first, "frame 0 alone", peak},
+                    Tile{sim, l2.str(), peak}});
   }
   write_tile_grid(path, rows);
 }

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <sstream>
 
 #include "holocl/error.hpp"
 
@@ -66,6 +67,17 @@ void SamplerSettings::validate(const std::string& what) const {
     throw Error(what, "pupil diameters must satisfy 0 < d_min ≤ d_max ≤ E_b");
   if (!std::isfinite(z_min_mm) || !std::isfinite(z_max_mm) || z_max_mm < z_min_mm)
     throw Error(what, "focus range must be finite with z_min ≤ z_max");
+}
+
+void SamplerSettings::set_diameters_mm(const Optics& optics, double lo, double hi, const std::string& what) {
+  const double Eb = optics.eyebox_min_mm();
+  if (!std::isfinite(lo) || !std::isfinite(hi) || !(lo > 0) || !(hi >= lo) || !(hi <= Eb)) {
+    std::ostringstream s;
+    s << "expected diameters 0 < MIN ≤ MAX ≤ E_b = " << Eb << " mm (the blue eyebox), got " << lo << ":" << hi;
+    throw Error(what, s.str());
+  }
+  d_min_frac = lo / Eb;
+  d_max_frac = hi / Eb;
 }
 
 PupilSampler::PupilSampler(const Optics& optics, SamplerSettings settings, std::uint64_t seed)

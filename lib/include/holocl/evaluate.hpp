@@ -33,6 +33,8 @@ struct EvalSettings {
   std::size_t light_field_grid = 3;  ///< light_field: grid × grid positions
   double z_min_mm = 0, z_max_mm = 20;  ///< focus range (SLM-space mm)
   double d_min_frac = 1.0 / 8, d_max_frac = 1.0 / 2;  ///< varying_aperture and random: d ∈ [d_min, d_max]·E_b
+  /// The random family's own diameter range (the training sampler's, `--pupil-diameters`); both 0: the above.
+  double random_d_min_frac = 0, random_d_max_frac = 0;
   double focal_stack_d_frac = 1.0 / 4;   ///< focal_stack: fixed diameter
   double light_field_d_frac = 1.0 / 8;   ///< light_field: fixed diameter
   std::uint64_t seed = 1;                ///< random family (splitmix64 stream; platform-independent)

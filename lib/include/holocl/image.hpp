@@ -36,6 +36,15 @@ void write_exr(const std::string& path, const Image& image, const ExrAttributes&
 /// Non-finite pixels, an unreadable or truncated file → holocl::Error naming the path (and channel).
 Image read_exr(const std::string& path, ExrAttributes* attributes = nullptr);
 
+/// Writes a multi-part float32 EXR, part i holding images[i] under the part name names[i] with `attributes`;
+/// atomically, as write_exr.
+void write_exr_parts(const std::string& path, const std::vector<Image>& images, const std::vector<std::string>& names,
+                     const ExrAttributes& attributes = {});
+/// The part names of an EXR file, in file order (one empty name for a single-part file without one).
+std::vector<std::string> exr_part_names(const std::string& path);
+/// Reads part `part` of an EXR file (single- or multi-part) with the checks of read_exr.
+Image read_exr_part(const std::string& path, std::size_t part, ExrAttributes* attributes = nullptr);
+
 /// Writes `path` through a temporary sibling and renames it into place (used by every writer of the library).
 /// `write` receives the temporary path.
 void write_atomically(const std::string& path, const std::function<void(const std::string& tmp)>& write);

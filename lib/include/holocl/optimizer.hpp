@@ -48,6 +48,9 @@ struct OptimizeSettings {
   Method method = Method::slfh;
   std::size_t iterations = 500;
   std::size_t pupils = 4;  ///< B
+  /// K phase patterns shown in sequence, optimized jointly against the mean of their intensities (1 to
+  /// CoherentModel::max_frames; docs/optimization.md, "Frames"). Each starts from its own N(0, σ) draw.
+  std::size_t frames = 1;
   std::uint64_t seed = 1;
   AdamSettings phase_adam{0.1, 0.9, 0.999, 1e-8};
   AdamSettings scale_adam{1.0, 0.9, 0.999, 1e-8};
@@ -92,7 +95,7 @@ class Optimizer {
   /// Steps (channel × iteration) in this object's runs whose Adam update would have made the scale ≤ 0 and that
   /// kept a tenth of the previous scale instead (see run()).
   std::size_t scale_projections() const noexcept { return scale_projections_; }
-  /// The phase, wrapped to (−π, π], [channels][rows][cols].
+  /// The phase, wrapped to (−π, π], [frames][channels][rows][cols].
   std::vector<float> phase() const;
   boost::compute::buffer& phase_buffer() noexcept { return phase_; }
   CoherentModel& model() noexcept { return model_; }

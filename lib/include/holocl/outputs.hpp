@@ -2,9 +2,12 @@
 // The files a run leaves in its output folder (each written atomically, so an interrupted run leaves the last
 // complete file or none):
 //   phase.exr        float32 radians per channel, wrapped to (−π, π]; attributes holocl.optics (JSON), holocl.scale
-//                    (per channel), holocl.method, holocl.scene — readable by `holocl view` and `holocl evaluate`
+//                    (per channel), holocl.method, holocl.scene — readable by `holocl view` and `holocl evaluate`.
+//                    K > 1 frames: one part per frame, named frame0 … frame<K−1>, each with those channels and
+//                    attributes (one frame: the single-part file)
 //   slm_<ch>.png     8-bit SLM drive image per channel: the phase wrapped to [0, 2π) mapped through the channel's
-//                    phase range (0 → 0, phase_range_pi·π → 255), so 2π reaches 255·2/phase_range_pi
+//                    phase range (0 → 0, phase_range_pi·π → 255), so 2π reaches 255·2/phase_range_pi;
+//                    slm_<ch>_<k>.png per frame k when K > 1
 //   metrics.json     run facts and families.<family>.<metric>.{mean,min,max}
 //   convergence.csv  iteration, wall_s, loss, probe_psnr (empty where no probe was taken)
 //   convergence.png  loss (log axis) and probe PSNR against wall time
@@ -25,15 +28,23 @@ struct RunFacts {
   double wall_s = 0;
   double z_min_mm = 0, z_max_mm = 20;
   std::size_t device_memory_bytes = 0;  ///< Optimizer::device_bytes() after the run (its peak); 0: not reported
+  std::size_t frames = 1;                ///< K
+  Spectrum spectrum;                     ///< the optics' source spectrum (empty fwhm_nm: coherent)
+  double pupil_d_min_mm = 0, pupil_d_max_mm = 0;  ///< the training pupils' diameter range; 0: not reported
 };
 
+/// `phase` holds K frames ([frames][channels][rows][cols]); K is its size over the optics' image.
 void write_phase_exr(const std::string& path, const Optics& optics, const std::vector<float>& phase,
                      const std::vector<double>& scale, const RunFacts& facts);
+/// The EXR part name of frame k in a multi-frame phase.exr: "frame<k>".
+std::string frame_part_name(std::size_t k);
 /// Reads a phase written by write_phase_exr (or any EXR with one channel per colour): phase, optics (from the
-/// file unless `optics` is given), scale (1 when absent). Size and channel names are checked against the optics.
+/// file unless `optics` is given), scale (1 when absent). Size and channel names are checked against the optics;
+/// a multi-part file must hold parts frame0 … frame<K−1> in order, all of one size, channels and optics.
 struct PhaseFile {
   Optics optics;
-  std::vector<float> phase;
+  std::size_t frames = 1;    ///< K: the file's parts (frame0 … frame<K−1>), 1 for a single-part file
+  std::vector<float> phase;  ///< [frames][channels][rows][cols]
   std::vector<double> scale;
 };
 PhaseFile read_phase_exr(const std::string& path, const Optics* optics = nullptr);
@@ -44,7 +55,8 @@ std::string metrics_json(const RunFacts& facts, const std::vector<double>& scale
                          const EvalSettings& settings);
 void write_metrics_json(const std::string& path, const RunFacts& facts, const std::vector<double>& scale,
                         const EvalResult& eval, const EvalSettings& settings);
-/// views.png: for `per_family` pupils of each evaluated family, [target | simulated (learned scale)].
+/// views.png: for `per_family` pupils of each evaluated family, [target | simulated (learned scale)]; with K > 1
+/// frames, [target | frame 0 alone | the K-frame mean].
 void write_views_png(const std::string& path, CoherentModel& model, const boost::compute::buffer& phase,
                      const std::vector<double>& scale, TargetSource& targets, const EvalResult& eval,
                      std::size_t per_family = 2);

@@ -37,6 +37,10 @@ struct SamplerSettings {
   double z_min_mm = 0.0;
   double z_max_mm = 20.0;
   void validate(const std::string& what) const;
+  /// Sets d_min_frac and d_max_frac from diameters in mm of the optics' blue eyebox E_b; expects
+  /// 0 < lo_mm ≤ hi_mm ≤ E_b (else holocl::Error naming `what`).
+  void set_diameters_mm(const Optics& optics, double lo_mm, double hi_mm,
+                        const std::string& what = "SamplerSettings.diameters");
 };
 
 class PupilSampler {
