@@ -1,4 +1,4 @@
-// T13 (physics.md §9): the coherent model and the light-field refocus describe the same scene. A textured plane at
+// T13 (docs/physics.md §9): the coherent model and the light-field refocus describe the same scene. A textured plane at
 // z0 = 5 mm becomes a coherent field with a fresh random diffuser per realization, u0 = ASM(√T·e^{iψ}, −z0); its
 // light field is rendered in the same geometry. For pupils on and off axis, in and out of focus, the speckle-averaged
 // coherent image through the pupil (divided by the fraction of bins the pupil passes) must match the light-field
@@ -203,7 +203,7 @@ BOOST_AUTO_TEST_CASE(t13_coherent_and_light_field_agree) {
     const double e_flip = rel_rmse_inner(c, blur(wrong_flip, 3.0), border);
     BOOST_TEST_MESSAGE("pupil " << p.to_string() << ": rel RMSE correct " << e_ok << ", u − p " << e_rel
                                 << ", flipped " << e_flip << " (bin fraction " << fraction[j] << ", Σw " << sw << ")");
-    // physics.md §9 T13: tolerance 0.08. Measured here 0.046–0.070 with R = 48, and 0.025–0.044 with R = 192: the
+    // docs/physics.md §9 T13: tolerance 0.08. Measured here 0.046–0.070 with R = 48, and 0.025–0.044 with R = 192: the
     // error falls as 1/√R, i.e. it is speckle, not geometry. The wrong geometries measured 0.08–0.26.
     BOOST_TEST(e_ok <= 0.08);
     sum_ok += e_ok * e_ok, sum_rel += e_rel * e_rel, sum_flip += e_flip * e_flip;

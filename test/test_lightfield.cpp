@@ -1,4 +1,4 @@
-// Light fields (physics.md §3, §9 T11–T12, §10): geometry, tent weights, shift-and-add refocusing against host
+// Light fields (docs/physics.md §3, §9 T11–T12, §10): geometry, tent weights, shift-and-add refocusing against host
 // references, the OpenEXR container and its failure modes, resampling, and the built-in scenes.
 #define BOOST_TEST_MODULE lightfield
 #include <boost/test/data/test_case.hpp>
@@ -222,7 +222,7 @@ BOOST_AUTO_TEST_CASE(geometry_follows_the_seed_equations) {
   const auto g2 = LightFieldGeometry::for_optics(o, 3, 5);
   BOOST_TEST(g2.baseline_mm == 22.0 / 4.0, boost::test_tools::tolerance(1e-12));
   BOOST_TEST(g2.view_y_mm(0) == -5.5, boost::test_tools::tolerance(1e-12));
-  // physics.md §3.1: 1.146 px per view step per mm for the 7-view prototype.
+  // docs/physics.md §3.1: 1.146 px per view step per mm for the 7-view prototype.
   BOOST_TEST(g.disparity_px(g.baseline_mm, 1.0) == 1.1458333333, boost::test_tools::tolerance(1e-9));
   BOOST_CHECK_THROW(LightFieldGeometry::for_optics(o, 1, 7), Error);
   BOOST_CHECK_THROW(LightField(geom(2, 2, 0.0), 4, 4, {"Y"}), Error);
@@ -465,7 +465,7 @@ BOOST_AUTO_TEST_CASE(t11_single_plane_integer_disparities) {
 
 // T11, sub-pixel disparities on a band-limited (σ = 3 px) texture: the views are bilinear samples of the texture
 // and the refocus resamples them bilinearly again, so the result is the analytic sum of shifted copies up to the
-// blur of a second bilinear interpolation: ≤ 1 % relative RMSE (physics.md §9 T11).
+// blur of a second bilinear interpolation: ≤ 1 % relative RMSE (docs/physics.md §9 T11).
 BOOST_AUTO_TEST_CASE(t11_single_plane_subpixel_disparities) {
   Optics o;
   o.rows = 72;

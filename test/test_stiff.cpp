@@ -84,7 +84,7 @@ BOOST_AUTO_TEST_CASE(focus_from_zero_to_two_metres) {
   }
 }
 
-// Issue bound: float transfer phase error at z = 200 mm ≤ 1e-3 rad (physics.md fact 5: the piston-free form).
+// Issue bound: float transfer phase error at z = 200 mm ≤ 1e-3 rad (docs/physics.md fact 5: the piston-free form).
 BOOST_AUTO_TEST_CASE(float_transfer_phase_error_at_200mm) {
   const Optics o = optics(512, 512, {660, 440});
   for (double z : {20.0, 200.0, 2000.0}) {

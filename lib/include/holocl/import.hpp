@@ -1,6 +1,6 @@
 #pragma once
 // Importing real light fields: a folder of per-view images (PNG 8/16-bit, JPEG, EXR) named by a pattern becomes a
-// LightField in holocl's geometry (lightfield.hpp, physics.md §3.1), with the scene's SLM-space depth range.
+// LightField in holocl's geometry (lightfield.hpp, docs/physics.md §3.1), with the scene's SLM-space depth range.
 // docs/import.md is the user's guide; the conventions are:
 //
 // * Disparity d is in source pixels per source view step, with the sign of the HCI benchmark: view (r, c) at

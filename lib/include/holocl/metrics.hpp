@@ -1,5 +1,5 @@
 #pragma once
-// Image-quality metrics on the device (docs/evaluation.md, physics.md §7.3).
+// Image-quality metrics on the device (docs/evaluation.md, docs/physics.md §7.3).
 //
 // Both images are linear intensities [channels][rows][cols] of the Metrics' precision. The compared image is
 // s_c·I (one scale per channel); both it and the target T are divided by the target's peak (the maximum of T

@@ -1,5 +1,5 @@
 #pragma once
-// Pupil-weighted shift-and-add refocusing of a light field, matched to the coherent model (physics.md §3, fact 2):
+// Pupil-weighted shift-and-add refocusing of a light field, matched to the coherent model (docs/physics.md §3, fact 2):
 //
 //     T(p) = Σ_v w_v · L_v(p − z·u_v/(f1·pitch))        [pixels; p = (column, row)]
 //

@@ -1,6 +1,6 @@
 #pragma once
 // Built-in procedural scenes: fronto-parallel textured layers at SLM-space depths, rendered as exact light fields
-// in the coherent model's geometry (docs/lightfields.md, physics.md §10.2). No download.
+// in the coherent model's geometry (docs/lightfields.md, docs/physics.md §10.2). No download.
 //
 // Depth: z in mm of SLM-space propagation, 0 … 20 mm; the zero-disparity plane is z = 0. "Near" is the positive-z
 // side (z > 0 propagates from the SLM toward the viewer, pupil.hpp), so layers are composited far to near in
