@@ -1,4 +1,5 @@
-file(GLOB HOLOCL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+# lib/src/<layer>/*.cpp: one folder per layer (docs/architecture.md; scripts/check-layers.py checks the order).
+file(GLOB_RECURSE HOLOCL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 file(GLOB HOLOCL_KERNELS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/kernels/*.cl)
 set(HOLOCL_EMBEDDED ${CMAKE_CURRENT_BINARY_DIR}/generated/kernel_sources.cpp)
 add_custom_command(

@@ -20,6 +20,7 @@ foreach(src IN LISTS HOLOCL_TEST_SOURCES)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE holocl_test_support)
+  # Private headers of the library by layer: "plot/font.hpp", "runtime/parallel.hpp".
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
   add_test(NAME ${name} COMMAND ${name} --log_level=test_suite --report_level=short)
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "${HOLOCL_TEST_ENV}" TIMEOUT 900)

@@ -9,8 +9,9 @@
 #include <set>
 #include <unistd.h>
 
-#include "font.hpp"
+#include "plot/font.hpp"
 #include "holocl/error.hpp"
+#include "holocl/plot.hpp"
 #include "holocl/png.hpp"
 
 namespace fs = std::filesystem;

@@ -6,7 +6,7 @@
 #include <cstdlib>
 
 #include "bench_common.hpp"
-#include "holocl/tuning.hpp"
+#include "holocl/detail/tuning.hpp"
 
 namespace bc = boost::compute;
 using namespace holocl;

@@ -25,6 +25,10 @@
 #include <utility>
 #include <vector>
 
+#include "holocl/detail/host_fft.hpp"
+#include "holocl/detail/launch.hpp"
+#include "holocl/detail/programs.hpp"
+#include "holocl/detail/tuning.hpp"
 #include "holocl/holocl.hpp"
 
 #ifndef HOLOCL_BENCH_RESULTS_DIR

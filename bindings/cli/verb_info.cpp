@@ -7,6 +7,8 @@
 #include <random>
 
 #include "cli.hpp"
+#include "holocl/detail/host_fft.hpp"
+#include "holocl/detail/programs.hpp"
 #include "holocl/holocl.hpp"
 
 namespace bc = boost::compute;

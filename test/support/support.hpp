@@ -5,6 +5,10 @@
 #include <complex>
 #include <vector>
 
+#include "holocl/detail/host_fft.hpp"
+#include "holocl/detail/launch.hpp"
+#include "holocl/detail/programs.hpp"
+#include "holocl/detail/tuning.hpp"
 #include "holocl/holocl.hpp"
 
 namespace holocl::test {

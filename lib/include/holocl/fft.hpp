@@ -107,14 +107,4 @@ class FftPlanner {
   std::mutex mutex_;
 };
 
-namespace detail {
-std::shared_ptr<FftPlan> make_clfft_plan(const boost::compute::context&, const boost::compute::device&,
-                                         boost::compute::command_queue&, FftShape, Precision);
-std::shared_ptr<FftPlan> make_vkfft_plan(const boost::compute::context&, const boost::compute::device&,
-                                         boost::compute::command_queue&, FftShape, Precision);
-std::shared_ptr<FftPlan> make_fftw_plan(const boost::compute::context&, const boost::compute::device&,
-                                        boost::compute::command_queue&, FftShape, Precision, FftPlanning);
-bool fftw_usable(const boost::compute::device&);
-}  // namespace detail
-
 }  // namespace holocl

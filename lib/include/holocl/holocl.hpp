@@ -1,27 +1,34 @@
 #pragma once
-// Umbrella header of holocl: the whole public API.
-#include "holocl/adam.hpp"
-#include "holocl/coherent.hpp"
-#include "holocl/device.hpp"
+// Umbrella header of holocl: the public API a C++ user calls, by layer (docs/architecture.md).
+// Plumbing (kernel programs, launches, tuning, the host reference FFT, atomic files) lives in holocl/detail/:
+// installed because public headers may need it, not exported here.
+
+// runtime, fft, device
 #include "holocl/error.hpp"
-#include "holocl/evaluate.hpp"
-#include "holocl/fft.hpp"
-#include "holocl/host_fft.hpp"
-#include "holocl/image.hpp"
-#include "holocl/import.hpp"
-#include "holocl/launch.hpp"
-#include "holocl/lightfield.hpp"
-#include "holocl/metrics.hpp"
-#include "holocl/optics.hpp"
-#include "holocl/optimizer.hpp"
-#include "holocl/outputs.hpp"
-#include "holocl/png.hpp"
 #include "holocl/precision.hpp"
-#include "holocl/programs.hpp"
-#include "holocl/pupil.hpp"
-#include "holocl/refocus.hpp"
-#include "holocl/sampler.hpp"
-#include "holocl/scenes.hpp"
-#include "holocl/targets.hpp"
-#include "holocl/tuning.hpp"
 #include "holocl/version.hpp"
+#include "holocl/fft.hpp"
+#include "holocl/device.hpp"
+// optics
+#include "holocl/optics.hpp"
+#include "holocl/pupil.hpp"
+#include "holocl/sampler.hpp"
+// io and plot
+#include "holocl/image.hpp"
+#include "holocl/png.hpp"
+#include "holocl/jpeg.hpp"
+#include "holocl/plot.hpp"
+// lightfield
+#include "holocl/lightfield.hpp"
+#include "holocl/import.hpp"
+#include "holocl/scenes.hpp"
+// model
+#include "holocl/coherent.hpp"
+#include "holocl/refocus.hpp"
+#include "holocl/metrics.hpp"
+#include "holocl/adam.hpp"
+// optimize and run
+#include "holocl/optimizer.hpp"
+#include "holocl/evaluate.hpp"
+#include "holocl/targets.hpp"
+#include "holocl/outputs.hpp"

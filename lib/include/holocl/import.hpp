@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "holocl/image.hpp"
+#include "holocl/jpeg.hpp"
 #include "holocl/lightfield.hpp"
 #include "holocl/optics.hpp"
 
@@ -92,13 +93,7 @@ struct ViewImage {
 /// they are A) or a single channel. Every error is holocl::Error naming `path`.
 ViewImage read_view_image(const std::string& path, int bit_depth = 0, Transfer transfer = Transfer::automatic);
 
-/// 8-bit JPEG through libjpeg(-turbo): interleaved samples like read_png_samples (1 gray or 3 RGB channels;
-/// CMYK/YCCK files are an error naming `path`).
-struct JpegSamples {
-  std::size_t rows = 0, cols = 0, channels = 0;
-  std::vector<std::uint8_t> samples;
-};
-JpegSamples read_jpeg_samples(const std::string& path);
+/// JPEG samples (JpegSamples, read_jpeg_samples) are declared in jpeg.hpp, with the other file formats.
 
 /// A PFM (Portable Float Map: "Pf" grey or "PF" RGB, scale < 0 little-endian, > 0 big-endian, rows stored bottom
 /// to top) as an Image with row 0 at the top, channels "Y" or "R", "G", "B". The scale's magnitude is not applied

@@ -1,0 +1,14 @@
+#pragma once
+// Atomic file replacement, the io layer's one rule for every writer of the library (EXR, PNG, light fields,
+// checkpoints, metrics): write a temporary sibling, then rename it into place, so an interrupted write leaves the
+// old file or none. Defined in lib/src/io/image.cpp. image.hpp still declares the same function for its
+// existing callers; the two declarations are one function.
+#include <functional>
+#include <string>
+
+namespace holocl {
+
+/// Writes `path` through a temporary sibling and renames it into place. `write` receives the temporary path.
+void write_atomically(const std::string& path, const std::function<void(const std::string& tmp)>& write);
+
+}  // namespace holocl

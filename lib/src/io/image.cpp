@@ -1,0 +1,135 @@
+#include "holocl/image.hpp"
+
+#include <ImfChannelList.h>
+#include <ImfFloatAttribute.h>
+#include <ImfFloatVectorAttribute.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfInputFile.h>
+#include <ImfOutputFile.h>
+#include <ImfStringAttribute.h>
+#include <unistd.h>
+
+#include <Iex.h>
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <random>
+
+#include "io/exr_guard.hpp"
+#include "holocl/error.hpp"
+
+namespace fs = std::filesystem;
+
+namespace holocl {
+
+Image::Image(std::size_t r, std::size_t c, std::vector<std::string> ch)
+    : rows(r), cols(c), channels(std::move(ch)), data(r * c * channels.size(), 0.0f) {}
+
+void write_atomically(const std::string& path, const std::function<void(const std::string&)>& write) {
+  const fs::path target(path);
+  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throw Error(path, "output directory '" + dir.string() + "' does not exist");
+  // rename() would replace a device, FIFO or socket (as root, --out /dev/null would become a regular file).
+  if (const fs::file_status st = fs::status(target, ec); fs::exists(st) && !fs::is_regular_file(st))
+    throw Error(path, "exists and is not a regular file; refusing to replace it");
+  std::random_device rd;
+  const std::string tmp = (dir / ("." + target.filename().string() + "." + std::to_string(::getpid()) + "." +
+                                  std::to_string(rd()) + ".tmp"))
+                              .string();
+  try {
+    write(tmp);
+  } catch (...) {
+    fs::remove(tmp, ec);
+    throw;
+  }
+  fs::rename(tmp, target, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw Error(path, "cannot move the finished file into place: " + ec.message());
+  }
+}
+
+void write_exr(const std::string& path, const Image& image, const ExrAttributes& attributes) {
+  if (image.rows == 0 || image.cols == 0 || image.channels.empty())
+    throw Error(path, "refusing to write an empty image");
+  if (image.data.size() != image.pixels() * image.channels.size())
+    throw Error(path, "image data size does not match rows × cols × channels");
+  write_atomically(path, [&](const std::string& tmp) {
+    try {
+      Imf::Header header(int(image.cols), int(image.rows));
+      header.compression() = Imf::ZIP_COMPRESSION;
+      for (const auto& name : image.channels) header.channels().insert(name, Imf::Channel(Imf::FLOAT));
+      for (const auto& [k, v] : attributes.strings) header.insert(k, Imf::StringAttribute(v));
+      for (const auto& [k, v] : attributes.floats) header.insert(k, Imf::FloatAttribute(float(v)));
+      for (const auto& [k, v] : attributes.float_vectors) header.insert(k, Imf::FloatVectorAttribute(v));
+      Imf::OutputFile file(tmp.c_str(), header);
+      Imf::FrameBuffer fb;
+      for (std::size_t c = 0; c < image.channels.size(); ++c)
+        fb.insert(image.channels[c], Imf::Slice(Imf::FLOAT, (char*)image.channel(c), sizeof(float),
+                                                sizeof(float) * image.cols));
+      file.setFrameBuffer(fb);
+      file.writePixels(int(image.rows));
+    } catch (const Iex::BaseExc& e) {
+      throw Error(path, std::string("cannot write EXR: ") + e.what());
+    }
+  });
+}
+
+Image read_exr(const std::string& path, ExrAttributes* attributes) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw Error(path, "no such file");
+  detail::check_exr_structure(path);  // sizes a damaged header declares, before OpenEXR or we allocate them
+  try {
+    Imf::InputFile file(path.c_str());
+    const Imf::Header& h = file.header();
+    const auto dw = h.dataWindow();
+    const long w = long(dw.max.x) - dw.min.x + 1, hgt = long(dw.max.y) - dw.min.y + 1;
+    if (w <= 0 || hgt <= 0 || w > 65536 || hgt > 65536)
+      throw Error(path, "data window of " + std::to_string(w) + "×" + std::to_string(hgt) + " is not a valid image");
+    std::vector<std::string> names;
+    for (auto it = h.channels().begin(); it != h.channels().end(); ++it) names.push_back(it.name());
+    if (names.empty()) throw Error(path, "the EXR file has no channels");
+    // EXR lists channels alphabetically; put R, G, B first in that order (the optics' channel order).
+    std::vector<std::string> ordered;
+    for (const char* c : {"R", "G", "B"})
+      if (std::find(names.begin(), names.end(), c) != names.end()) ordered.push_back(c);
+    for (const auto& n : names)
+      if (std::find(ordered.begin(), ordered.end(), n) == ordered.end()) ordered.push_back(n);
+    Image img(std::size_t(hgt), std::size_t(w), ordered);
+    Imf::FrameBuffer fb;
+    for (std::size_t c = 0; c < ordered.size(); ++c) {
+      char* base = (char*)(img.channel(c)) - (long(dw.min.x) + long(dw.min.y) * w) * long(sizeof(float));
+      fb.insert(ordered[c], Imf::Slice(Imf::FLOAT, base, sizeof(float), sizeof(float) * std::size_t(w)));
+    }
+    file.setFrameBuffer(fb);
+    file.readPixels(dw.min.y, dw.max.y);
+    for (std::size_t c = 0; c < ordered.size(); ++c) {
+      const float* p = img.channel(c);
+      for (std::size_t i = 0; i < img.pixels(); ++i)
+        if (!std::isfinite(p[i]))
+          throw Error(path, "channel " + ordered[c] + " has a non-finite value (NaN or Inf) at row " +
+                                std::to_string(i / img.cols) + ", column " + std::to_string(i % img.cols));
+    }
+    if (attributes) {
+      for (auto it = h.begin(); it != h.end(); ++it) {
+        if (auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute()))
+          attributes->strings[it.name()] = s->value();
+        else if (auto* f = dynamic_cast<const Imf::FloatAttribute*>(&it.attribute()))
+          attributes->floats[it.name()] = f->value();
+        else if (auto* v = dynamic_cast<const Imf::FloatVectorAttribute*>(&it.attribute()))
+          attributes->float_vectors[it.name()] = v->value();
+      }
+    }
+    return img;
+  } catch (const Error&) {
+    throw;
+  } catch (const Iex::BaseExc& e) {
+    throw Error(path, std::string("cannot read EXR (truncated or not an EXR file?): ") + e.what());
+  } catch (const std::exception& e) {  // OpenEXR lets std::length_error/bad_alloc through on some damaged headers
+    throw Error(path, std::string("cannot read EXR (damaged file?): ") + e.what());
+  }
+}
+
+}  // namespace holocl

@@ -1,0 +1,520 @@
+#include "holocl/coherent.hpp"
+
+#include <cmath>
+#include <sstream>
+
+#include "holocl/error.hpp"
+#include "holocl/detail/launch.hpp"
+#include "holocl/detail/programs.hpp"
+#include "holocl/detail/tuning.hpp"
+
+namespace bc = boost::compute;
+
+namespace holocl {
+
+CoherentModel::CoherentModel(Device& device, const Optics& optics, Precision precision, FftBackend fft)
+    : device_(device), optics_(optics), precision_(precision) {
+  optics_.validate();
+  device_.require(precision_, "CoherentModel");
+  const std::size_t C = optics_.channels(), M = optics_.grid_rows() * optics_.grid_cols();
+  const std::size_t rs = real_size(precision_);
+  // Too large for the device: say so with the sizes before any plan or buffer exists, instead of a bare
+  // CL_INVALID_BUFFER_SIZE (or an out-of-memory) from whichever allocation happens to fail first.
+  {
+    const std::size_t spectrum = C * M * 2 * rs, total = 3 * spectrum + image_size() * rs;
+    const DeviceInfo& info = device_.info();
+    auto mib = [](std::size_t b) { return std::to_string((b + (1 << 20) - 1) >> 20) + " MiB"; };
+    const std::string what = std::to_string(C) + " channel(s) of a " + std::to_string(optics_.grid_rows()) + "×" +
+                             std::to_string(optics_.grid_cols()) + " " + to_string(precision_) + " grid";
+    if (spectrum > info.max_alloc_bytes)
+      throw Error("CoherentModel(optics)", "one spectrum buffer for " + what + " needs " + mib(spectrum) +
+                                               ", more than the device's largest allocation of " +
+                                               mib(info.max_alloc_bytes) + " (CL_DEVICE_MAX_MEM_ALLOC_SIZE)",
+                  "CL_INVALID_BUFFER_SIZE");
+    if (total > info.global_mem_bytes)
+      throw Error("CoherentModel(optics)", "the model's buffers for " + what + " need " + mib(total) +
+                                               ", more than the device's " + mib(info.global_mem_bytes) +
+                                               " of global memory (CL_DEVICE_GLOBAL_MEM_SIZE)",
+                  "CL_OUT_OF_RESOURCES");
+  }
+  // One batched plan transforms every channel at once: same FFT count per channel, fewer launches.
+  fft_ = device_.fft().plan({optics_.grid_rows(), optics_.grid_cols(), C}, precision_, fft);
+  auto& ctx = device_.context();
+  spectrum_ = bc::buffer(ctx, C * M * 2 * rs);
+  work_ = bc::buffer(ctx, C * M * 2 * rs);
+  adjoint_ = bc::buffer(ctx, C * M * 2 * rs);
+  target_ = bc::buffer(ctx, image_size() * rs);
+  scale_ = bc::buffer(ctx, C * rs);
+  partials_ = bc::buffer(ctx, C * optics_.grid_rows() * stride_ * 2 * rs);
+  lambda_ = bc::buffer(ctx, C * rs);
+  std::vector<double> lam(C);
+  for (std::size_t c = 0; c < C; ++c) lam[c] = optics_.wavelength_mm(c);
+  if (precision_ == Precision::f64) {
+    device_.queue().enqueue_write_buffer(lambda_, 0, C * rs, lam.data());
+  } else {
+    std::vector<float> f(lam.begin(), lam.end());
+    device_.queue().enqueue_write_buffer(lambda_, 0, C * rs, f.data());
+  }
+  Programs& p = device_.programs();
+  vec_ = vector_width_for(kernel_params(device_.info()).vec, optics_.cols);
+  const std::string v = vec_define(vec_);
+  k_field_ = p.kernel("field.cl", "phase_to_field", precision_, v);
+  k_grad_ = p.kernel("field.cl", "phase_gradient", precision_, v);
+  k_apply_ = p.kernel("spectrum.cl", "apply_pupil", precision_, v);
+  k_accumulate_ = p.kernel("spectrum.cl", "accumulate_adjoint", precision_, v);
+  k_gain_ = p.kernel("spectrum.cl", "pupil_gain", precision_, v);
+  // The pruned path's kernels are built on first use: a run without pruning never compiles them.
+  k_intensity_ = p.kernel("intensity.cl", "intensity", precision_);
+  k_residual_ = p.kernel("intensity.cl", "residual_adjoint", precision_, v);
+}
+
+bc::buffer CoherentModel::make_image() const {
+  return bc::buffer(device_.context(), image_size() * real_size(precision_));
+}
+
+void CoherentModel::check_image(const bc::buffer& b, const char* what) const {
+  const std::size_t need = image_size() * real_size(precision_);
+  if (b.get() == nullptr || b.size() < need)
+    throw Error(what, "expected a buffer of " + std::to_string(optics_.channels()) + "×" + std::to_string(optics_.rows) +
+                          "×" + std::to_string(optics_.cols) + " " + to_string(precision_) + " values (" +
+                          std::to_string(need) + " bytes), got " + std::to_string(b.get() ? b.size() : 0) + " bytes");
+}
+
+void CoherentModel::set_pupil_args(bc::kernel& k, unsigned i, const Pupil& p) {
+  k.set_arg(i++, int(optics_.grid_rows()));
+  k.set_arg(i++, int(optics_.grid_cols()));
+  k.set_arg(i++, int(optics_.channels()));
+  k.set_arg(i++, lambda_);
+  set_real_arg(k, i++, optics_.pitch_mm(), precision_);
+  set_real_arg(k, i++, optics_.f1_mm, precision_);
+  set_real_arg(k, i++, p.x, precision_);
+  set_real_arg(k, i++, p.y, precision_);
+  set_real_arg(k, i++, p.z, precision_);
+  set_real_arg(k, i++, p.d, precision_);
+  set_real_arg(k, i++, p.soft_mm, precision_);
+  set_real_arg(k, i++, p.filter_radius_mm, precision_);
+  k.set_arg(i++, int(p.kind == PupilKind::hann ? 1 : 0));
+}
+
+void CoherentModel::set_phase(const bc::buffer& phase) {
+  check_image(phase, "CoherentModel::set_phase(phase)");
+  const int C = int(optics_.channels());
+  k_field_.set_arg(0, int(optics_.rows));
+  k_field_.set_arg(1, int(optics_.cols));
+  k_field_.set_arg(2, int(optics_.grid_rows()));
+  k_field_.set_arg(3, int(optics_.grid_cols()));
+  k_field_.set_arg(4, C);
+  k_field_.set_arg(5, phase);
+  k_field_.set_arg(6, spectrum_);
+  launch_2d(device_.queue(), k_field_, optics_.grid_cols() / vec_, optics_.grid_rows() * C);
+  fft_->forward(device_.queue(), spectrum_);
+  fft_count_ += C;
+  have_phase_ = true;
+}
+
+void CoherentModel::view(const Pupil& pupil, bc::buffer& intensity) {
+  pupil.validate(optics_);
+  check_image(intensity, "CoherentModel::view(intensity)");
+  if (!have_phase_) throw Error("CoherentModel::view", "no phase: call set_phase first");
+  const int C = int(optics_.channels());
+  k_apply_.set_arg(0, spectrum_);
+  k_apply_.set_arg(1, work_);
+  set_pupil_args(k_apply_, 2, pupil);
+  launch_2d(device_.queue(), k_apply_, optics_.grid_cols() / vec_, optics_.grid_rows() * C);
+  fft_->inverse(device_.queue(), work_);
+  fft_count_ += C;
+  k_intensity_.set_arg(0, int(optics_.rows));
+  k_intensity_.set_arg(1, int(optics_.cols));
+  k_intensity_.set_arg(2, int(optics_.grid_rows()));
+  k_intensity_.set_arg(3, int(optics_.grid_cols()));
+  k_intensity_.set_arg(4, C);
+  k_intensity_.set_arg(5, work_);
+  k_intensity_.set_arg(6, intensity);
+  launch_2d(device_.queue(), k_intensity_, optics_.cols, optics_.rows * C);
+}
+
+void CoherentModel::pupil_gain(const Pupil& pupil, bc::buffer& out) {
+  const std::size_t need = optics_.channels() * optics_.grid_rows() * optics_.grid_cols() * 2 * real_size(precision_);
+  if (out.size() < need) throw Error("CoherentModel::pupil_gain(out)", "buffer smaller than the computational grid");
+  k_gain_.set_arg(0, out);
+  set_pupil_args(k_gain_, 1, pupil);
+  launch_2d(device_.queue(), k_gain_, optics_.grid_cols() / vec_, optics_.grid_rows() * optics_.channels());
+}
+
+namespace {
+// Smallest size ≥ n that is a multiple of 8 (every vector width) with no prime factor above 5 (fast for every FFT
+// backend): at most ~12 % larger than needed, from a short list, so the small grids reuse few FFT plans.
+std::size_t friendly_size(std::size_t n) {
+  for (std::size_t s = (n + 7) / 8 * 8;; s += 8) {
+    std::size_t r = s / 8;
+    for (std::size_t f : {2, 3, 5})
+      while (r % f == 0) r /= f;
+    if (r == 1) return s;
+  }
+}
+}  // namespace
+
+PrunePlan CoherentModel::prune_plan(const Pupil& p) const {
+  PrunePlan plan;
+  const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols();
+  plan.centre.assign(2 * C, 0);
+  // Half-width of the pupil's box in bins, per axis, over every channel (the shortest λ spans the most bins).
+  const double reach = 0.5 * p.d + 0.5 * p.soft_mm;
+  double hy = 0, hx = 0;
+  for (std::size_t c = 0; c < C; ++c) {
+    const double bins_per_mm_y = double(M) * optics_.pitch_mm() / (optics_.wavelength_mm(c) * optics_.f1_mm);
+    const double bins_per_mm_x = double(N) * optics_.pitch_mm() / (optics_.wavelength_mm(c) * optics_.f1_mm);
+    hy = std::max(hy, reach * bins_per_mm_y);
+    hx = std::max(hx, reach * bins_per_mm_x);
+    plan.centre[2 * c] = int(std::lround(p.y * bins_per_mm_y));
+    plan.centre[2 * c + 1] = int(std::lround(p.x * bins_per_mm_x));
+  }
+  // The box is the centre bin ± (ceil(h) + 1) (one bin of margin for the rounding of the centre): width W.
+  // Intensity and adjoint are exact on a small grid of m ≥ 2·W + 1 (docs/pruning.md).
+  const std::size_t wy = 2 * std::size_t(std::ceil(hy) + 1) + 1, wx = 2 * std::size_t(std::ceil(hx) + 1) + 1;
+  plan.rows = friendly_size(2 * wy + 1);
+  plan.cols = friendly_size(2 * wx + 1);
+  plan.row_lo = -int(wy / 2);
+  plan.col_lo = -int(wx / 2);
+  plan.box_rows = wy;
+  plan.box_cols = wx;
+  if (plan.cols % std::size_t(vec_) != 0) plan.cols = N;  // the residual kernel's width must divide the columns
+  // An axis the small grid would not shrink keeps the full length and no shift, so every bin maps to itself.
+  if (plan.rows >= M) {
+    plan.rows = M;
+    plan.row_lo = -int(M / 2);
+    plan.box_rows = M;
+    for (std::size_t c = 0; c < C; ++c) plan.centre[2 * c] = 0;
+  }
+  if (plan.cols >= N) {
+    plan.cols = N;
+    plan.col_lo = -int(N / 2);
+    plan.box_cols = N;
+    for (std::size_t c = 0; c < C; ++c) plan.centre[2 * c + 1] = 0;
+  }
+  // The target's low-pass costs its row FFTs over the full grid and a read of the whole target for its energy, so
+  // a pruned pupil pays off only below a share of the pixels (prune_max_fraction_, below the break-even
+  // bench_pruning measured).
+  plan.pruned = pruning() && double(plan.rows * plan.cols) <= prune_max_fraction_ * double(M * N);
+  return plan;
+}
+
+void CoherentModel::residual(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols, double coef,
+                             const bc::buffer& scale, const bc::buffer& target, const bc::buffer& v) {
+  k_residual_.set_arg(0, int(rows));
+  k_residual_.set_arg(1, int(cols));
+  k_residual_.set_arg(2, int(mrows));
+  k_residual_.set_arg(3, int(mcols));
+  k_residual_.set_arg(4, int(optics_.channels()));
+  k_residual_.set_arg(5, int(stride_));
+  set_real_arg(k_residual_, 6, coef, precision_);
+  k_residual_.set_arg(7, scale);
+  k_residual_.set_arg(8, target);
+  k_residual_.set_arg(9, v);
+  k_residual_.set_arg(10, partials_);
+  launch_2d(device_.queue(), k_residual_, stride_, mrows * optics_.channels());
+}
+
+// The partials are small (C·rows·64 pairs); summing them in double on the host keeps L and ∂L/∂s exact to double
+// rounding whatever the image size.
+void CoherentModel::sum_partials(std::size_t mrows, std::vector<double>& host, std::vector<double>& rr,
+                                 std::vector<double>& ri) {
+  const std::size_t C = optics_.channels(), np = C * mrows * stride_ * 2, rs = real_size(precision_);
+  if (precision_ == Precision::f64) {
+    device_.queue().enqueue_read_buffer(partials_, 0, np * rs, host.data());
+  } else {
+    std::vector<float> f(np);
+    device_.queue().enqueue_read_buffer(partials_, 0, np * rs, f.data());
+    std::copy(f.begin(), f.end(), host.begin());
+  }
+  rr.assign(C, 0.0);
+  ri.assign(C, 0.0);
+  for (std::size_t c = 0; c < C; ++c) {
+    const double* p = host.data() + c * mrows * stride_ * 2;
+    for (std::size_t i = 0; i < mrows * stride_; ++i) rr[c] += p[2 * i], ri[c] += p[2 * i + 1];
+  }
+}
+
+double CoherentModel::target_energy(const bc::buffer& target, std::size_t rows, std::size_t cols,
+                                    std::vector<double>& host_rows) {
+  const std::size_t n = optics_.channels() * rows, rs = real_size(precision_);
+  k_energy_.set_arg(0, int(n));
+  k_energy_.set_arg(1, int(cols));
+  k_energy_.set_arg(2, target);
+  k_energy_.set_arg(3, energy_);
+  launch_1d(device_.queue(), k_energy_, n);
+  double e = 0;
+  if (precision_ == Precision::f64) {
+    host_rows.resize(n);
+    device_.queue().enqueue_read_buffer(energy_, 0, n * rs, host_rows.data());
+    for (double x : host_rows) e += x;
+  } else {
+    std::vector<float> f(n);
+    device_.queue().enqueue_read_buffer(energy_, 0, n * rs, f.data());
+    for (float x : f) e += x;
+  }
+  return e;
+}
+
+namespace {
+// Buffers of the pruned path grow to the largest small grid seen, so a run that never prunes allocates none.
+void reserve(bc::buffer& b, const bc::context& ctx, std::size_t bytes) {
+  if (b.get() == nullptr || b.size() < bytes) b = bc::buffer(ctx, bytes);
+}
+}  // namespace
+
+std::size_t CoherentModel::device_bytes() const {
+  std::size_t n = 0;
+  for (const bc::buffer* b : {&lambda_, &spectrum_, &work_, &adjoint_, &target_, &scale_, &partials_, &small_,
+                              &small_t_, &small_treal_, &rowspec_, &colspec_, &centre_, &energy_})
+    if (b->get() != nullptr) n += b->size();
+  return n;
+}
+
+void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, double coef, double norm,
+                                    std::vector<double>& host_partials, double& loss_j,
+                                    std::vector<double>& grad_scale) {
+  auto& q = device_.queue();
+  // With a stage hook set (bench_pruning's stage table), each stage is waited for and reported by name.
+  auto stage = [&](const char* name) {
+    if (!stage_hook_) return;
+    q.finish();
+    stage_hook_(name);
+  };
+  stage("target");  // the TargetFn's work and whatever else was queued before this pupil
+  auto& ctx = device_.context();
+  const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols();
+  const std::size_t ms = plan.rows, ns = plan.cols, rs = real_size(precision_);
+  // A real row of even length is transformed as N/2 complex values (half the work, no complex copy of the target).
+  const bool half = N % 2 == 0;
+  if (!k_crop_.get()) {
+    Programs& pr = device_.programs();
+    // The spectrum.cl program the full path already built (same defines): no further build.
+    const std::string v = vec_define(vec_);
+    k_crop_ = pr.kernel("spectrum.cl", "crop_pupil", precision_, v);
+    k_accbox_ = pr.kernel("spectrum.cl", "accumulate_box", precision_, v);
+    k_bandcols_ = pr.kernel("spectrum.cl", "band_columns", precision_, v);
+    k_bandrows_ = pr.kernel("spectrum.cl", "band_rows", precision_, v);
+    if (!half) k_r2c_ = pr.kernel("blas.cl", "real_to_complex", precision_);
+    k_re_ = pr.kernel("blas.cl", "complex_real_part", precision_);
+    k_energy_ = pr.kernel("metrics.cl", "row_sum_squares", precision_);
+    rowspec_ = bc::buffer(ctx, C * M * N * (half ? 1 : 2) * rs);
+    energy_ = bc::buffer(ctx, C * M * rs);
+    centre_ = bc::buffer(ctx, 2 * C * sizeof(cl_int));
+  }
+  reserve(small_, ctx, C * ms * ns * 2 * rs);
+  reserve(small_t_, ctx, C * ms * ns * 2 * rs);
+  reserve(small_treal_, ctx, C * ms * ns * rs);
+  reserve(colspec_, ctx, C * ns * M * 2 * rs);
+  std::vector<cl_int> centre(plan.centre.begin(), plan.centre.end());
+  q.enqueue_write_buffer(centre_, 0, centre.size() * sizeof(cl_int), centre.data());
+  const double to_small = double(ms * ns) / double(M * N), to_full = 1.0 / to_small;
+  auto band_args = [&](bc::kernel& k, unsigned i, double gain) {
+    k.set_arg(i++, int(ms));
+    k.set_arg(i++, int(ns));
+    k.set_arg(i++, centre_);
+    set_real_arg(k, i++, gain, precision_);
+    k.set_arg(i++, plan.row_lo);
+    k.set_arg(i++, int(plan.box_rows));
+    k.set_arg(i++, plan.col_lo);
+    k.set_arg(i++, int(plan.box_cols));
+    set_pupil_args(k, i, p);
+  };
+  // Plans are cached by the planner: after the first pupil of a size these are lookups.
+  auto& planner = device_.fft();
+  // The small grid and the band's columns come in one size per pupil size: transient (no measuring on first use).
+  // The row pass has one shape per model and is worth measuring.
+  auto small_fft = planner.plan({ms, ns, C}, precision_, fft_->backend(), FftPlanning::transient);
+  auto row_fft = planner.plan({1, half ? N / 2 : N, C * M}, precision_, fft_->backend());
+  auto col_fft = planner.plan({1, M, C * ns}, precision_, fft_->backend(), FftPlanning::transient);
+  // The pupil's field, sampled on the small grid (frequency-shifted to the pupil's centre bin).
+  k_crop_.set_arg(0, spectrum_);
+  k_crop_.set_arg(1, small_);
+  const int zero = 0;
+  q.enqueue_fill_buffer(small_, &zero, 1, 0, C * ms * ns * 2 * rs);
+  band_args(k_crop_, 2, to_small);
+  const std::size_t box_items = (plan.box_cols + vec_ - 1) / vec_;
+  launch_2d(q, k_crop_, box_items, plan.box_rows * C);
+  stage("crop_pupil");
+  small_fft->inverse(q, small_);
+  stage("small inverse FFT, field");
+  // The target low-passed to the small grid's band: row FFTs (the target itself read as complex pairs when half),
+  // the band's ns columns, their column FFTs, the band's ms rows. Exact: the separable 2-D DFT restricted to the
+  // band's bins.
+  if (half) {
+    row_fft->execute(q, FftDirection::forward, target_, rowspec_);
+  } else {
+    k_r2c_.set_arg(0, int(C * M * N));
+    k_r2c_.set_arg(1, target_);
+    k_r2c_.set_arg(2, rowspec_);
+    launch_1d(q, k_r2c_, C * M * N);
+    row_fft->forward(q, rowspec_);
+  }
+  stage("target row FFTs");
+  k_bandcols_.set_arg(0, rowspec_);
+  k_bandcols_.set_arg(1, colspec_);
+  k_bandcols_.set_arg(2, int(ns));
+  k_bandcols_.set_arg(3, int(M));
+  k_bandcols_.set_arg(4, int(N));
+  k_bandcols_.set_arg(5, int(C));
+  k_bandcols_.set_arg(6, int(half));
+  launch_2d(q, k_bandcols_, ns / 2 + 1, (M + 31) / 32 * C);  // column pair ±m × runs of BAND_RUN rows
+  stage("band_columns");
+  col_fft->forward(q, colspec_);
+  stage("target column FFTs");
+  k_bandrows_.set_arg(0, colspec_);
+  k_bandrows_.set_arg(1, small_t_);
+  k_bandrows_.set_arg(2, int(ms));
+  k_bandrows_.set_arg(3, int(ns));
+  set_real_arg(k_bandrows_, 4, to_small, precision_);
+  k_bandrows_.set_arg(5, int(M));
+  k_bandrows_.set_arg(6, int(C));
+  launch_2d(q, k_bandrows_, ms, (ns + 31) / 32 * C);  // small row × runs of BAND_RUN columns
+  stage("band_rows");
+  small_fft->inverse(q, small_t_);
+  stage("small inverse FFT, target");
+  k_re_.set_arg(0, int(C * ms * ns));
+  k_re_.set_arg(1, small_t_);
+  k_re_.set_arg(2, small_treal_);
+  launch_1d(q, k_re_, C * ms * ns);
+  stage("real part");
+  // The loss stays the full-grid loss: add the target's energy outside the band, Σ_x T² − (M·N/(ms·ns))·Σ T_lp².
+  const double energy_out =
+      target_energy(target_, M, N, host_partials) - to_full * target_energy(small_treal_, ms, ns, host_partials);
+  stage("target energies");
+  // Residual and adjoint source on the small grid; sums scale back to the full grid by M·N/(ms·ns).
+  residual(ms, ns, ms, ns, coef, scale_, small_treal_, small_);
+  stage("residual_adjoint");
+  small_fft->forward(q, small_);
+  stage("small FFT, adjoint");
+  k_accbox_.set_arg(0, small_);
+  k_accbox_.set_arg(1, adjoint_);
+  band_args(k_accbox_, 2, to_full);
+  launch_2d(q, k_accbox_, box_items, plan.box_rows * C);
+  stage("accumulate_box");
+  small_fft_count_ += 5 * C;  // three on the small grid, the target's row and column passes
+  std::vector<double> rr, ri;
+  sum_partials(ms, host_partials, rr, ri);
+  loss_j = energy_out * norm;
+  for (std::size_t c = 0; c < C; ++c) {
+    loss_j += rr[c] * norm * to_full;
+    grad_scale[c] += 2.0 * ri[c] * norm * to_full;
+  }
+}
+
+LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::vector<double>& scale,
+                                            const std::vector<Pupil>& pupils, const std::vector<bc::buffer>& targets,
+                                            bc::buffer& grad_phase) {
+  if (targets.size() != pupils.size())
+    throw Error("CoherentModel::loss_and_gradient(targets)", "expected one target per pupil (" +
+                                                                 std::to_string(pupils.size()) + "), got " +
+                                                                 std::to_string(targets.size()));
+  for (std::size_t j = 0; j < targets.size(); ++j)
+    check_image(targets[j], ("CoherentModel::loss_and_gradient(targets[" + std::to_string(j) + "])").c_str());
+  return loss_and_gradient(
+      phase, scale, pupils,
+      [&](std::size_t j, const Pupil&, bc::buffer& t) {
+        device_.queue().enqueue_copy_buffer(targets[j], t, 0, 0, image_size() * real_size(precision_));
+      },
+      grad_phase);
+}
+
+LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::vector<double>& scale,
+                                            const std::vector<Pupil>& pupils, const TargetFn& targets,
+                                            bc::buffer& grad_phase) {
+  const std::size_t C = optics_.channels();
+  // Everything is checked before the first kernel is enqueued.
+  check_image(phase, "CoherentModel::loss_and_gradient(phase)");
+  check_image(grad_phase, "CoherentModel::loss_and_gradient(grad_phase)");
+  if (pupils.empty()) throw Error("CoherentModel::loss_and_gradient(pupils)", "expected at least one pupil");
+  if (scale.size() != C)
+    throw Error("CoherentModel::loss_and_gradient(scale)",
+                "expected one scale per channel (" + std::to_string(C) + "), got " + std::to_string(scale.size()));
+  for (std::size_t c = 0; c < C; ++c)
+    if (!std::isfinite(scale[c]))
+      throw Error("CoherentModel::loss_and_gradient(scale[" + std::to_string(c) + "])", "must be finite");
+  for (std::size_t j = 0; j < pupils.size(); ++j) pupils[j].validate(optics_, "pupil " + std::to_string(j));
+
+  auto& q = device_.queue();
+  const std::size_t rs = real_size(precision_);
+  if (precision_ == Precision::f64) {
+    q.enqueue_write_buffer(scale_, 0, C * rs, scale.data());
+  } else {
+    std::vector<float> f(scale.begin(), scale.end());
+    q.enqueue_write_buffer(scale_, 0, C * rs, f.data());
+  }
+  set_phase(phase);
+
+  const std::size_t B = pupils.size(), N = optics_.rows * optics_.cols;
+  const double coef = 4.0 / (double(B) * double(C) * double(N));
+  const double norm = 1.0 / (double(B) * double(C) * double(N));
+  const std::size_t mrows = optics_.grid_rows(), mcols = optics_.grid_cols();
+  LossResult out;
+  out.grad_scale.assign(C, 0.0);
+  std::vector<double> host_partials(C * mrows * stride_ * 2);
+
+  std::vector<PrunePlan> plans;
+  bool any_pruned = false;
+  for (const Pupil& p : pupils) {
+    plans.push_back(pruning() ? prune_plan(p) : PrunePlan{});
+    any_pruned = any_pruned || plans.back().pruned;
+  }
+  // Pruned pupils add into their boxes only, so the accumulator starts from zero instead of the first pupil.
+  if (any_pruned) {
+    const int zero = 0;
+    q.enqueue_fill_buffer(adjoint_, &zero, 1, 0, adjoint_.size());
+  }
+  for (std::size_t j = 0; j < B; ++j) {
+    targets(j, pupils[j], target_);
+    if (plans[j].pruned) {
+      double lj = 0;
+      evaluate_pruned(pupils[j], plans[j], coef, norm, host_partials, lj, out.grad_scale);
+      out.pupil_loss.push_back(lj);
+      out.loss += lj;
+      ++out.pruned_pupils;
+      continue;
+    }
+    k_apply_.set_arg(0, spectrum_);
+    k_apply_.set_arg(1, work_);
+    set_pupil_args(k_apply_, 2, pupils[j]);
+    launch_2d(q, k_apply_, mcols / vec_, mrows * C);
+    fft_->inverse(q, work_);
+
+    residual(optics_.rows, optics_.cols, mrows, mcols, coef, scale_, target_, work_);
+
+    fft_->forward(q, work_);
+    k_accumulate_.set_arg(0, work_);
+    k_accumulate_.set_arg(1, adjoint_);
+    k_accumulate_.set_arg(2, int(j > 0 || any_pruned));
+    set_pupil_args(k_accumulate_, 3, pupils[j]);
+    launch_2d(q, k_accumulate_, mcols / vec_, mrows * C);
+    fft_count_ += 2 * C;
+
+    std::vector<double> rr, ri;
+    sum_partials(mrows, host_partials, rr, ri);
+    double lj = 0;
+    for (std::size_t c = 0; c < C; ++c) {
+      lj += rr[c] * norm;
+      out.grad_scale[c] += 2.0 * ri[c] * norm;
+    }
+    out.pupil_loss.push_back(lj);
+    out.loss += lj;
+  }
+
+  fft_->inverse(q, adjoint_);
+  fft_count_ += C;
+  k_grad_.set_arg(0, int(optics_.rows));
+  k_grad_.set_arg(1, int(optics_.cols));
+  k_grad_.set_arg(2, int(mrows));
+  k_grad_.set_arg(3, int(mcols));
+  k_grad_.set_arg(4, int(C));
+  k_grad_.set_arg(5, phase);
+  k_grad_.set_arg(6, adjoint_);
+  k_grad_.set_arg(7, grad_phase);
+  launch_2d(q, k_grad_, optics_.cols / vec_, optics_.rows * C);
+  if (!std::isfinite(out.loss))
+    throw Error("CoherentModel::loss_and_gradient", "the loss is not finite (NaN or Inf in the phase, targets or scale)");
+  return out;
+}
+
+}  // namespace holocl
