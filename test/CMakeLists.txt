@@ -48,6 +48,8 @@ add_test(NAME package_consumer
           -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer_test.cmake)
 set_tests_properties(package_consumer PROPERTIES ENVIRONMENT "${HOLOCL_TEST_ENV}" TIMEOUT 600)
 
-# Structure check (no build needed): includes point down the layers of lib/src (docs/architecture.md).
+# Structure checks (no build needed): includes point down the layers of lib/src (docs/architecture.md), and every
+# document or repository path a comment names exists.
 find_program(HOLOCL_CHECK_PYTHON NAMES python3 REQUIRED)
 add_test(NAME layers_include_order COMMAND ${HOLOCL_CHECK_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/check-layers.py)
+add_test(NAME doc_references COMMAND ${HOLOCL_CHECK_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/check-doc-refs.py)

@@ -245,7 +245,7 @@ int run(int argc, char** argv) {
      << md_device_line(dev) << "\n\n"
      << "Each kernel alone, `queue.finish()` around each launch, median of " << reps << " after one warm-up. "
      << "Width 1 is the plain form, width " << best << " the explicit-vector form this device uses "
-     << "(lib/src/tuning.cpp). MB moved = the bytes the kernel must read and write (e.g. apply_pupil reads U and "
+     << "(lib/src/device/tuning.cpp). MB moved = the bytes the kernel must read and write (e.g. apply_pupil reads U and "
      << "writes V: 16 B per float bin); GB/s = that / median; `of triad` = GB/s over the OpenCL triad measured in this "
      << "run (" << fmt(bw_gb_s) << " GB/s). The pupil is a disk of d = E_b/4 at z = 10 mm; it covers "
      << percent(active_fraction) << " of the spectrum's vector chunks (width " << best << "), and the pupil kernels "
