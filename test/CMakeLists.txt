@@ -20,6 +20,7 @@ foreach(src IN LISTS HOLOCL_TEST_SOURCES)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE holocl_test_support)
+  # Private headers of the library by layer: "plot/font.hpp", "runtime/parallel.hpp".
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
   add_test(NAME ${name} COMMAND ${name} --log_level=test_suite --report_level=short)
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "${HOLOCL_TEST_ENV}" TIMEOUT 900)
@@ -46,3 +47,9 @@ add_test(NAME package_consumer
   COMMAND ${CMAKE_COMMAND} -DBUILD=${CMAKE_BINARY_DIR} -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/consumer
           -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer_test.cmake)
 set_tests_properties(package_consumer PROPERTIES ENVIRONMENT "${HOLOCL_TEST_ENV}" TIMEOUT 600)
+
+# Structure checks (no build needed): includes point down the layers of lib/src (docs/architecture.md), and every
+# document or repository path a comment names exists.
+find_program(HOLOCL_CHECK_PYTHON NAMES python3 REQUIRED)
+add_test(NAME layers_include_order COMMAND ${HOLOCL_CHECK_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/check-layers.py)
+add_test(NAME doc_references COMMAND ${HOLOCL_CHECK_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/check-doc-refs.py)
