@@ -347,8 +347,7 @@ int evaluate_verb(int argc, char** argv) {
   Device dev = Device::select(a.get("device"));
   LightFieldTargets targets(dev, scene.lf, scene.optics, prec, scene.name);
   CoherentModel model(dev, scene.optics, prec, fft, pf.frames);
-  bc::buffer phase = model.make_phase();
-  write_reals(dev.queue(), phase, std::vector<double>(pf.phase.begin(), pf.phase.end()), prec);
+  bc::buffer phase = model.make_phase(pf.phase);
   if (pf.frames > 1) std::fprintf(stderr, "evaluate: %zu frames, scored by their mean intensity\n", pf.frames);
   const double t0 = now_s();
   EvalResult ev = evaluate(model, phase, pf.scale, targets.target_fn(), es);

@@ -52,8 +52,7 @@ int view(int argc, char** argv) {
   Device dev = Device::select(args.get("device"));
   const double t0 = now_s();
   CoherentModel model(dev, optics, prec, fft, pf.frames);
-  bc::buffer phase_buf = model.make_phase(), img = model.make_image();
-  write_reals(dev.queue(), phase_buf, std::vector<double>(pf.phase.begin(), pf.phase.end()), prec);
+  bc::buffer phase_buf = model.make_phase(pf.phase), img = model.make_image();
   const double t1 = now_s();
   model.set_phase(phase_buf);
   if (frame)

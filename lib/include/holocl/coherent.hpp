@@ -82,6 +82,9 @@ class CoherentModel {
   std::size_t phase_size() const { return frames_ * image_size(); }
   /// A new device buffer for a phase or a phase gradient (K images) of the model's precision.
   boost::compute::buffer make_phase() const;
+  /// A new phase buffer holding `radians` ([frames][channels][rows][cols], phase_size() values; a phase file's
+  /// floats), converted to the model's precision.
+  boost::compute::buffer make_phase(const std::vector<float>& radians) const;
 
   /// Computes and keeps the spectra U_km = FFT(e^{iα_m·φ_k}) of `phase` (K images) for the views that follow
   /// (K·M FFTs per channel).

@@ -102,6 +102,16 @@ bc::buffer CoherentModel::make_phase() const {
   return bc::buffer(device_.context(), phase_size() * real_size(precision_));
 }
 
+bc::buffer CoherentModel::make_phase(const std::vector<float>& radians) const {
+  if (radians.size() != phase_size())
+    throw Error("CoherentModel::make_phase(radians)",
+                "expected " + std::to_string(phase_size()) + " values (" + std::to_string(frames_) + " frame(s) of " +
+                    std::to_string(image_size()) + "), got " + std::to_string(radians.size()));
+  bc::buffer b = make_phase();
+  write_reals(device_.queue(), b, std::vector<double>(radians.begin(), radians.end()), precision_);
+  return b;
+}
+
 void CoherentModel::check_phase(const bc::buffer& b, const char* what) const {
   if (frames_ == 1) return check_image(b, what);
   const std::size_t need = phase_size() * real_size(precision_);
