@@ -105,7 +105,7 @@ BOOST_AUTO_TEST_CASE(optics_json) {
   row("O3", parse(""), "o.json: not valid JSON: [json.exception.parse_error.101] parse error", Match::prefix);
   row("O4", parse("[1, 2]"), "o.json: expected a JSON object at the top level");
   row("O5", parse(R"({"focal_mm": 400})"),
-      "o.json: focal_mm: unknown key; expected slm, f1_mm, wavelengths_nm, phase_range_pi or padding");
+      "o.json: focal_mm: unknown key; expected slm, f1_mm, wavelengths_nm, phase_range_pi, padding or spectrum");
   row("O6", parse(R"({"slm": 5})"), "o.json: slm: expected an object {rows, cols, pitch_um}");
   row("O7", parse(R"({"slm": {"row": 4}})"), "o.json: slm.row: unknown key; expected rows, cols or pitch_um");
   row("O8", parse(R"({"slm": {"rows": "48"}})"), "o.json: slm.rows: expected an integer, got \"48\"");
@@ -138,6 +138,25 @@ BOOST_AUTO_TEST_CASE(optics_json) {
   row("O26", parse(R"({"padding": 4294967297})"), "o.json: padding: expected the integer 1 or 2, got 4294967297");
   // Regression: the last of two "rows" used to win silently.
   row("O27", parse(R"({"slm": {"rows": 48, "rows": 64}})"), "o.json: rows: key given more than once in one object");
+  // Spectral lines (issue 17): "spectrum": {"fwhm_nm": [...], "lines": M}.
+  const std::string grey = R"({"wavelengths_nm": [520], "spectrum": )";
+  row("O28", parse(grey + R"({"fwhm_nm": [-1], "lines": 3}})"),
+      "o.json: optics.spectrum.fwhm_nm[0]: expected a finite bandwidth ≥ 0 nm, got -1");
+  row("O29", parse(grey + R"({"fwhm_nm": [2], "lines": 0}})"), "o.json: spectrum.lines: expected an integer in [1, 64], got 0");
+  row("O30", parse(grey + R"({"fwhm_nm": [2], "lines": 65}})"),
+      "o.json: spectrum.lines: expected an integer in [1, 64], got 65");
+  row("O31", parse(grey + R"({"fwhm_nm": [2, 3], "lines": 3}})"),
+      "o.json: optics.spectrum.fwhm_nm: expected one FWHM per wavelength (1), got 2");
+  row("O32", parse(grey + R"({"lines": 3}})"), "o.json: spectrum: lines > 1 needs fwhm_nm, one bandwidth per wavelength");
+  row("O33", parse(grey + R"({"fwhm_nm": [450], "lines": 3}})"),
+      "o.json: optics.spectrum.fwhm_nm[0]: expected λ ± FWHM within 100 to 20000 nm, got 520 ± 450");
+  row("O34", parse(grey + R"({"fwhm": [2]}})"), "o.json: spectrum.fwhm: unknown key; expected fwhm_nm or lines");
+  {
+    Optics nan;
+    nan.spectrum.fwhm_nm = {std::nan(""), 1, 1};
+    nan.spectrum.lines = 3;
+    row("O35", [&] { nan.validate(); }, "optics.spectrum.fwhm_nm[0]: expected a finite bandwidth ≥ 0 nm, got nan");
+  }
   // Every accepted optics round-trips (the fuzz target checks this on random inputs).
   const Optics o = Optics::from_json(R"({"slm": {"rows": 48, "cols": 64}, "padding": 2})");
   BOOST_TEST(Optics::from_json(o.to_json()).to_json() == o.to_json());
@@ -238,6 +257,36 @@ BOOST_AUTO_TEST_CASE(phase_exr) {
     const std::string p = scratch().path("badoptics.exr");
     write_exr(p, img, s);
     row("E12", [&] { read_phase_exr(p); }, p + " (holocl.optics): padding: expected the integer 1 or 2, got 7");
+  }
+  // Multi-frame phases (issue 17): parts frame0 … frame<K−1>, all of one size, channels and optics.
+  {
+    const std::string gap = scratch().path("frames_gap.exr");
+    write_exr_parts(gap, {img, img}, {"frame0", "frame2"}, a);
+    row("E19", [&] { read_phase_exr(gap); },
+        gap + ": part 1 is named 'frame2'; expected 'frame1' (frames frame0 … frame1 in order; a frame is missing or out "
+              "of place)");
+    const std::string small = scratch().path("frames_size.exr");
+    Image other(4, 3, {"R", "G", "B"});
+    write_exr_parts(small, {img, other}, {"frame0", "frame1"}, a);
+    row("E20", [&] { read_phase_exr(small); }, small + " (part frame1): is 4×3 but the optics' SLM is 4×4");
+    const std::string chans = scratch().path("frames_channels.exr");
+    Image yy(4, 4, {"Y"});
+    write_exr_parts(chans, {img, yy}, {"frame0", "frame1"}, a);
+    row("E21", [&] { read_phase_exr(chans); },
+        chans + " (part frame1): has channels [ Y ] but the optics expect [ R G B ]");
+    const std::string named = scratch().path("frames_named.exr");
+    write_exr_parts(named, {img, img}, {"left", "right"}, a);
+    row("E22", [&] { read_phase_exr(named); },
+        named + ": is a multi-part file whose first part is 'left'; expected frame parts frame0 … frame1");
+    // A good two-frame file reads back as two frames, the frames in order.
+    const std::string two = scratch().path("frames_good.exr");
+    Image second = img;
+    for (float& v : second.data) v = -v;
+    write_exr_parts(two, {img, second}, {"frame0", "frame1"}, a);
+    const PhaseFile pf = read_phase_exr(two);
+    BOOST_TEST(pf.frames == 2u);
+    BOOST_TEST(pf.phase.size() == 2 * img.data.size());
+    BOOST_TEST(pf.phase[img.data.size()] == second.data[0]);
   }
   // Damaged headers (found by fuzzing; test/fuzz/regressions/exr_image): sizes that would make OpenEXR or holocl
   // allocate gigabytes from a few hundred bytes are refused by name first.

@@ -223,6 +223,69 @@ BOOST_AUTO_TEST_CASE(checkpoint_resume_is_bit_exact) {
   std::filesystem::remove(ck);
 }
 
+// Issue 17: K frames and M spectral lines resume bit for bit, every frame's phase and Adam state included; a
+// checkpoint of another frame count is refused.
+BOOST_AUTO_TEST_CASE(multi_frame_checkpoint_resume_is_bit_exact) {
+  Optics o = tiny();
+  o.spectrum.fwhm_nm = {3.0};
+  o.spectrum.lines = 3;
+  const std::string ck = (std::filesystem::temp_directory_path() / "holocl_test_ckpt_frames.bin").string();
+  ReferenceScene scene(tiny(), Precision::f32);
+  OptimizeSettings s;
+  s.frames = 3;
+  s.iterations = 12;
+  s.probe_every = 5;
+  Optimizer straight(device(), o, scene, s);
+  straight.run();
+  BOOST_TEST(straight.phase().size() == 3 * o.rows * o.cols);
+  OptimizeSettings half = s;
+  half.iterations = 5;
+  Optimizer first(device(), o, scene, half);
+  first.run();
+  first.save_checkpoint(ck);
+  Optimizer second(device(), o, scene, s);
+  second.resume(ck);
+  second.run();
+  const auto a = straight.phase(), b = second.phase();
+  BOOST_TEST(std::memcmp(a.data(), b.data(), a.size() * 4) == 0);
+  BOOST_TEST(straight.scale() == second.scale());
+  BOOST_TEST(straight.history().back().loss == second.history().back().loss);
+  // The frames are not copies of one another: each started from its own draw.
+  const std::size_t n = o.rows * o.cols;
+  BOOST_TEST(std::memcmp(a.data(), a.data() + n, n * 4) != 0);
+  OptimizeSettings two = s;
+  two.frames = 2;
+  Optimizer wrong(device(), o, scene, two);
+  BOOST_CHECK_THROW(wrong.resume(ck), Error);
+  std::filesystem::remove(ck);
+}
+
+// One frame of a K-frame run starts from the one-frame run's initial phase (frame 0 takes the first draws).
+BOOST_AUTO_TEST_CASE(frame_zero_starts_where_one_frame_starts) {
+  const Optics o = tiny();
+  ReferenceScene scene(o, Precision::f32);
+  OptimizeSettings s;
+  s.iterations = 1;
+  s.probe_every = 0;
+  Optimizer one(device(), o, scene, s);
+  s.frames = 4;
+  Optimizer four(device(), o, scene, s);
+  const auto a = one.phase(), b = four.phase();
+  BOOST_TEST(b.size() == 4 * a.size());
+  BOOST_TEST(std::memcmp(a.data(), b.data(), a.size() * 4) == 0);
+  // A joint K-frame optimization lowers its loss as every_method_lowers_the_loss asks of one frame (focal-stack:
+  // fixed pupils, so the loss of an iteration is not dominated by which pupils were drawn).
+  s.iterations = 60;
+  s.method = Method::focal_stack;
+  Optimizer run(device(), o, scene, s);
+  run.run();
+  const auto& h = run.history();
+  double first = 0, last = 0;
+  for (int i = 0; i < 5; ++i) first += h[i].loss, last += h[h.size() - 1 - i].loss;
+  BOOST_TEST_MESSAGE("focal-stack, K = 4: loss " << first / 5 << " -> " << last / 5);
+  BOOST_TEST(last < 0.7 * first);
+}
+
 BOOST_AUTO_TEST_CASE(bad_settings_are_refused) {
   const Optics o = tiny();
   ReferenceScene scene(o, Precision::f32);
@@ -233,4 +296,9 @@ BOOST_AUTO_TEST_CASE(bad_settings_are_refused) {
   s.time_budget_s = -1;
   BOOST_CHECK_THROW(Optimizer(device(), o, scene, s), Error);
   BOOST_CHECK_THROW(parse_method("gradient-descent"), Error);
+  s.time_budget_s = 0;
+  s.frames = 0;
+  BOOST_CHECK_THROW(Optimizer(device(), o, scene, s), Error);
+  s.frames = 65;
+  BOOST_CHECK_THROW(Optimizer(device(), o, scene, s), Error);
 }

@@ -38,8 +38,8 @@ int view(int argc, char** argv) {
   if (args.has("frame")) {
     frame = std::size_t(args.get_int("frame", 0, 1000000));
     if (*frame >= pf.frames)
-      throw Error("--frame", "expected a frame in 0.." + std::to_string(pf.frames - 1) + " of " + args.get("phase") +
-                                 ", got " + std::to_string(*frame));
+      throw Error("--frame", args.get("phase") + " holds " + std::to_string(pf.frames) + " frame(s): expected 0 to " +
+                                 std::to_string(pf.frames - 1) + ", got " + std::to_string(*frame));
   }
   pupil.validate(optics, "--pupil");
   const Precision prec = args.get("precision") == "double" ? Precision::f64 : Precision::f32;

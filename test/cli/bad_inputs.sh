@@ -122,6 +122,23 @@ row C38 "holocl optimize: error: --optics: built-in scenes are RGB (3 wavelength
   "$holocl" optimize --builtin layers --size 32x48 \
   --optics <(echo '{"wavelengths_nm": [520, 640]}') --out run
 
+# F: frames and spectral lines (issue 17)
+row F1 "holocl optimize: error: --frames: expected an integer in [1, 64], got 0" run \
+  "$holocl" optimize --builtin layers --size 32x48 --frames 0 --out run
+row F2 "holocl optimize: error: --frames: expected an integer in [1, 64], got 65" run \
+  "$holocl" optimize --builtin layers --size 32x48 --frames 65 --out run
+row F3 "holocl optimize: error: --pupil-diameters: expected diameters 0 < MIN ≤ MAX ≤ E_b = 22 mm (the blue eyebox), got 0:3" \
+  run "$holocl" optimize --builtin layers --size 32x48 --pupil-diameters 0:3 --out run
+row F4 "holocl optimize: error: --pupil-diameters: expected diameters 0 < MIN ≤ MAX ≤ E_b = 22 mm (the blue eyebox), got 3:50" \
+  run "$holocl" optimize --builtin layers --size 32x48 --pupil-diameters 3:50 --out run
+row F5 "holocl optimize: error: --pupil-diameters: expected MIN:MAX, got '3'" run \
+  "$holocl" optimize --builtin layers --size 32x48 --pupil-diameters 3 --out run
+row F6 "holocl view: error: --frame: phase.exr holds 1 frame(s): expected 0 to 0, got 1" o.exr \
+  "$holocl" view --phase phase.exr --pupil d=2 --frame 1 --out o.exr
+echo '{"spectrum": {"fwhm_nm": [-2, 2, 2], "lines": 3}}' >spectrum.json
+row F7 "holocl optimize: error: spectrum.json: optics.spectrum.fwhm_nm[0]: expected a finite bandwidth ≥ 0 nm, got -2" \
+  run "$holocl" optimize --builtin layers --size 32x48 --optics spectrum.json --out run
+
 # V: environment variables, read when the device and its kernels are set up
 row V1 "holocl view: error: HOLOCL_DEVICE=$nodev: no OpenCL device's platform or device name contains this text; devices that exist:" \
   o.exr "$holocl" view --phase phase.exr --pupil d=2 --out o.exr

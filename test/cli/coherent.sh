@@ -47,6 +47,30 @@ bad resume_other "other settings" r3 "$holocl" optimize --builtin layers --size 
 ok evaluate eval.json "$holocl" evaluate --phase run/phase.exr --builtin layers --size 48x64 --views 3 --eval-count 2 --out eval.json
 ok view_result v.exr "$holocl" view --phase run/phase.exr --pupil x=1,y=1,z=5,d=8 --out v.exr
 
+# Frames and spectral lines (issue 17): K parts in phase.exr, a drive image per frame, view/evaluate of the mean or
+# of one frame, and a frame-aware resume.
+cat > lines.json <<'JSON'
+{"slm": {"rows": 48, "cols": 64}, "spectrum": {"fwhm_nm": [2, 2, 2], "lines": 3}}
+JSON
+ok frames kr/metrics.json "$holocl" optimize --builtin layers --size 48x64 --views 3 --iterations 6 --pupils 2 \
+  --frames 3 --optics lines.json --pupil-diameters 2:6 --probe-every 3 --eval-count 2 --checkpoint kck.bin --out kr
+for f in slm_R_0.png slm_G_1.png slm_B_2.png views.png; do [ -s "kr/$f" ] || fail "optimize --frames 3 wrote no kr/$f"; done
+[ ! -e kr/slm_R.png ] || fail "optimize --frames 3 wrote a one-frame slm_R.png"
+grep -q '"frames": 3' kr/metrics.json || fail "metrics.json lacks frames 3"
+grep -q '"spectrum"' kr/metrics.json || fail "metrics.json lacks the spectrum"
+grep -q '"pupil_diameters_mm"' kr/metrics.json || fail "metrics.json lacks pupil_diameters_mm"
+ok view_frames kv.exr "$holocl" view --phase kr/phase.exr --pupil x=1,y=1,z=5,d=8 --out kv.exr
+ok view_frame2 kv2.exr "$holocl" view --phase kr/phase.exr --pupil x=1,y=1,z=5,d=8 --frame 2 --out kv2.exr
+cmp -s kv.exr kv2.exr && fail "view --frame 2 equals the 3-frame mean"
+ok evaluate_frames keval.json "$holocl" evaluate --phase kr/phase.exr --builtin layers --size 48x64 --views 3 \
+  --eval-count 2 --out keval.json
+grep -q "3 frames" evaluate_frames.err || fail "evaluate does not say it scored 3 frames"
+ok resume_frames kr2/metrics.json "$holocl" optimize --builtin layers --size 48x64 --views 3 --iterations 8 \
+  --pupils 2 --frames 3 --optics lines.json --pupil-diameters 2:6 --probe-every 3 --eval-count 2 --resume kck.bin \
+  --out kr2
+bad resume_other_k "checkpoint was made with other settings" kr3 "$holocl" optimize --builtin layers --size 48x64 \
+  --views 3 --iterations 8 --pupils 2 --frames 2 --optics lines.json --pupil-diameters 2:6 --resume kck.bin --out kr3
+
 bad method "unknown method 'sgd'" m "$holocl" optimize --builtin layers --size 48x64 --method sgd --out m
 bad scene "unknown scene 'forest'" m "$holocl" optimize --builtin forest --size 48x64 --out m
 bad pupils0 "--pupils" m "$holocl" optimize --builtin layers --size 48x64 --pupils 0 --out m

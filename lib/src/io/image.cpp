@@ -108,6 +108,9 @@ void write_exr_parts(const std::string& path, const std::vector<Image>& images, 
       std::vector<Imf::Header> headers;
       for (std::size_t i = 0; i < images.size(); ++i) {
         headers.push_back(make_header(images[i], attributes));
+        // OpenEXR requires one display window for all parts; each part's data window holds its own size.
+        headers.back().displayWindow() = Imath::Box2i(Imath::V2i(0, 0), Imath::V2i(int(images[0].cols) - 1,
+                                                                                   int(images[0].rows) - 1));
         headers.back().setName(names[i]);
         headers.back().setType(Imf::SCANLINEIMAGE);
       }
