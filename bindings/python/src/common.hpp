@@ -39,7 +39,8 @@ struct DeviceHandle {
   /// Coherent models of the last few (optics, precision, FFT backend) combinations used by the functional API:
   /// building one allocates the grid buffers and looks up the FFT plan, which repeated view() calls should not
   /// pay again.
-  CoherentModel& model(const Optics& optics, Precision precision, FftBackend fft);
+  /// `frames`: K of the phases the model takes (part of the key: a K-frame model holds K·M modes' buffers).
+  CoherentModel& model(const Optics& optics, Precision precision, FftBackend fft, std::size_t frames = 1);
 
  private:
   struct Entry {
@@ -112,6 +113,24 @@ std::string shape_string(const std::vector<std::size_t>& shape);
 RealArray real_array(nb::handle obj, const char* name, const std::vector<long>& shape,
                      std::optional<Precision> precision = std::nullopt, const std::string& shape_hint = {},
                      bool finite = true);
+
+/// A validated phase for `optics`: [channels, rows, cols] (one frame, `stacked` false) or [frames, channels, rows,
+/// cols] (K frames, 1 ≤ K ≤ CoherentModel::max_frames; a leading 1 is one frame too). `frames`, when given, is the
+/// K the caller requires (a Model built for K frames); `hint` follows the 3-D shape in error messages.
+struct PhaseArray {
+  RealArray array;
+  std::size_t frames = 1;
+  bool stacked = false;  ///< given as [K, C, H, W]: results of phase shape come back 4-D
+  /// The shape of a phase-like result (a gradient): that of the input.
+  std::vector<std::size_t> dims(const Optics& o) const {
+    if (!stacked) return {o.channels(), o.rows, o.cols};
+    return {frames, o.channels(), o.rows, o.cols};
+  }
+};
+PhaseArray phase_array(nb::handle obj, const char* name, const Optics& optics, std::optional<Precision> precision,
+                       const std::string& hint, std::optional<std::size_t> frames = std::nullopt);
+/// The shape of a phase of K frames as the bindings return it: [C, H, W] for one frame, else [K, C, H, W].
+std::vector<std::size_t> phase_dims(const Optics& o, std::size_t frames);
 
 /// Owns `values` in a capsule and returns them as a numpy array of `shape`, without copying.
 template <class T>

@@ -69,15 +69,15 @@ struct PyLossResult {
 using ModelFn = std::function<CoherentModel&()>;
 
 PyLossResult loss_and_gradient_impl(DeviceHandle& d, const ModelFn& get_model, const Optics& o, Precision p,
-                                    const RealArray& phase, const std::vector<double>& scale,
+                                    const PhaseArray& phase, const std::vector<double>& scale,
                                     const std::vector<Pupil>& pupils, const std::vector<RealArray>& targets) {
-  const std::size_t n = o.channels() * o.rows * o.cols, rs = real_size(p);
-  std::vector<float> gf(p == Precision::f32 ? n : 0);
-  std::vector<double> gd(p == Precision::f64 ? n : 0);
+  const std::size_t n = o.channels() * o.rows * o.cols, rs = real_size(p), np = n * phase.frames;
+  std::vector<float> gf(p == Precision::f32 ? np : 0);
+  std::vector<double> gd(p == Precision::f64 ? np : 0);
   LossResult r = on_device(d, [&] {
     CoherentModel& model = get_model();
     Device& dev = d.device;
-    bc::buffer phase_buf = upload(dev, phase);
+    bc::buffer phase_buf = upload(dev, phase.array);
     std::vector<bc::buffer> tb;
     if (targets.size() == pupils.size()) {
       for (const auto& t : targets) tb.push_back(upload(dev, t));
@@ -88,9 +88,9 @@ PyLossResult loss_and_gradient_impl(DeviceHandle& d, const ModelFn& get_model, c
         dev.queue().enqueue_write_buffer(tb.back(), 0, n * rs, base + j * n * rs);
       }
     }
-    bc::buffer grad = model.make_image();
+    bc::buffer grad = model.make_phase();  // K images, like the phase
     LossResult res = model.loss_and_gradient(phase_buf, scale, pupils, tb, grad);
-    read_buffer(dev, grad, n * rs, p == Precision::f64 ? static_cast<void*>(gd.data()) : gf.data());
+    read_buffer(dev, grad, np * rs, p == Precision::f64 ? static_cast<void*>(gd.data()) : gf.data());
     return res;
   });
   PyLossResult out;
@@ -98,13 +98,15 @@ PyLossResult loss_and_gradient_impl(DeviceHandle& d, const ModelFn& get_model, c
   out.grad_scale = r.grad_scale;
   out.pupil_loss = r.pupil_loss;
   out.pruned_pupils = r.pruned_pupils;
-  out.grad_phase = p == Precision::f64 ? to_numpy(std::move(gd), image_dims(o)) : to_numpy(std::move(gf), image_dims(o));
+  const auto dims = phase.dims(o);
+  out.grad_phase = p == Precision::f64 ? to_numpy(std::move(gd), dims) : to_numpy(std::move(gf), dims);
   return out;
 }
 
-/// Views of a validated phase through every pupil, [B, C, H, W] (or [C, H, W] when `single`).
+/// Views of a validated phase through every pupil, [B, C, H, W] (or [C, H, W] when `single`): the mean intensity
+/// of the phase's frames, or frame `frame` alone.
 nb::object view_impl(DeviceHandle& d, const ModelFn& get_model, const Optics& o, Precision p, const RealArray* phase,
-                     const std::vector<Pupil>& pupils, bool single) {
+                     const std::vector<Pupil>& pupils, bool single, std::optional<std::size_t> frame = std::nullopt) {
   const std::size_t n = o.channels() * o.rows * o.cols, rs = real_size(p);
   std::vector<float> f(p == Precision::f32 ? n * pupils.size() : 0);
   std::vector<double> g(p == Precision::f64 ? n * pupils.size() : 0);
@@ -118,7 +120,10 @@ nb::object view_impl(DeviceHandle& d, const ModelFn& get_model, const Optics& o,
     }
     bc::buffer img = model.make_image();
     for (std::size_t j = 0; j < pupils.size(); ++j) {
-      model.view(pupils[j], img);
+      if (frame)
+        model.view_frame(*frame, pupils[j], img);
+      else
+        model.view(pupils[j], img);
       void* out = p == Precision::f64 ? static_cast<void*>(g.data() + j * n) : f.data() + j * n;
       read_buffer(dev, img, n * rs, out);
     }
@@ -128,13 +133,29 @@ nb::object view_impl(DeviceHandle& d, const ModelFn& get_model, const Optics& o,
   return p == Precision::f64 ? to_numpy(std::move(g), shape) : to_numpy(std::move(f), shape);
 }
 
+/// `frame` of view(): None (the mean of all frames) or a frame 0..K−1 of the phase.
+std::optional<std::size_t> frame_arg(const std::optional<long long>& frame, std::size_t frames) {
+  if (!frame) return std::nullopt;
+  if (*frame < 0 || std::size_t(*frame) >= frames)
+    value_error("frame: expected a frame in 0.." + std::to_string(frames - 1) + " of the phase's " +
+                std::to_string(frames) + " frame(s), got " + std::to_string(*frame));
+  return std::size_t(*frame);
+}
+
+std::size_t frames_arg(long long frames) {
+  if (frames < 1 || frames > static_cast<long long>(CoherentModel::max_frames))
+    value_error("frames: expected 1 to " + std::to_string(CoherentModel::max_frames) + " frames, got " +
+                std::to_string(frames));
+  return std::size_t(frames);
+}
+
 /// A CoherentModel owned by Python, holding its device.
 struct PyModel {
-  PyModel(DevicePtr d, const Optics& optics, Precision p, FftBackend fft) : device(std::move(d)) {
+  PyModel(DevicePtr d, const Optics& optics, Precision p, FftBackend fft, std::size_t frames) : device(std::move(d)) {
     check_args([&] { optics.validate(); });
     if (!device->device.supports(p))
       value_error("precision: double requested but device '" + device->device.info().name + "' has no cl_khr_fp64");
-    on_device(*device, [&] { model = std::make_unique<CoherentModel>(device->device, optics, p, fft); });
+    on_device(*device, [&] { model = std::make_unique<CoherentModel>(device->device, optics, p, fft, frames); });
   }
   ModelFn get() {
     return [this]() -> CoherentModel& { return *model; };
@@ -144,9 +165,44 @@ struct PyModel {
   bool have_phase = false;
 };
 
+/// A Spectrum from None (coherent), a holocl.Spectrum or a dict {"fwhm_nm": [...], "lines": M} (the JSON form).
+Spectrum spectrum_arg(nb::handle h) {
+  if (h.is_none()) return Spectrum{};
+  Spectrum s;
+  if (nb::try_cast(h, s)) return s;
+  if (!nb::isinstance<nb::dict>(h))
+    type_error("spectrum: expected a holocl.Spectrum, a dict {'fwhm_nm': [...], 'lines': M} or None, got " +
+               nb::cast<std::string>(nb::str(h.type().attr("__name__"))));
+  for (auto [k, v] : nb::borrow<nb::dict>(h)) {
+    const std::string key = nb::isinstance<nb::str>(k) ? nb::cast<std::string>(k) : std::string("?");
+    try {
+      if (key == "fwhm_nm")
+        s.fwhm_nm = nb::cast<std::vector<double>>(v);
+      else if (key == "lines")
+        s.lines = nb::cast<std::size_t>(v);
+      else
+        value_error("spectrum: unknown key '" + key + "'; expected fwhm_nm or lines");
+    } catch (const nb::cast_error&) {
+      type_error("spectrum['" + key + "']: expected " +
+                 std::string(key == "lines" ? "an integer ≥ 1" : "a list of numbers, one FWHM (nm) per wavelength"));
+    }
+  }
+  if (s.fwhm_nm.empty() && s.lines > 1) value_error("spectrum: lines > 1 needs fwhm_nm, one bandwidth per wavelength");
+  return s;
+}
+
+std::string spectrum_repr(const Spectrum& sp) {
+  std::ostringstream s;
+  s.precision(10);
+  s << "holocl.Spectrum(fwhm_nm=[";
+  for (std::size_t i = 0; i < sp.fwhm_nm.size(); ++i) s << (i ? ", " : "") << sp.fwhm_nm[i];
+  s << "], lines=" << sp.lines << ")";
+  return s.str();
+}
+
 Optics make_optics(std::size_t rows, std::size_t cols, double pitch_um, double f1_mm,
                    const std::optional<std::vector<double>>& wavelengths_nm,
-                   const std::optional<std::vector<double>>& phase_range_pi, int padding) {
+                   const std::optional<std::vector<double>>& phase_range_pi, int padding, nb::handle spectrum) {
   Optics o;
   o.rows = rows;
   o.cols = cols;
@@ -158,6 +214,7 @@ Optics make_optics(std::size_t rows, std::size_t cols, double pitch_um, double f
     o.phase_range_pi = *phase_range_pi;
   else if (wavelengths_nm && wavelengths_nm->size() != 3)
     o.phase_range_pi.assign(wavelengths_nm->size(), 2.0);  // as Optics::from_json: the 2π a phase-only SLM needs
+  o.spectrum = spectrum_arg(spectrum);
   check_args([&] { o.validate(); });
   return o;
 }
@@ -183,6 +240,30 @@ Pupil make_pupil(double x, double y, double z, double d, const std::string& kind
 }  // namespace
 
 void bind_core(nb::module_& m) {
+  nb::class_<Spectrum>(m, "Spectrum",
+                       "Partial temporal coherence (optics JSON key \"spectrum\"): each channel's source is `lines` "
+                       "wavelengths equally spaced over [λ − FWHM, λ + FWHM] with Gaussian weights that sum to 1. "
+                       "Empty fwhm_nm or lines = 1: one line per channel, the coherent model.")
+      .def(
+          "__init__",
+          [](Spectrum* s, const std::vector<double>& fwhm_nm, std::size_t lines) { new (s) Spectrum{fwhm_nm, lines}; },
+          nb::arg("fwhm_nm") = std::vector<double>{}, nb::arg("lines") = 1)
+      .def_rw("fwhm_nm", &Spectrum::fwhm_nm, "FWHM per channel, nm (empty: coherent)")
+      .def_rw("lines", &Spectrum::lines, "M, the spectral lines per channel (1 to 64)")
+      .def_prop_ro("coherent", &Spectrum::coherent)
+      .def("__eq__", [](const Spectrum& a, const Spectrum& b) { return a.fwhm_nm == b.fwhm_nm && a.lines == b.lines; })
+      .def("__copy__", [](const Spectrum& s) { return s; })
+      .def("__repr__", &spectrum_repr);
+  m.attr("max_spectral_lines") = Spectrum::max_lines;
+  m.attr("max_frames") = CoherentModel::max_frames;
+  nb::class_<SpectralLine>(m, "SpectralLine", "One wavelength of a channel's spectrum and its share of the intensity")
+      .def_ro("wavelength_nm", &SpectralLine::wavelength_nm)
+      .def_ro("weight", &SpectralLine::weight)
+      .def("__repr__", [](const SpectralLine& l) {
+        return "holocl.SpectralLine(wavelength_nm=" + std::to_string(l.wavelength_nm) +
+               ", weight=" + std::to_string(l.weight) + ")";
+      });
+
   const Optics def;
   nb::class_<Optics>(m, "Optics",
                      "The display's optics. Units: SLM pitch in µm, f1 in mm, wavelengths in nm, phase range per "
@@ -190,9 +271,10 @@ void bind_core(nb::module_& m) {
       .def(nb::new_(&make_optics), nb::arg("rows") = def.rows, nb::arg("cols") = def.cols,
            nb::arg("pitch_um") = def.pitch_um, nb::arg("f1_mm") = def.f1_mm,
            nb::arg("wavelengths_nm") = nb::none(), nb::arg("phase_range_pi") = nb::none(),
-           nb::arg("padding") = def.padding,
+           nb::arg("padding") = def.padding, nb::arg("spectrum") = nb::none(),
            "Defaults as in C++ (the 1080×1920, 8 µm, f1 = 400 mm, 660/520/440 nm prototype). Wavelengths other than "
-           "three given without phase_range_pi get 2 (π) each, as Optics.from_json does. Validated: "
+           "three given without phase_range_pi get 2 (π) each, as Optics.from_json does. spectrum: None (coherent), "
+           "a holocl.Spectrum or a dict {'fwhm_nm': [r, g, b], 'lines': M} as in the JSON. Validated: "
            "holocl.ArgumentError names the key.")
       .def_rw("rows", &Optics::rows)
       .def_rw("cols", &Optics::cols)
@@ -201,6 +283,19 @@ void bind_core(nb::module_& m) {
       .def_rw("wavelengths_nm", &Optics::wavelengths_nm)
       .def_rw("phase_range_pi", &Optics::phase_range_pi)
       .def_rw("padding", &Optics::padding)
+      .def_prop_rw(
+          "spectrum", [](const Optics& o) { return o.spectrum; },
+          [](Optics& o, nb::handle h) { o.spectrum = spectrum_arg(h); },
+          "The source spectrum (holocl.Spectrum; set a Spectrum, a dict or None)")
+      .def_prop_ro("lines", &Optics::lines, "M, the spectral lines per channel (1 unless the spectrum has more)")
+      .def(
+          "spectral_lines",
+          [](const Optics& o, std::size_t c) {
+            if (c >= o.channels())
+              value_error("c: expected a channel in 0.." + std::to_string(o.channels() - 1) + ", got " + std::to_string(c));
+            return check_args([&] { return o.spectral_lines(c); });
+          },
+          nb::arg("c"), "Channel c's lines (wavelength_nm, weight), shortest first")
       .def_prop_ro("channels", &Optics::channels)
       .def_prop_ro("channel_names",
                    [](const Optics& o) {
@@ -236,7 +331,9 @@ void bind_core(nb::module_& m) {
         for (std::size_t i = 0; i < o.wavelengths_nm.size(); ++i) s << (i ? ", " : "") << o.wavelengths_nm[i];
         s << "], phase_range_pi=[";
         for (std::size_t i = 0; i < o.phase_range_pi.size(); ++i) s << (i ? ", " : "") << o.phase_range_pi[i];
-        s << "], padding=" << o.padding << ")";
+        s << "], padding=" << o.padding;
+        if (!o.spectrum.fwhm_nm.empty()) s << ", spectrum=" << spectrum_repr(o.spectrum);
+        s << ")";
         return s.str();
       });
 
@@ -285,43 +382,48 @@ void bind_core(nb::module_& m) {
       .def_ro("loss", &PyLossResult::loss)
       .def_ro("grad_scale", &PyLossResult::grad_scale, "∂L/∂s_c per channel")
       .def_ro("pupil_loss", &PyLossResult::pupil_loss, "each pupil's share of L (sums to loss)")
-      .def_ro("grad_phase", &PyLossResult::grad_phase, "∂L/∂φ, [channels, rows, cols], the phase's dtype")
+      .def_ro("grad_phase", &PyLossResult::grad_phase,
+              "∂L/∂φ, the phase's shape ([channels, rows, cols] or [frames, channels, rows, cols]) and dtype")
       .def_ro("pruned_pupils", &PyLossResult::pruned_pupils, "pupils evaluated on their band-limited small grid")
       .def("__repr__", [](const PyLossResult& r) { return "holocl.LossResult(loss=" + std::to_string(r.loss) + ")"; });
 
   m.def(
       "_view",
       [](DevicePtr d, nb::handle phase, const std::vector<Pupil>& pupils, bool single, const Optics& optics,
-         const std::string& fft) {
+         const std::string& fft, const std::optional<long long>& frame) {
         check_args([&] { optics.validate(); });
-        RealArray ph = real_array(phase, "phase", image_shape(optics), std::nullopt, image_hint(optics));
+        PhaseArray ph = phase_array(phase, "phase", optics, std::nullopt, image_hint(optics));
+        const auto fr = frame_arg(frame, ph.frames);
         validate_pupils(pupils, optics, single ? "pupil" : "pupils");
-        if (!d->device.supports(ph.precision))
+        if (!d->device.supports(ph.array.precision))
           value_error("phase: float64 needs double precision, which device '" + d->device.info().name + "' lacks");
         const FftBackend b = parse_fft(fft);
         DeviceHandle* dh = d.get();
-        const Precision p = ph.precision;
-        return view_impl(*d, [&]() -> CoherentModel& { return dh->model(optics, p, b); }, optics, p, &ph, pupils,
-                         single);
+        const Precision p = ph.array.precision;
+        const std::size_t K = ph.frames;
+        return view_impl(*d, [&]() -> CoherentModel& { return dh->model(optics, p, b, K); }, optics, p, &ph.array,
+                         pupils, single, fr);
       },
-      nb::arg("device"), nb::arg("phase"), nb::arg("pupils"), nb::arg("single"), nb::arg("optics"), nb::arg("fft"));
+      nb::arg("device"), nb::arg("phase"), nb::arg("pupils"), nb::arg("single"), nb::arg("optics"), nb::arg("fft"),
+      nb::arg("frame") = nb::none());
 
   m.def(
       "_loss_and_gradient",
       [](DevicePtr d, nb::handle phase, const std::vector<double>& scale, const std::vector<Pupil>& pupils,
          nb::handle targets, const Optics& optics, const std::string& fft) {
         check_args([&] { optics.validate(); });
-        RealArray ph = real_array(phase, "phase", image_shape(optics), std::nullopt, image_hint(optics));
+        PhaseArray ph = phase_array(phase, "phase", optics, std::nullopt, image_hint(optics));
         check_scale(scale, optics);
         validate_pupils(pupils, optics, "pupils");
-        auto ts = target_arrays(targets, pupils.size(), optics, ph.precision);
-        if (!d->device.supports(ph.precision))
+        auto ts = target_arrays(targets, pupils.size(), optics, ph.array.precision);
+        if (!d->device.supports(ph.array.precision))
           value_error("phase: float64 needs double precision, which device '" + d->device.info().name + "' lacks");
         const FftBackend b = parse_fft(fft);
         DeviceHandle* dh = d.get();
-        const Precision p = ph.precision;
-        return loss_and_gradient_impl(*d, [&]() -> CoherentModel& { return dh->model(optics, p, b); }, optics, p, ph,
-                                      scale, pupils, ts);
+        const Precision p = ph.array.precision;
+        const std::size_t K = ph.frames;
+        return loss_and_gradient_impl(*d, [&]() -> CoherentModel& { return dh->model(optics, p, b, K); }, optics, p,
+                                      ph, scale, pupils, ts);
       },
       nb::arg("device"), nb::arg("phase"), nb::arg("scale"), nb::arg("pupils"), nb::arg("targets"),
       nb::arg("optics"), nb::arg("fft"));
@@ -331,14 +433,22 @@ void bind_core(nb::module_& m) {
                       "view() through many pupils.")
       .def(
           "__init__",
-          [](PyModel* self, const Optics& optics, const std::string& precision, const std::string& fft, DevicePtr d) {
-            new (self) PyModel(std::move(d), optics, parse_precision(precision, "precision"), parse_fft(fft));
+          [](PyModel* self, const Optics& optics, const std::string& precision, const std::string& fft, DevicePtr d,
+             long long frames) {
+            const std::size_t K = frames_arg(frames);
+            new (self) PyModel(std::move(d), optics, parse_precision(precision, "precision"), parse_fft(fft), K);
           },
-          nb::arg("optics"), nb::arg("precision") = "float", nb::arg("fft") = "auto", nb::arg("device"))
+          nb::arg("optics"), nb::arg("precision") = "float", nb::arg("fft") = "auto", nb::arg("device"),
+          nb::arg("frames") = 1)
       .def_prop_ro("optics", [](PyModel& s) { return s.model->optics(); })
       .def_prop_ro("precision", [](PyModel& s) { return to_string(s.model->precision()); })
       .def_prop_ro("fft_backend", [](PyModel& s) { return to_string(s.model->fft_backend()); })
       .def_prop_ro("image_size", [](PyModel& s) { return s.model->image_size(); })
+      .def_prop_ro("frames", [](PyModel& s) { return s.model->frames(); }, "K, the frames of the phases it takes")
+      .def_prop_ro("lines", [](PyModel& s) { return s.model->lines(); }, "M, the spectral lines of each channel")
+      .def_prop_ro("phase_size", [](PyModel& s) { return s.model->phase_size(); }, "reals in a phase: K images")
+      .def_prop_ro("device_bytes", [](PyModel& s) { return s.model->device_bytes(); },
+                   "bytes of the device buffers the model holds now (K·M modes' spectra and work buffers)")
       .def_prop_ro("fft_count", [](PyModel& s) { return s.model->fft_count(); })
       .def_prop_rw(
           "pruning", [](PyModel& s) { return s.model->pruning(); },
@@ -353,36 +463,41 @@ void bind_core(nb::module_& m) {
           "set_phase",
           [](PyModel& s, nb::handle phase) {
             const Optics& o = s.model->optics();
-            RealArray ph = real_array(phase, "phase", image_shape(o), s.model->precision(), image_hint(o));
+            PhaseArray ph = phase_array(phase, "phase", o, s.model->precision(), image_hint(o), s.model->frames());
             on_device(*s.device, [&] {
-              bc::buffer b = upload(s.device->device, ph);
+              bc::buffer b = upload(s.device->device, ph.array);
               s.model->set_phase(b);
               // b goes out of scope here: the kernels that read it must have run
               s.device->device.queue().finish();
             });
             s.have_phase = true;
           },
-          nb::arg("phase"), "Computes and keeps U = FFT(e^{iφ}) for the views that follow")
+          nb::arg("phase"),
+          "Computes and keeps U = FFT(e^{iφ}) of every frame (and spectral line) for the views that follow; phase "
+          "[channels, rows, cols], or [frames, channels, rows, cols] with the model's frames")
       .def(
           "view",
-          [](PyModel& s, const Pupil& pupil) {
+          [](PyModel& s, const Pupil& pupil, const std::optional<long long>& frame) {
             if (!s.have_phase) value_error("Model.view: no phase yet; call set_phase(phase) first");
+            const auto fr = frame_arg(frame, s.model->frames());
             validate_pupils({pupil}, s.model->optics(), "pupil");
-            return view_impl(*s.device, s.get(), s.model->optics(), s.model->precision(), nullptr, {pupil}, true);
+            return view_impl(*s.device, s.get(), s.model->optics(), s.model->precision(), nullptr, {pupil}, true, fr);
           },
-          nb::arg("pupil"), "I = |IFFT(P·H·U)|², [channels, rows, cols], for the phase last given to set_phase")
+          nb::arg("pupil"), nb::arg("frame") = nb::none(),
+          "I = |IFFT(P·H·U)|², [channels, rows, cols], for the phase last given to set_phase: the mean intensity of "
+          "its frames and spectral lines, or frame `frame` alone")
       .def(
           "loss_and_gradient",
           [](PyModel& s, nb::handle phase, const std::vector<double>& scale, const std::vector<Pupil>& pupils,
              nb::handle targets) {
             const Optics& o = s.model->optics();
-            RealArray ph = real_array(phase, "phase", image_shape(o), s.model->precision(), image_hint(o));
+            PhaseArray ph = phase_array(phase, "phase", o, s.model->precision(), image_hint(o), s.model->frames());
             check_scale(scale, o);
             validate_pupils(pupils, o, "pupils");
-            auto ts = target_arrays(targets, pupils.size(), o, ph.precision);
+            auto ts = target_arrays(targets, pupils.size(), o, ph.array.precision);
             // loss_and_gradient replaces the kept spectrum with this phase's
             s.have_phase = true;
-            return loss_and_gradient_impl(*s.device, s.get(), o, ph.precision, ph, scale, pupils, ts);
+            return loss_and_gradient_impl(*s.device, s.get(), o, ph.array.precision, ph, scale, pupils, ts);
           },
           nb::arg("phase"), nb::arg("scale"), nb::arg("pupils"), nb::arg("targets"))
       .def(

@@ -211,9 +211,10 @@ void bind_io(nb::module_& m) {
       .def_prop_ro("phase",
                    [](const PhaseFile& f) {
                      std::vector<float> v = f.phase;
-                     return to_numpy(std::move(v), {f.optics.channels(), f.optics.rows, f.optics.cols});
+                     return to_numpy(std::move(v), phase_dims(f.optics, f.frames));
                    },
-                   "[channels, rows, cols] float32 radians")
+                   "[channels, rows, cols] float32 radians; [frames, channels, rows, cols] for a K-frame file")
+      .def_ro("frames", &PhaseFile::frames, "K: the file's parts frame0 … frame<K−1> (1 for a single-part file)")
       .def_ro("scale", &PhaseFile::scale)
       .def_ro("optics", &PhaseFile::optics);
   m.def(
@@ -224,23 +225,28 @@ void bind_io(nb::module_& m) {
       },
       nb::arg("path"), nb::arg("optics") = nb::none(),
       "Reads a phase.exr of `holocl optimize` (or any EXR with one channel per colour): optics from the file "
-      "unless given, scale 1 when absent; size and channels are checked against the optics");
+      "unless given, scale 1 when absent; size and channels are checked against the optics. A multi-part file "
+      "(parts frame0 … frame<K−1>) gives K frames");
   m.def(
       "write_phase_exr",
       [](const std::string& path, const Optics& optics, nb::handle phase, const std::vector<double>& scale) {
         check_args([&] { optics.validate(); });
-        RealArray a = real_array(phase, "phase", {long(optics.channels()), long(optics.rows), long(optics.cols)},
-                                 std::nullopt, "(channels, rows, cols) of the optics");
+        const PhaseArray pa = phase_array(phase, "phase", optics, std::nullopt, "(channels, rows, cols) of the optics");
+        const RealArray& a = pa.array;
         if (scale.size() != optics.channels())
           value_error("scale: expected " + std::to_string(optics.channels()) + " value(s), one per channel, got " +
                       std::to_string(scale.size()));
         std::vector<float> v(a.size());
         copy_to_float(a, v.data());
+        RunFacts facts;
+        facts.frames = pa.frames;
+        facts.spectrum = optics.spectrum;
         nb::gil_scoped_release r;
-        write_phase_exr(path, optics, v, scale, RunFacts{});
+        write_phase_exr(path, optics, v, scale, facts);
       },
       nb::arg("path"), nb::arg("optics"), nb::arg("phase"), nb::arg("scale"),
-      "Writes a phase.exr that `holocl view` and `holocl evaluate` read (holocl.optics and holocl.scale attributes)");
+      "Writes a phase.exr that `holocl view` and `holocl evaluate` read (holocl.optics and holocl.scale attributes); "
+      "a [frames, channels, rows, cols] phase of K > 1 frames as one part per frame, frame0 … frame<K−1>");
 
   nb::class_<LightFieldGeometry>(m, "LightFieldGeometry",
                                  "R×C views; view (i, j) sits at x = (j − (C−1)/2)·b, y = (i − (R−1)/2)·b mm in the "

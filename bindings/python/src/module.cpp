@@ -38,14 +38,15 @@ void translate(const std::exception_ptr& p, void*) {
 
 }  // namespace
 
-CoherentModel& DeviceHandle::model(const Optics& optics, Precision precision, FftBackend fft) {
-  const std::string key = optics.to_json() + "|" + to_string(precision) + "|" + to_string(fft);
+CoherentModel& DeviceHandle::model(const Optics& optics, Precision precision, FftBackend fft, std::size_t frames) {
+  const std::string key =
+      optics.to_json() + "|" + to_string(precision) + "|" + to_string(fft) + "|" + std::to_string(frames);
   for (auto it = models.begin(); it != models.end(); ++it)
     if (it->key == key) {
       models.splice(models.begin(), models, it);
       return *models.front().model;
     }
-  auto model = std::make_unique<CoherentModel>(device, optics, precision, fft);
+  auto model = std::make_unique<CoherentModel>(device, optics, precision, fft, frames);
   models.push_front({key, std::move(model)});
   constexpr std::size_t kKeep = 4;
   while (models.size() > kKeep) models.pop_back();
@@ -100,9 +101,10 @@ RealArray real_array(nb::handle obj, const char* name, const std::vector<long>& 
   if (!ok)
     value_error(std::string(name) + ": expected shape " + expected_shape(shape) + (hint.empty() ? "" : " " + hint) +
                 ", got " + shape_string(r.shape));
-  // Strides are in elements; dimensions of extent 1 may carry any stride (torch and numpy both produce that).
+  // Strides are in elements; dimensions of extent 1 may carry any stride (torch and numpy both produce that), and
+  // an empty array has no layout to check.
   int64_t expect = 1;
-  for (std::size_t i = r.shape.size(); i-- > 0;) {
+  for (std::size_t i = r.size() ? r.shape.size() : 0; i-- > 0;) {
     if (r.shape[i] != 1 && a.stride(i) != expect)
       value_error(std::string(name) + ": the array is not C-contiguous (use numpy.ascontiguousarray or .contiguous())");
     expect *= int64_t(r.shape[i]);
@@ -120,6 +122,45 @@ RealArray real_array(nb::handle obj, const char* name, const std::vector<long>& 
     }
   }
   return r;
+}
+
+PhaseArray phase_array(nb::handle obj, const char* name, const Optics& o, std::optional<Precision> want,
+                       const std::string& hint, std::optional<std::size_t> frames) {
+  const long C = long(o.channels()), H = long(o.rows), W = long(o.cols);
+  nb::ndarray<nb::ro> probe;
+  const std::size_t ndim = nb::try_cast(obj, probe, false) ? probe.ndim() : 3;  // not an array: real_array says so
+  PhaseArray out;
+  if (ndim == 4) {
+    out.array = real_array(obj, name, {-1, C, H, W}, want,
+                           "(frames, channels, rows, cols) for K frames of the optics' " + std::to_string(C) +
+                               " channel(s) and " + std::to_string(H) + "×" + std::to_string(W) + " SLM");
+    out.frames = out.array.shape[0];
+    out.stacked = true;
+    if (out.frames < 1 || out.frames > CoherentModel::max_frames)
+      value_error(std::string(name) + ": expected 1 to " + std::to_string(CoherentModel::max_frames) +
+                  " frames (the leading dimension of a (frames, channels, rows, cols) phase), got " +
+                  std::to_string(out.frames));
+  } else if (ndim == 3) {
+    out.array = real_array(obj, name, {C, H, W}, want, hint);
+  } else {
+    // dtype, device and layout errors first, as for any array; then the shape, naming both forms
+    RealArray a = real_array(obj, name, std::vector<long>(ndim, -1), want, {}, false);
+    value_error(std::string(name) + ": expected shape (" + std::to_string(C) + ", " + std::to_string(H) + ", " +
+                std::to_string(W) + ") (channels, rows, cols) for one frame or (frames, " + std::to_string(C) + ", " +
+                std::to_string(H) + ", " + std::to_string(W) + ") for K frames, got " + shape_string(a.shape) +
+                " (" + std::to_string(ndim) + " dimensions)");
+  }
+  if (frames && *frames != out.frames)
+    value_error(std::string(name) + ": has " + std::to_string(out.frames) + " frame(s), but the model takes " +
+                std::to_string(*frames) + ": expected shape " + shape_string({*frames, o.channels(), o.rows, o.cols}) +
+                (*frames == 1 ? " or " + shape_string({o.channels(), o.rows, o.cols}) : "") + ", got " +
+                shape_string(out.array.shape));
+  return out;
+}
+
+std::vector<std::size_t> phase_dims(const Optics& o, std::size_t frames) {
+  if (frames == 1) return {o.channels(), o.rows, o.cols};
+  return {frames, o.channels(), o.rows, o.cols};
 }
 
 void read_buffer(Device& d, const bc::buffer& buffer, std::size_t bytes, void* out) {
