@@ -2,7 +2,8 @@
 
 The names and units are those of the C++ library (lib/include/holocl): SLM pitch in µm, f1 in mm, wavelengths in
 nm, Fourier-plane pupil positions and diameters in mm, focus z in mm of SLM-space propagation. Images are
-[channels, rows, cols]; light fields [view_rows, view_cols, channels, rows, cols].
+[channels, rows, cols]; light fields [view_rows, view_cols, channels, rows, cols]. A phase is [channels, rows, cols]
+(one frame) or [frames, channels, rows, cols]: K frames shown in sequence, whose mean intensity the viewer sees.
 
 Arrays go in as numpy arrays or DLPack tensors (torch CPU tensors), float32 or float64, C-contiguous; the dtype
 chooses the precision of the computation. Results come back as numpy arrays (no copy), or as torch tensors
@@ -40,6 +41,8 @@ from ._holocl import (  # noqa: F401  (re-exported API)
     PupilResult,
     SamplerSettings,
     Scene,
+    SpectralLine,
+    Spectrum,
     SceneLayer,
     Stat,
     ViewWeight,
@@ -49,6 +52,8 @@ from ._holocl import (  # noqa: F401  (re-exported API)
     describe_devices,
     family_pupils,
     make_scene,
+    max_frames,
+    max_spectral_lines,
     parse_pupil,
     psnr_cap_db,
     psnr_from_mse,
@@ -168,6 +173,33 @@ def _optics(optics: Optional[Optics], name: str = "optics") -> Optics:
     return optics
 
 
+def _frame(frame: Any, name: str = "frame") -> Optional[int]:
+    if frame is None:
+        return None
+    if isinstance(frame, bool) or not hasattr(frame, "__index__"):
+        raise TypeError(f"{name}: expected an integer frame index or None, got {type(frame).__name__}")
+    return int(frame.__index__())
+
+
+def _frames(frames: Any, name: str = "frames") -> int:
+    if isinstance(frames, bool) or not hasattr(frames, "__index__"):
+        raise TypeError(f"{name}: expected an integer number of frames, got {type(frames).__name__}")
+    k = int(frames.__index__())
+    if not 1 <= k <= max_frames:
+        raise ValueError(f"{name}: expected 1 to {max_frames} frames, got {k}")
+    return k
+
+
+def _diameters(d: Any, name: str = "pupil_diameters"):
+    if d is None:
+        return None
+    try:
+        lo, hi = d
+        return float(lo), float(hi)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name}: expected (min_mm, max_mm), two diameters in mm, got {d!r}") from None
+
+
 def _lightfield(lf: Any, name: str = "lightfield") -> LightField:
     if isinstance(lf, LightField):
         return lf
@@ -179,15 +211,18 @@ def _lightfield(lf: Any, name: str = "lightfield") -> LightField:
 # --- the coherent model -----------------------------------------------------------------------------------------
 
 
-def view(phase, pupil, optics: Optional[Optics] = None, *, fft: str = "auto", device=None):
+def view(phase, pupil, optics: Optional[Optics] = None, *, frame: Optional[int] = None, fft: str = "auto",
+         device=None):
     """I = |IFFT(P·H·FFT(e^{iφ}))|² seen through `pupil` (one Pupil → [C, H, W]; a list of B → [B, C, H, W]).
 
-    phase: [channels, rows, cols] radians, float32 or float64 (the precision of the computation).
+    phase: [channels, rows, cols] radians, float32 or float64 (the precision of the computation), or
+    [frames, channels, rows, cols]: K frames, whose mean intensity is shown (summed over the optics' spectral
+    lines, if it has a spectrum). frame=k: frame k alone.
     optics: default holocl.Optics() (the C++ defaults).
     """
     o = _optics(optics)
     ps, single = _pupils(pupil, "pupil")
-    out = _holocl._view(_device(device), _array(phase, "phase"), ps, single, o, fft)
+    out = _holocl._view(_device(device), _array(phase, "phase"), ps, single, o, fft, _frame(frame))
     return _like(out, phase)
 
 
@@ -195,6 +230,8 @@ def loss_and_gradient(phase, scale, pupils, targets, optics: Optional[Optics] = 
                       device=None) -> LossResult:
     """L = (1/B)·Σ_j mean_{c,x} (s_c·I_j − T_j)², ∂L/∂s and ∂L/∂φ (hand-written adjoint, 2B + 2 FFTs per channel).
 
+    phase: [C, H, W], or [K, C, H, W] for K frames: I_j is then the mean intensity of the frames (each summed over
+    the optics' spectral lines), (2B + 2)·K·M FFTs per channel, and grad_phase has the phase's shape.
     targets: [B, C, H, W] or a sequence of B [C, H, W] arrays, of the phase's dtype. Returns a LossResult whose
     grad_phase is a numpy array (a torch tensor when phase is one).
     """
@@ -221,10 +258,18 @@ class _TorchLossResult:
 
 
 class Model(_holocl.Model):
-    """The coherent model on one device for repeated use (C++ CoherentModel): set_phase(), then view(pupil)."""
+    """The coherent model on one device for repeated use (C++ CoherentModel): set_phase(), then view(pupil).
 
-    def __init__(self, optics: Optional[Optics] = None, precision: str = "float", fft: str = "auto", device=None):
-        super().__init__(_optics(optics), precision, fft, _device(device))
+    frames: K, the frames of the phases it takes ([K, C, H, W]; [C, H, W] for K = 1); view(pupil) shows their
+    mean intensity, view(pupil, frame=k) frame k alone.
+    """
+
+    def __init__(self, optics: Optional[Optics] = None, precision: str = "float", fft: str = "auto", device=None,
+                 *, frames: int = 1):
+        super().__init__(_optics(optics), precision, fft, _device(device), _frames(frames))
+
+    def view(self, pupil, frame: Optional[int] = None):
+        return super().view(pupil, _frame(frame))
 
 
 # --- light fields -----------------------------------------------------------------------------------------------
@@ -333,28 +378,53 @@ def _focus_range(lf: LightField, settings, kwargs: dict) -> dict:
 class Optimizer(_holocl.Optimizer):
     """SLFH (or the focal-stack / STFT baseline) on a light field (C++ Optimizer).
 
+    frames=K (a settings field) optimizes K phase patterns jointly against their mean intensity; phase() is then
+    [K, C, H, W]. pupil_diameters=(min_mm, max_mm) sets the training pupils' diameter range in mm (as the CLI's
+    --pupil-diameters; 0 < min ≤ max ≤ E_b) and, through OptimizeResult.evaluate, the random evaluation family's.
+
     run(callback=None) runs until the settings stop it, the callback returns False, or Ctrl-C (which stops
     cleanly: the state reached is kept and stop_reason is 'interrupted'). callback(record, scale) gets an
     IterationRecord (iteration, wall_s, loss, probe_psnr) and the per-channel scale after each iteration.
     """
 
     def __init__(self, lightfield, optics: Optional[Optics] = None, settings: Optional[OptimizeSettings] = None,
-                 *, border: str = "clamp", device=None, **kwargs):
+                 *, border: str = "clamp", device=None, pupil_diameters=None, **kwargs):
         lf = _lightfield(lightfield)
+        if "frames" in kwargs:
+            kwargs["frames"] = _frames(kwargs["frames"])
+        diameters = _diameters(pupil_diameters)
+        if diameters is not None and ("d_min_frac" in kwargs or "d_max_frac" in kwargs):
+            raise TypeError("pupil_diameters: give either pupil_diameters (mm) or d_min_frac/d_max_frac, not both")
         s = _settings(settings, _focus_range(lf, settings, kwargs), OptimizeSettings, "Optimizer")
-        super().__init__(lf, optics, s, border, _device(device))
+        super().__init__(lf, optics, s, border, _device(device), diameters)
 
 
 @_dataclasses.dataclass
 class OptimizeResult:
     """What holocl.optimize returns."""
 
-    phase: Any                  #: [channels, rows, cols] float32, wrapped to (−π, π]
-    scale: List[float]          #: learned per-channel intensity scale
+    phase: Any                  #: [channels, rows, cols] float32, wrapped to (−π, π]; [frames, ...] for K > 1
+    scale: List[float]          #: learned per-channel intensity scale (shared by the frames)
     history: List[IterationRecord]
     stop_reason: str            #: 'iterations', 'time budget', 'plateau', 'callback' or 'interrupted'
     iterations: int             #: iterations done
     optimizer: Optimizer        #: to continue (run again), view, checkpoint
+    frames: int = 1             #: K, the frames of phase
+    optics: Optional[Optics] = None   #: the optics optimized for (with their spectrum)
+    pupil_diameters_mm: Any = None    #: (min, max) diameter in mm of the training pupils
+    device_bytes: int = 0       #: device memory held after the run (its peak; metrics.json's device_memory_bytes)
+
+    @property
+    def spectrum(self) -> Spectrum:
+        """The optics' source spectrum (coherent unless the optics have one)."""
+        return self.optics.spectrum
+
+    def evaluate(self, lightfield, settings: Optional[EvalSettings] = None, **kwargs) -> EvalResult:
+        """evaluate() of this phase (all its frames) and scale with the optimizer's optics; when optimize() got
+        pupil_diameters, the random family uses that range, as `holocl optimize --pupil-diameters` does."""
+        if self.optimizer.pupil_diameters is not None and "pupil_diameters" not in kwargs:
+            kwargs["pupil_diameters"] = self.optimizer.pupil_diameters
+        return evaluate(self.phase, self.scale, lightfield, self.optics, settings, **kwargs)
 
 
 def optimize(lightfield, optics: Optional[Optics] = None, settings: Optional[OptimizeSettings] = None, *,
@@ -362,9 +432,12 @@ def optimize(lightfield, optics: Optional[Optics] = None, settings: Optional[Opt
              border: str = "clamp", device=None, **kwargs) -> OptimizeResult:
     """Optimizes an SLM phase for a light field (a LightField or a path), as the C++ Optimizer does.
 
-    settings: OptimizeSettings; keyword arguments set its fields (method, iterations, pupils, seed, init_sigma,
-    focal_planes, stft_filter_frac, time_budget_s, plateau, plateau_tol, probe_every, probe_pupils, precision,
-    fft) and the shorthands lr, lr_scale, d_min_frac, d_max_frac, z_min_mm, z_max_mm.
+    settings: OptimizeSettings; keyword arguments set its fields (method, iterations, pupils, frames, seed,
+    init_sigma, focal_planes, stft_filter_frac, time_budget_s, plateau, plateau_tol, probe_every, probe_pupils,
+    precision, fft) and the shorthands lr, lr_scale, d_min_frac, d_max_frac, z_min_mm, z_max_mm.
+    frames=K: K phase patterns optimized jointly against the mean of their intensities (result phase
+    [K, C, H, W]). pupil_diameters=(min_mm, max_mm): the training pupils' diameters in mm, 0 < min ≤ max ≤ E_b
+    (default E_b/8 to E_b/2), also used by result.evaluate() for the random family, as the CLI does.
     The focus range of the sampled pupils is the light field's depth_range_mm when it has one and neither a
     settings object nor z_min_mm/z_max_mm is given (as the CLI's --z-range default).
     optics: default the light field's own (see refocus). callback(record, scale) is called after each iteration;
@@ -372,21 +445,32 @@ def optimize(lightfield, optics: Optional[Optics] = None, settings: Optional[Opt
     """
     opt = Optimizer(lightfield, optics, settings, border=border, device=device, **kwargs)
     opt.run(callback)
-    return OptimizeResult(opt.phase(), list(opt.scale), list(opt.history), opt.stop_reason, opt.iteration, opt)
+    return OptimizeResult(opt.phase(), list(opt.scale), list(opt.history), opt.stop_reason, opt.iteration, opt,
+                          frames=opt.frames, optics=opt.optics, pupil_diameters_mm=tuple(opt.pupil_diameters_mm),
+                          device_bytes=opt.device_bytes)
 
 
 def evaluate(phase, scale, lightfield, optics: Optional[Optics] = None, settings: Optional[EvalSettings] = None,
-             *, border: str = "clamp", fft: str = "auto", device=None, **kwargs) -> EvalResult:
+             *, border: str = "clamp", fft: str = "auto", device=None, pupil_diameters=None,
+             **kwargs) -> EvalResult:
     """PSNR/SSIM of the phase's views against the light field's refocused targets over the pupil families
     (varying_aperture, focal_stack, light_field, random), with the learned scale and the least-squares one.
 
+    phase: [C, H, W] or [K, C, H, W] (K frames, scored by their mean intensity; EvalResult.frames says K).
     settings: EvalSettings; keyword arguments set its fields. The focus range is the light field's depth_range_mm
-    unless settings or z_min_mm/z_max_mm are given, as in optimize().
+    unless settings or z_min_mm/z_max_mm are given, as in optimize(). pupil_diameters=(min_mm, max_mm): the
+    random family's diameter range (the training range of optimize(pupil_diameters=)), 0 < min ≤ max ≤ E_b.
     """
     lf = _lightfield(lightfield)
+    diameters = _diameters(pupil_diameters)
     s = _settings(settings, _focus_range(lf, settings, kwargs), EvalSettings, "evaluate")
     if optics is not None and not isinstance(optics, Optics):
         raise TypeError(f"optics: expected a holocl.Optics or None, got {type(optics).__name__}")
+    if diameters is not None:
+        sampler = SamplerSettings()
+        sampler.set_diameters_mm(optics if optics is not None else lf.default_optics(), *diameters, "pupil_diameters")
+        s.random_d_min_frac, s.random_d_max_frac = sampler.d_min_frac, sampler.d_max_frac
+        s.validate()
     return _holocl._evaluate(_device(device), _array(phase, "phase"), _scale(scale), lf, optics, s, border, fft)
 
 

@@ -2,6 +2,7 @@
 #include <Python.h>
 #include <atomic>
 #include <nanobind/stl/optional.h>
+#include <nanobind/stl/pair.h>
 
 #include "common.hpp"
 #include "holocl/outputs.hpp"
@@ -12,15 +13,15 @@ namespace holocl::py {
 
 namespace {
 
-std::vector<long> image_shape(const Optics& o) { return {long(o.channels()), long(o.rows), long(o.cols)}; }
-
 struct PyOptimizer {
   PyOptimizer(DevicePtr d, const PyLightField& lf, const std::optional<Optics>& optics_in, OptimizeSettings s,
-              Border border)
-      : device(std::move(d)) {
+              Border border, const std::optional<std::pair<double, double>>& diameters)
+      : device(std::move(d)), pupil_diameters(diameters) {
     optics = optics_in ? *optics_in : optics_for_lightfield(lf);
     check_args([&] {
       optics.validate();
+      // As `holocl optimize --pupil-diameters MIN:MAX`: mm of the optics' blue eyebox, checked 0 < MIN ≤ MAX ≤ E_b
+      if (diameters) s.sampler.set_diameters_mm(optics, diameters->first, diameters->second, "pupil_diameters");
       s.validate();
     });
     if (!device->device.supports(s.precision))
@@ -81,8 +82,11 @@ struct PyOptimizer {
     return done;
   }
 
+  std::size_t frames() const { return optimizer->settings().frames; }
+
+  /// [C, H, W] for one frame (as before frames existed), [K, C, H, W] for K > 1.
   nb::object phase(bool wrapped) {
-    const std::vector<std::size_t> shape = {optics.channels(), optics.rows, optics.cols};
+    const std::vector<std::size_t> shape = phase_dims(optics, frames());
     if (wrapped) {
       std::vector<float> p = on_device(*device, [&] { return optimizer->phase(); });
       return to_numpy(std::move(p), shape);
@@ -90,7 +94,10 @@ struct PyOptimizer {
     return download(*device, optimizer->phase_buffer(), optimizer->settings().precision, shape);
   }
 
-  nb::object view(const Pupil& pupil) {
+  nb::object view(const Pupil& pupil, const std::optional<long long>& frame) {
+    if (frame && (*frame < 0 || std::size_t(*frame) >= frames()))
+      value_error("frame: expected a frame in 0.." + std::to_string(frames() - 1) + " of the optimizer's " +
+                  std::to_string(frames()) + " frame(s), got " + std::to_string(*frame));
     check_args([&] { pupil.validate(optics, "pupil"); });
     const Precision p = optimizer->settings().precision;
     bc::buffer img;
@@ -98,7 +105,10 @@ struct PyOptimizer {
       CoherentModel& m = optimizer->model();
       img = m.make_image();
       m.set_phase(optimizer->phase_buffer());
-      m.view(pupil, img);
+      if (frame)
+        m.view_frame(std::size_t(*frame), pupil, img);
+      else
+        m.view(pupil, img);
     });
     return download(*device, img, p, {optics.channels(), optics.rows, optics.cols});
   }
@@ -132,10 +142,26 @@ struct PyOptimizer {
     f.wall_s = optimizer->history().empty() ? 0.0 : optimizer->history().back().wall_s;
     f.z_min_mm = s.sampler.z_min_mm;
     f.z_max_mm = s.sampler.z_max_mm;
-    on_device(*device, [&] { write_phase_exr(path, optics, optimizer->phase(), optimizer->scale(), f); });
+    f.frames = s.frames;
+    f.spectrum = optics.spectrum;
+    const double Eb = optics.eyebox_min_mm();
+    f.pupil_d_min_mm = s.sampler.d_min_frac * Eb;
+    f.pupil_d_max_mm = s.sampler.d_max_frac * Eb;
+    on_device(*device, [&] {
+      f.device_memory_bytes = optimizer->device_bytes();
+      write_phase_exr(path, optics, optimizer->phase(), optimizer->scale(), f);
+    });
+  }
+
+  /// The training pupils' diameter range in mm.
+  std::pair<double, double> diameters_mm() const {
+    const double Eb = optics.eyebox_min_mm();
+    const SamplerSettings& ss = optimizer->settings().sampler;
+    return {ss.d_min_frac * Eb, ss.d_max_frac * Eb};
   }
 
   DevicePtr device;  // first: destroyed last
+  std::optional<std::pair<double, double>> pupil_diameters;  ///< as given (mm), None when the fractions were used
   Optics optics;
   std::unique_ptr<Refocuser> refocuser;
   std::unique_ptr<RefocusSource> source;
@@ -145,6 +171,8 @@ struct PyOptimizer {
 struct PyEvalResult {
   EvalResult result;
   EvalSettings settings;
+  std::size_t frames = 1;  ///< K of the evaluated phase (scored by the frames' mean intensity)
+  Spectrum spectrum;       ///< the optics' source spectrum
 };
 
 std::vector<std::string> family_names(const std::vector<Family>& f) {
@@ -188,6 +216,13 @@ void bind_optimize(nb::module_& m) {
       .def_rw("d_max_frac", &SamplerSettings::d_max_frac)
       .def_rw("z_min_mm", &SamplerSettings::z_min_mm)
       .def_rw("z_max_mm", &SamplerSettings::z_max_mm)
+      .def(
+          "set_diameters_mm",
+          [](SamplerSettings& s, const Optics& o, double lo, double hi, const std::string& what) {
+            check_args([&] { s.set_diameters_mm(o, lo, hi, what); });
+          },
+          nb::arg("optics"), nb::arg("lo_mm"), nb::arg("hi_mm"), nb::arg("what") = "pupil_diameters",
+          "Sets d_min_frac and d_max_frac from diameters in mm: 0 < lo_mm ≤ hi_mm ≤ E_b (the optics' blue eyebox)")
       .def("__copy__", [](const SamplerSettings& s) { return s; });
 
   nb::class_<OptimizeSettings>(m, "OptimizeSettings", "Settings of holocl.optimize (C++ OptimizeSettings)")
@@ -198,6 +233,8 @@ void bind_optimize(nb::module_& m) {
           "'slfh', 'focal-stack' or 'stft'")
       .def_rw("iterations", &OptimizeSettings::iterations)
       .def_rw("pupils", &OptimizeSettings::pupils, "B: pupils per iteration")
+      .def_rw("frames", &OptimizeSettings::frames,
+              "K phase patterns shown in sequence, optimized jointly against their mean intensity (1 to 64)")
       .def_rw("seed", &OptimizeSettings::seed)
       .def_rw("phase_adam", &OptimizeSettings::phase_adam)
       .def_rw("scale_adam", &OptimizeSettings::scale_adam)
@@ -236,12 +273,13 @@ void bind_optimize(nb::module_& m) {
       .def(
           "__init__",
           [](PyOptimizer* self, const PyLightField& lf, const std::optional<Optics>& optics,
-             const OptimizeSettings& settings, const std::string& border, DevicePtr d) {
+             const OptimizeSettings& settings, const std::string& border, DevicePtr d,
+             const std::optional<std::pair<double, double>>& diameters) {
             const Border b = check_args([&] { return parse_border(border, "border"); });
-            new (self) PyOptimizer(std::move(d), lf, optics, settings, b);
+            new (self) PyOptimizer(std::move(d), lf, optics, settings, b, diameters);
           },
           nb::arg("lightfield"), nb::arg("optics") = nb::none(), nb::arg("settings"), nb::arg("border") = "clamp",
-          nb::arg("device"))
+          nb::arg("device"), nb::arg("pupil_diameters") = nb::none())
       .def("run", &PyOptimizer::run, nb::arg("callback") = nb::none(),
            "Runs until the settings stop it, the callback returns False or Ctrl-C; returns the iterations done")
       .def_prop_ro("iteration", [](PyOptimizer& o) { return o.optimizer->iteration(); })
@@ -250,6 +288,12 @@ void bind_optimize(nb::module_& m) {
       .def_prop_ro("stop_reason", [](PyOptimizer& o) { return o.optimizer->stop_reason(); })
       .def_prop_ro("settings", [](PyOptimizer& o) { return o.optimizer->settings(); })
       .def_prop_ro("optics", [](PyOptimizer& o) { return o.optics; })
+      .def_prop_ro("frames", &PyOptimizer::frames, "K, the frames optimized jointly")
+      .def_prop_ro("lines", [](PyOptimizer& o) { return o.optics.lines(); }, "M, the spectral lines per channel")
+      .def_prop_ro("pupil_diameters_mm", &PyOptimizer::diameters_mm,
+                   "(min, max) diameter in mm of the training pupils (d_min_frac, d_max_frac of E_b)")
+      .def_prop_ro("pupil_diameters", [](PyOptimizer& o) { return o.pupil_diameters; },
+                   "pupil_diameters as given (mm), or None: evaluate() then uses them for the random family")
       .def_prop_ro("probe_set", [](PyOptimizer& o) { return o.optimizer->probe_set(); })
       .def_prop_ro("device", [](PyOptimizer& o) { return o.device; })
       .def_prop_ro(
@@ -257,8 +301,10 @@ void bind_optimize(nb::module_& m) {
           "Bytes of device buffers held now (model, targets, Adam moments, images); buffers only grow, so after "
           "run() the peak: metrics.json's device_memory_bytes")
       .def("phase", &PyOptimizer::phase, nb::arg("wrapped") = true,
-           "[channels, rows, cols]: float32 wrapped to (−π, π] (wrapped=True), else the raw phase in the precision")
-      .def("view", &PyOptimizer::view, nb::arg("pupil"), "What the current phase shows through the pupil (no scale)")
+           "[channels, rows, cols] ([frames, channels, rows, cols] for K > 1 frames): float32 wrapped to (−π, π] "
+           "(wrapped=True), else the raw phase in the precision")
+      .def("view", &PyOptimizer::view, nb::arg("pupil"), nb::arg("frame") = nb::none(),
+           "What the current phase shows through the pupil (no scale): the frames' mean intensity, or frame `frame`")
       .def("target", &PyOptimizer::target, nb::arg("pupil"), "The light field refocused for the pupil")
       .def("write_phase_exr", &PyOptimizer::write_phase, nb::arg("path"),
            "phase.exr as `holocl optimize` writes it: wrapped phase, holocl.optics, holocl.scale, run facts")
@@ -292,6 +338,9 @@ void bind_optimize(nb::module_& m) {
       .def_rw("z_max_mm", &EvalSettings::z_max_mm)
       .def_rw("d_min_frac", &EvalSettings::d_min_frac)
       .def_rw("d_max_frac", &EvalSettings::d_max_frac)
+      .def_rw("random_d_min_frac", &EvalSettings::random_d_min_frac,
+              "the random family's own diameter range (the training sampler's); both 0: d_min_frac, d_max_frac")
+      .def_rw("random_d_max_frac", &EvalSettings::random_d_max_frac)
       .def_rw("focal_stack_d_frac", &EvalSettings::focal_stack_d_frac)
       .def_rw("light_field_d_frac", &EvalSettings::light_field_d_frac)
       .def_rw("seed", &EvalSettings::seed)
@@ -331,6 +380,8 @@ void bind_optimize(nb::module_& m) {
       .def_prop_ro("pupils", [](const PyEvalResult& r) { return r.result.pupils; })
       .def_prop_ro("families", [](const PyEvalResult& r) { return r.result.families; })
       .def_prop_ro("settings", [](const PyEvalResult& r) { return r.settings; })
+      .def_ro("frames", &PyEvalResult::frames, "K of the evaluated phase, scored by the frames' mean intensity")
+      .def_ro("spectrum", &PyEvalResult::spectrum, "the optics' source spectrum")
       .def(
           "family", [](const PyEvalResult& r, const std::string& f) { return r.result.family(family_arg(f)); },
           nb::arg("family"))
@@ -349,8 +400,9 @@ void bind_optimize(nb::module_& m) {
           optics.validate();
           settings.validate();
         });
-        RealArray ph = real_array(phase, "phase", image_shape(optics), std::nullopt,
-                                  "(channels, rows, cols) of the optics");
+        const PhaseArray pa = phase_array(phase, "phase", optics, std::nullopt, "(channels, rows, cols) of the optics");
+        const RealArray& ph = pa.array;
+        const std::size_t K = pa.frames;
         if (scale.size() != optics.channels())
           value_error("scale: expected " + std::to_string(optics.channels()) + " value(s), one per channel, got " +
                       std::to_string(scale.size()));
@@ -359,9 +411,11 @@ void bind_optimize(nb::module_& m) {
         PyRefocuser r(d, lf, optics, ph.precision, bd, 0);
         PyEvalResult out;
         out.settings = settings;
+        out.frames = K;
+        out.spectrum = optics.spectrum;
         const TargetFn targets = [&](std::size_t, const Pupil& p, bc::buffer& t) { r.refocuser->refocus(p, t); };
         out.result = on_device(*d, [&] {
-          CoherentModel& model = d->model(optics, ph.precision, b);
+          CoherentModel& model = d->model(optics, ph.precision, b, K);
           bc::buffer pb = upload(d->device, ph);
           return evaluate(model, pb, scale, targets, settings);
         });
