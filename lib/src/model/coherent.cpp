@@ -76,18 +76,22 @@ CoherentModel::CoherentModel(Device& device, const Optics& optics, Precision pre
   Programs& p = device_.programs();
   vec_ = vector_width_for(kernel_params(device_.info()).vec, optics_.cols);
   const std::string v = vec_define(vec_);
+  // field.cl first, then spectrum.cl and intensity.cl (a build failure names the first program that fails).
+  if (single_mode()) {
+    k_field_ = p.kernel("field.cl", "phase_to_field", precision_, v);
+    k_grad_ = p.kernel("field.cl", "phase_gradient", precision_, v);
+  } else {
+    k_field_mode_ = p.kernel("field.cl", "phase_to_field_mode", precision_, v);
+    k_grad_mode_ = p.kernel("field.cl", "phase_gradient_mode", precision_, v);
+  }
   k_apply_ = p.kernel("spectrum.cl", "apply_pupil", precision_, v);
   k_accumulate_ = p.kernel("spectrum.cl", "accumulate_adjoint", precision_, v);
   k_gain_ = p.kernel("spectrum.cl", "pupil_gain", precision_, v);
   // The pruned path's kernels are built on first use: a run without pruning never compiles them.
   if (single_mode()) {
-    k_field_ = p.kernel("field.cl", "phase_to_field", precision_, v);
-    k_grad_ = p.kernel("field.cl", "phase_gradient", precision_, v);
     k_intensity_ = p.kernel("intensity.cl", "intensity", precision_);
     k_residual_ = p.kernel("intensity.cl", "residual_adjoint", precision_, v);
   } else {
-    k_field_mode_ = p.kernel("field.cl", "phase_to_field_mode", precision_, v);
-    k_grad_mode_ = p.kernel("field.cl", "phase_gradient_mode", precision_, v);
     k_acc_intensity_ = p.kernel("intensity.cl", "accumulate_intensity", precision_, v);
     k_residual_image_ = p.kernel("intensity.cl", "residual_image", precision_, v);
     k_weight_field_ = p.kernel("intensity.cl", "weight_field", precision_, v);
@@ -244,8 +248,9 @@ void CoherentModel::view_frame(std::size_t frame, const Pupil& pupil, bc::buffer
     apply_pupil(i, pupil, work_[0]);
     fft_->inverse(device_.queue(), work_[0]);
     fft_count_ += optics_.channels();
+    // The line's own weight (not the mode's w/K times K, which can differ from it in the last bit).
     accumulate_intensity(optics_.rows, optics_.cols, optics_.grid_rows(), optics_.grid_cols(),
-                         modes_[i].weight * double(frames_), first, work_[0], intensity);
+                         optics_.spectral_lines(0)[modes_[i].line].weight, first, work_[0], intensity);
     first = false;
   }
 }
