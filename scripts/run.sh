@@ -1,6 +1,10 @@
 #!/usr/bin/env bash
 # Sets up a fresh machine, builds holocl and runs the main job (the README's first command): SLFH on the
-# built-in scene `layers`, about 5 minutes on 2 cores, then says where the pictures are.
+# built-in scene `layers` with 8 time-multiplexed frames, then says where the pictures are.
+# Why 8 frames × 150 iterations at 540×960: one frame is speckle through small pupils; the mean of K jointly
+# optimized frames lowers the speckle contrast (1/√K for independent patterns), and 8 frames are what fits in a few minutes on two
+# cores (each iteration costs K times a one-frame iteration); 540×960 keeps enough speckle grains per image for the
+# scene to show (at 270×480 the same K is visibly worse).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
@@ -11,8 +15,8 @@ export POCL_CACHE_DIR="${POCL_CACHE_DIR:-$PWD/build/pocl-cache}"
 export CLFFT_CACHE_PATH="${CLFFT_CACHE_PATH:-$PWD/build/clfft-cache}"
 OUT="${1:-out/layers}"
 build/bindings/cli/holocl info
-build/bindings/cli/holocl optimize --builtin layers --size 540x960 --views 7 --method slfh \
-  --iterations 500 --pupils 4 --seed 1 --out "$OUT"
+build/bindings/cli/holocl optimize --builtin layers --size 540x960 --views 7 --method slfh --frames 8 \
+  --iterations 150 --pupils 4 --seed 1 --out "$OUT"
 echo
-echo "Pictures: $OUT/views.png (targets beside simulated views, per pupil family) and $OUT/convergence.png;"
-echo "SLM drive images: $OUT/slm_R.png, slm_G.png, slm_B.png; numbers: $OUT/metrics.json, $OUT/convergence.csv."
+echo "Pictures: $OUT/views.png (target, frame 0 alone and the 8-frame mean, per pupil family) and $OUT/convergence.png;"
+echo "SLM drive images: $OUT/slm_<R|G|B>_<frame>.png; numbers: $OUT/metrics.json, $OUT/convergence.csv."
