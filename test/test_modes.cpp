@@ -308,3 +308,85 @@ BOOST_AUTO_TEST_CASE(bad_modes_are_refused) {
   BOOST_TEST(back.spectrum.fwhm_nm.at(0) == 2.5);
   BOOST_TEST(o.to_json().find("spectrum") == std::string::npos);
 }
+
+namespace {
+// L = Σ_j <G_j, I_j>: a linear functional of the views, whose gradient is exactly the VJP with G.
+double linear_loss(CoherentModel& m, const std::vector<double>& phase, const std::vector<Pupil>& pupils,
+                   const std::vector<std::vector<double>>& G) {
+  double L = 0;
+  for (std::size_t j = 0; j < pupils.size(); ++j) {
+    const auto I = view(m, phase, pupils[j]);
+    for (std::size_t i = 0; i < I.size(); ++i) L += G[j][i] * I[i];
+  }
+  return L;
+}
+
+std::vector<double> vjp(CoherentModel& m, const std::vector<double>& phase, const std::vector<Pupil>& pupils,
+                        const std::vector<std::vector<double>>& G) {
+  std::vector<bc::buffer> g;
+  for (const auto& x : G) g.push_back(test::upload_real(x, m.precision()));
+  bc::buffer ph = test::upload_real(phase, m.precision()), out = m.make_phase();
+  m.view_vjp(ph, pupils, g, out);
+  return test::download_real(out, m.phase_size(), m.precision());
+}
+}  // namespace
+
+// Issue 20: the VJP of the views against central differences of a linear functional of them, in double.
+BOOST_AUTO_TEST_CASE(view_vjp_against_finite_differences) {
+  for (std::size_t frames : {std::size_t(1), std::size_t(2)}) {
+    const Optics o = frames == 1 ? make_optics(20, 24, {660, 440}, 2) : make_optics(20, 24, {660, 440}, 1, {15.0, 10.0}, 3);
+    CoherentModel m(device(), o, Precision::f64, FftBackend::automatic, frames);
+    const std::vector<Pupil> pupils = {pupil(2, -1, 7, 7), pupil(-3, 2, -4, 5, 1.0)};
+    std::vector<std::vector<double>> G;
+    for (unsigned j = 0; j < 2; ++j) G.push_back(random_values(m.image_size(), 50 + j, -1, 1));
+    const auto phase = random_values(m.phase_size(), 51, 0, M_PI, true);
+    const auto g = vjp(m, phase, pupils, G);
+    const double eps = 1e-5;
+    for (std::size_t i : {std::size_t(5), m.phase_size() / 2 + 3, m.phase_size() - 9}) {
+      auto p = phase;
+      p[i] += eps;
+      const double lp = linear_loss(m, p, pupils, G);
+      p[i] -= 2 * eps;
+      const double lm = linear_loss(m, p, pupils, G);
+      const double fd = (lp - lm) / (2 * eps);
+      BOOST_TEST_MESSAGE("K = " << frames << " element " << i << ": vjp " << g[i] << " fd " << fd);
+      BOOST_TEST(std::fabs(g[i] - fd) <= 1e-6 * std::fabs(fd) + 1e-12);
+    }
+  }
+}
+
+// The L2 loss's ∂L/∂φ is the VJP with ∂L/∂I = 2·s·(s·I − T)/(B·C·N): the two adjoint paths agree.
+BOOST_AUTO_TEST_CASE(view_vjp_reproduces_the_l2_gradient) {
+  const Optics o = make_optics(24, 36, {660, 440}, 2);
+  CoherentModel m(device(), o, Precision::f64);
+  const Case c = make_case(o);
+  const auto phase = random_values(m.phase_size(), 52, 0, M_PI, true);
+  std::vector<double> g_l2;
+  eval(m, c, phase, c.scale, &g_l2);
+  const std::size_t N = o.rows * o.cols, C = o.channels(), B = c.pupils.size();
+  std::vector<std::vector<double>> G;
+  for (std::size_t j = 0; j < B; ++j) {
+    const auto I = view(m, phase, c.pupils[j]);
+    std::vector<double> dI(I.size());
+    for (std::size_t ch = 0; ch < C; ++ch)
+      for (std::size_t i = 0; i < N; ++i) {
+        const double s = c.scale[ch];
+        dI[ch * N + i] = 2.0 * s * (s * I[ch * N + i] - c.targets[j][ch * N + i]) / double(B * C * N);
+      }
+    G.push_back(dI);
+  }
+  const double e = test::rel_l2(vjp(m, phase, c.pupils, G), g_l2);
+  BOOST_TEST_MESSAGE("view_vjp against loss_and_gradient: rel L2 " << e);
+  BOOST_TEST(e <= 1e-12);
+}
+
+BOOST_AUTO_TEST_CASE(view_vjp_refuses_bad_inputs) {
+  const Optics o = make_optics(8, 8, {520});
+  CoherentModel m(device(), o, Precision::f32);
+  bc::buffer ph = m.make_phase(), out = m.make_phase(), small(device().context(), 4);
+  const std::vector<Pupil> one = {pupil(0, 0, 0, 3)};
+  BOOST_CHECK_THROW(m.view_vjp(ph, one, {}, out), Error);
+  BOOST_CHECK_THROW(m.view_vjp(ph, {}, {}, out), Error);
+  BOOST_CHECK_THROW(m.view_vjp(ph, one, {small}, out), Error);
+  BOOST_CHECK_THROW(m.view_vjp(small, one, {m.make_image()}, out), Error);
+}

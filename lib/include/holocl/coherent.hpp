@@ -105,6 +105,13 @@ class CoherentModel {
                                const std::vector<Pupil>& pupils, const std::vector<boost::compute::buffer>& targets,
                                boost::compute::buffer& grad_phase);
 
+  /// The vector-Jacobian product of the views: given ∂L/∂I_j ([channels][rows][cols] reals, one image per pupil,
+  /// as returned by view()) for any loss L of the images I_j = view(pupils[j]) of `phase`, writes
+  /// ∂L/∂φ = Σ_j (∂I_j/∂φ)ᵀ·∂L/∂I_j into grad_phase (K images like the phase). The adjoint of every mode, as in
+  /// loss_and_gradient: 2B + 2 FFTs per channel and mode; full grids (no pruning). Inputs are checked first.
+  void view_vjp(const boost::compute::buffer& phase, const std::vector<Pupil>& pupils,
+                const std::vector<boost::compute::buffer>& grad_images, boost::compute::buffer& grad_phase);
+
   /// Pupil-band-limited evaluation (docs/pruning.md): each pupil's inverse FFT, residual, FFT back and
   /// accumulation run on a grid just large enough for its intensity's band, exactly (the gradient is unchanged).
   /// Only with padding 1 (a crop to the SLM would break the band limit); off by default.
@@ -154,6 +161,7 @@ class CoherentModel {
   void weight_field(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols, double weight,
                     const boost::compute::buffer& g, boost::compute::buffer& v);
   void accumulate_adjoint(std::size_t mode, const Pupil& p, bool add);
+  void adjoint_to_phase_gradient(const boost::compute::buffer& phase, boost::compute::buffer& grad_phase);
 
   Device& device_;
   Optics optics_;

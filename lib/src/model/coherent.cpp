@@ -684,6 +684,17 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
     out.loss += lj;
   }
 
+  adjoint_to_phase_gradient(phase, grad_phase);
+  if (!std::isfinite(out.loss))
+    throw Error("CoherentModel::loss_and_gradient", "the loss is not finite (NaN or Inf in the phase, targets or scale)");
+  return out;
+}
+
+// The accumulated adjoint spectra back to the SLM and through e^{iφ}: ∂L/∂φ of every frame.
+void CoherentModel::adjoint_to_phase_gradient(const bc::buffer& phase, bc::buffer& grad_phase) {
+  auto& q = device_.queue();
+  const std::size_t C = optics_.channels(), mrows = optics_.grid_rows(), mcols = optics_.grid_cols();
+  const std::size_t nm = modes_.size();
   if (nm == 1) {
     fft_->inverse(q, adjoint_[0]);
     fft_count_ += C;
@@ -716,9 +727,38 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
       launch_2d(q, k_grad_mode_, optics_.cols / vec_, optics_.rows * C);
     }
   }
-  if (!std::isfinite(out.loss))
-    throw Error("CoherentModel::loss_and_gradient", "the loss is not finite (NaN or Inf in the phase, targets or scale)");
-  return out;
+}
+
+void CoherentModel::view_vjp(const bc::buffer& phase, const std::vector<Pupil>& pupils,
+                             const std::vector<bc::buffer>& grad_images, bc::buffer& grad_phase) {
+  check_phase(phase, "CoherentModel::view_vjp(phase)");
+  check_phase(grad_phase, "CoherentModel::view_vjp(grad_phase)");
+  if (pupils.empty()) throw Error("CoherentModel::view_vjp(pupils)", "expected at least one pupil");
+  if (grad_images.size() != pupils.size())
+    throw Error("CoherentModel::view_vjp(grad_images)", "expected one image per pupil (" +
+                                                            std::to_string(pupils.size()) + "), got " +
+                                                            std::to_string(grad_images.size()));
+  for (std::size_t j = 0; j < pupils.size(); ++j) {
+    pupils[j].validate(optics_, "pupil " + std::to_string(j));
+    check_image(grad_images[j], ("CoherentModel::view_vjp(grad_images[" + std::to_string(j) + "])").c_str());
+  }
+  if (!k_weight_field_.get()) k_weight_field_ = device_.programs().kernel("intensity.cl", "weight_field", precision_,
+                                                                        vec_define(vec_));
+  set_phase(phase);
+  auto& q = device_.queue();
+  const std::size_t C = optics_.channels(), mrows = optics_.grid_rows(), mcols = optics_.grid_cols();
+  // I = Σ_i w_i |v_i|², dI = Σ_i 2 w_i Re(conj(v_i) dv_i): the adjoint source of mode i is 2·w_i·(∂L/∂I)·v_i, what
+  // the L2 path's residual kernels produce with ∂L/∂I in place of coef·s·r/2.
+  for (std::size_t j = 0; j < pupils.size(); ++j)
+    for (std::size_t i = 0; i < modes_.size(); ++i) {
+      apply_pupil(i, pupils[j], work_[i]);
+      fft_->inverse(q, work_[i]);
+      weight_field(optics_.rows, optics_.cols, mrows, mcols, 2.0 * modes_[i].weight, grad_images[j], work_[i]);
+      fft_->forward(q, work_[i]);
+      accumulate_adjoint(i, pupils[j], j > 0);
+      fft_count_ += 2 * C;
+    }
+  adjoint_to_phase_gradient(phase, grad_phase);
 }
 
 }  // namespace holocl
