@@ -26,9 +26,7 @@ LAYERS = ["runtime", "fft", "device", "optics", "io", "plot", "lightfield", "mod
 
 # Headers with no .cpp of the same name (paths relative to lib/include/holocl).
 HEADER_LAYERS = {
-    "precision.hpp": "runtime",
     "version.hpp": "runtime",  # generated from version.hpp.in
-    "detail/atomic_file.hpp": "io",  # defined in io/image.cpp
     "holocl.hpp": "api",  # the umbrella header: above everything it exports
 }
 

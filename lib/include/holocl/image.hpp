@@ -45,8 +45,4 @@ std::vector<std::string> exr_part_names(const std::string& path);
 /// Reads part `part` of an EXR file (single- or multi-part) with the checks of read_exr.
 Image read_exr_part(const std::string& path, std::size_t part, ExrAttributes* attributes = nullptr);
 
-/// Writes `path` through a temporary sibling and renames it into place (used by every writer of the library).
-/// `write` receives the temporary path.
-void write_atomically(const std::string& path, const std::function<void(const std::string& tmp)>& write);
-
 }  // namespace holocl

@@ -22,6 +22,7 @@
 #include <random>
 
 #include "io/exr_guard.hpp"
+#include "holocl/detail/atomic_file.hpp"
 #include "holocl/error.hpp"
 
 namespace fs = std::filesystem;
@@ -30,31 +31,6 @@ namespace holocl {
 
 Image::Image(std::size_t r, std::size_t c, std::vector<std::string> ch)
     : rows(r), cols(c), channels(std::move(ch)), data(r * c * channels.size(), 0.0f) {}
-
-void write_atomically(const std::string& path, const std::function<void(const std::string&)>& write) {
-  const fs::path target(path);
-  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) throw Error(path, "output directory '" + dir.string() + "' does not exist");
-  // rename() would replace a device, FIFO or socket (as root, --out /dev/null would become a regular file).
-  if (const fs::file_status st = fs::status(target, ec); fs::exists(st) && !fs::is_regular_file(st))
-    throw Error(path, "exists and is not a regular file; refusing to replace it");
-  std::random_device rd;
-  const std::string tmp = (dir / ("." + target.filename().string() + "." + std::to_string(::getpid()) + "." +
-                                  std::to_string(rd()) + ".tmp"))
-                              .string();
-  try {
-    write(tmp);
-  } catch (...) {
-    fs::remove(tmp, ec);
-    throw;
-  }
-  fs::rename(tmp, target, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw Error(path, "cannot move the finished file into place: " + ec.message());
-  }
-}
 
 namespace {
 

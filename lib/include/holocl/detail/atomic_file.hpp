@@ -1,8 +1,7 @@
 #pragma once
 // Atomic file replacement, the io layer's one rule for every writer of the library (EXR, PNG, light fields,
 // checkpoints, metrics): write a temporary sibling, then rename it into place, so an interrupted write leaves the
-// old file or none. Defined in lib/src/io/image.cpp. image.hpp still declares the same function for its
-// existing callers; the two declarations are one function.
+// old file or none. Defined in lib/src/io/atomic_file.cpp.
 #include <functional>
 #include <string>
 
