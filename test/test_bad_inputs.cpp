@@ -531,21 +531,21 @@ BOOST_AUTO_TEST_CASE(settings) {
       s.validate();
     };
   };
-  row("S1", with([](OptimizeSettings& s) { s.pupils = 0; }), "--pupils: expected 1 to 64 pupils per iteration, got 0");
-  row("S2", with([](OptimizeSettings& s) { s.iterations = 0; }), "--iterations: must be ≥ 1");
-  row("S3", with([](OptimizeSettings& s) { s.phase_adam.lr = NAN; }), "--lr: learning rate must be a positive finite number");
-  row("S4", with([](OptimizeSettings& s) { s.phase_adam.beta1 = 1; }), "--lr: beta1 must be in [0, 1)");
-  row("S5", with([](OptimizeSettings& s) { s.scale_adam.eps = 0; }), "--lr-scale: eps must be a positive finite number");
-  row("S6", with([](OptimizeSettings& s) { s.init_sigma = INFINITY; }), "--init-sigma: must be a finite number ≥ 0");
+  row("S1", with([](OptimizeSettings& s) { s.pupils = 0; }), "OptimizeSettings.pupils: expected 1 to 64 pupils per iteration, got 0");
+  row("S2", with([](OptimizeSettings& s) { s.iterations = 0; }), "OptimizeSettings.iterations: must be ≥ 1");
+  row("S3", with([](OptimizeSettings& s) { s.phase_adam.lr = NAN; }), "OptimizeSettings.phase_adam.lr: learning rate must be a positive finite number");
+  row("S4", with([](OptimizeSettings& s) { s.phase_adam.beta1 = 1; }), "OptimizeSettings.phase_adam.beta1: beta1 must be in [0, 1)");
+  row("S5", with([](OptimizeSettings& s) { s.scale_adam.eps = 0; }), "OptimizeSettings.scale_adam.eps: eps must be a positive finite number");
+  row("S6", with([](OptimizeSettings& s) { s.init_sigma = INFINITY; }), "OptimizeSettings.init_sigma: must be a finite number ≥ 0");
   row("S7", with([](OptimizeSettings& s) { s.sampler.z_min_mm = 5, s.sampler.z_max_mm = 1; }),
-      "pupil sampler: focus range must be finite with z_min ≤ z_max");
+      "OptimizeSettings.sampler: focus range must be finite with z_min ≤ z_max");
   row("S8", with([](OptimizeSettings& s) { s.sampler.d_min_frac = 0; }),
-      "pupil sampler: pupil diameters must satisfy 0 < d_min ≤ d_max ≤ E_b");
-  row("S9", with([](OptimizeSettings& s) { s.focal_planes = 0; }), "--focal-planes: must be ≥ 1");
-  row("S10", with([](OptimizeSettings& s) { s.stft_filter_frac = 3; }), "--stft-filter: must be in (0, 2]");
+      "OptimizeSettings.sampler: pupil diameters must satisfy 0 < d_min ≤ d_max ≤ E_b");
+  row("S9", with([](OptimizeSettings& s) { s.focal_planes = 0; }), "OptimizeSettings.focal_planes: must be ≥ 1");
+  row("S10", with([](OptimizeSettings& s) { s.stft_filter_frac = 3; }), "OptimizeSettings.stft_filter_frac: must be in (0, 2]");
   row("S11", with([](OptimizeSettings& s) { s.time_budget_s = -1; }),
-      "--time-budget: must be a finite number of seconds ≥ 0 (0 = no budget)");
-  row("S12", [] { parse_method("sgd"); }, "--method: unknown method 'sgd'; expected slfh, focal-stack or stft");
+      "OptimizeSettings.time_budget_s: must be a finite number of seconds ≥ 0 (0 = no budget)");
+  row("S12", [] { parse_method("sgd"); }, "OptimizeSettings.method: unknown method 'sgd'; expected slfh, focal-stack or stft");
   row("S13", [] { parse_fft_backend("cufft", "--fft"); }, "--fft: unknown FFT backend 'cufft'; expected auto, clfft, vkfft or fftw");
   row("S14", [] { parse_border("mirror", "--border"); }, "--border: expected clamp, zero or wrap, got 'mirror'");
   row("S15", [] { parse_compression("lzma", "--compression"); }, "--compression: expected none, zip or piz, got 'lzma'");

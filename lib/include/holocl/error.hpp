@@ -7,7 +7,8 @@ namespace holocl {
 
 class Error : public std::runtime_error {
  public:
-  /// `where`: the call or input that failed ("clEnqueueNDRangeKernel(field_from_phase)", "--pupil").
+  /// `where`: the call or input that failed ("clEnqueueNDRangeKernel(field_from_phase)",
+  /// "OptimizeSettings.iterations"); a front end may rename it to its own spelling of the input (a flag).
   /// `code`: the symbolic name of the error code ("CL_OUT_OF_RESOURCES"), empty for argument/I/O errors.
   /// `log`: the compiler log for kernel builds, empty otherwise.
   Error(std::string where, std::string message, std::string code = {}, std::string log = {});

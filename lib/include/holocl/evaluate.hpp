@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "holocl/sampler.hpp"
 #include "holocl/coherent.hpp"
 #include "holocl/optics.hpp"
 #include "holocl/pupil.hpp"
@@ -31,7 +32,7 @@ struct EvalSettings {
   std::vector<Family> families = all_families();
   std::size_t count = 8;             ///< pupils of varying_aperture, focal_stack and random
   std::size_t light_field_grid = 3;  ///< light_field: grid × grid positions
-  double z_min_mm = 0, z_max_mm = 20;  ///< focus range (SLM-space mm)
+  double z_min_mm = kDefaultFocusMinMm, z_max_mm = kDefaultFocusMaxMm;  ///< focus range (SLM-space mm)
   double d_min_frac = 1.0 / 8, d_max_frac = 1.0 / 2;  ///< varying_aperture and random: d ∈ [d_min, d_max]·E_b
   /// The random family's own diameter range (the training sampler's, `--pupil-diameters`); both 0: the above.
   double random_d_min_frac = 0, random_d_max_frac = 0;

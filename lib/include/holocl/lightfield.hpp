@@ -153,4 +153,10 @@ LightField resample_pixels(const LightField& lf, std::size_t rows, std::size_t c
 /// light field in messages.
 LightField conform(LightField lf, const Optics& optics, const std::string& where);
 
+/// The optics a light field implies when the user gives none: the optics `holocl scene` stored in it (the string
+/// attribute holocl.optics of `attributes`, as read_lightfield returns them), else the prototype's with the light
+/// field's own grid, pitch and f1 (and one 520 nm wavelength for a grey light field). Validated; holocl::Error
+/// naming `where` (the file) otherwise. The CLI and the Python bindings both take a file's optics from here.
+Optics optics_for_lightfield(const LightField& lf, const ExrAttributes& attributes, const std::string& where);
+
 }  // namespace holocl

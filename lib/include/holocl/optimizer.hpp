@@ -11,7 +11,7 @@
 // Optimization: Adam with PyTorch semantics on φ (lr 0.1) and on the per-channel scale s (lr 1.0, init 1);
 // φ ~ N(0, σ), σ = π. The loss is mean-over-pixels-and-channels (PyTorch's mse_loss), with unit-DC-gain FFT
 // convolution and targets of order 1, which is what makes lr 0.1 mean what it means in the seed
-// (physics.md fact 7; docs/optimization.md).
+// (docs/physics.md fact 7; docs/optimization.md).
 #include <atomic>
 #include <cmath>
 #include <boost/compute/buffer.hpp>
@@ -28,7 +28,7 @@ namespace holocl {
 
 enum class Method { slfh, focal_stack, stft };
 const char* to_string(Method m);
-Method parse_method(const std::string& text, const std::string& what = "--method");
+Method parse_method(const std::string& text, const std::string& what = "OptimizeSettings.method");
 
 /// What a method needs from a scene: refocused targets and raw views, on the device, [channels][rows][cols].
 class TargetSource {
@@ -66,7 +66,8 @@ struct OptimizeSettings {
   Precision precision = Precision::f32;
   FftBackend fft = FftBackend::automatic;
   bool prune = true;  ///< pupil-band-limited evaluation (CoherentModel::set_pruning): same gradients, less work
-  /// Throws holocl::Error naming the option ("--pupils") for bad values.
+  /// Throws holocl::Error naming the field ("OptimizeSettings.pupils", "OptimizeSettings.phase_adam.lr") for bad
+  /// values.
   void validate() const;
 };
 

@@ -26,12 +26,16 @@ struct RunFacts {
   std::size_t iterations = 0, pupils = 0;
   std::uint64_t seed = 0;
   double wall_s = 0;
-  double z_min_mm = 0, z_max_mm = 20;
+  double z_min_mm = kDefaultFocusMinMm, z_max_mm = kDefaultFocusMaxMm;
   std::size_t device_memory_bytes = 0;  ///< Optimizer::device_bytes() after the run (its peak); 0: not reported
   std::size_t frames = 1;                ///< K
   Spectrum spectrum;                     ///< the optics' source spectrum (empty fwhm_nm: coherent)
   double pupil_d_min_mm = 0, pupil_d_max_mm = 0;  ///< the training pupils' diameter range; 0: not reported
 };
+
+/// The facts of a run from its optimizer (settings, iterations, stop reason, wall time, FFT backend, device,
+/// device memory, frames, spectrum, pupil diameters and focus range); `scene` names the scene.
+RunFacts run_facts(Optimizer& optimizer, const std::string& scene);
 
 /// `phase` holds K frames ([frames][channels][rows][cols]); K is its size over the optics' image.
 void write_phase_exr(const std::string& path, const Optics& optics, const std::vector<float>& phase,

@@ -23,5 +23,8 @@ struct precision_of<double> {
 inline std::size_t real_size(Precision p) { return p == Precision::f32 ? 4 : 8; }
 inline const char* to_string(Precision p) { return p == Precision::f32 ? "float" : "double"; }
 inline std::ostream& operator<<(std::ostream& o, Precision p) { return o << to_string(p); }
+/// "float" or "double" (also "float32", "f32", "single"; "float64", "f64"): the one precision grammar of the
+/// command line, Python and the bench. holocl::Error naming `what` ("expected float or double, got 'x'") otherwise.
+Precision parse_precision(const std::string& text, const std::string& what = "precision");
 
 }  // namespace holocl

@@ -32,6 +32,6 @@ struct Pupil {
 /// Parses "x=MM,y=MM,z=MM,d=MM" (any order, each key at most once; missing keys: x = y = z = 0, d required).
 /// Optional keys: soft=MM (soft edge), filter=MM (circular filter radius), kind=disk|hann. Unknown keys,
 /// repeated keys and non-numbers are errors naming `what` and the key.
-Pupil parse_pupil(const std::string& text, const std::string& what = "--pupil");
+Pupil parse_pupil(const std::string& text, const std::string& what = "pupil");
 
 }  // namespace holocl

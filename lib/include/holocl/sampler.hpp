@@ -1,41 +1,27 @@
 #pragma once
-// Random numbers and random pupils. The generator is xoshiro256** seeded through SplitMix64, and uniform and
-// normal deviates are computed here (not by <random>'s implementation-defined distributions), so a seed gives
-// the same pupils and the same initial phase on every platform, and a checkpoint restores the stream exactly.
-#include <array>
+// Random pupils, drawn from the library's generator (holocl/rng.hpp), so a seed gives the same pupils on every
+// platform and a checkpoint restores the stream exactly.
 #include <cstdint>
 #include <vector>
 
 #include "holocl/optics.hpp"
 #include "holocl/pupil.hpp"
+#include "holocl/rng.hpp"
 
 namespace holocl {
 
-class Rng {
- public:
-  explicit Rng(std::uint64_t seed = 1);
-  std::uint64_t next();
-  double uniform();                       ///< [0, 1), 53 random bits
-  double uniform(double a, double b) { return a + (b - a) * uniform(); }
-  double normal();                        ///< N(0, 1), Box–Muller (both deviates used)
-  std::array<std::uint64_t, 5> state() const;  ///< 4 words of state + the cached normal's bits (0 if none)
-  void set_state(const std::array<std::uint64_t, 5>& s);
-
- private:
-  std::uint64_t s_[4];
-  bool have_spare_ = false;
-  double spare_ = 0;
-};
-
-/// Pupil distribution of SLFH training (defaults: physics.md §7.2):
+/// Pupil distribution of SLFH training (defaults: docs/physics.md §7.2):
 ///   d ~ U[d_min_frac·E_b, d_max_frac·E_b];  centre (x, y) ~ U over |x|, |y| ≤ E_b/2 − d/2 (the disk stays inside
 ///   the blue eyebox E_b, the one every colour shares);  z ~ U[z_min_mm, z_max_mm].
 /// The same physical pupil serves every colour.
+/// The focus range (SLM-space mm) of sampled pupils and evaluation when neither the user nor the scene gives one.
+inline constexpr double kDefaultFocusMinMm = 0.0, kDefaultFocusMaxMm = 20.0;
+
 struct SamplerSettings {
   double d_min_frac = 1.0 / 8.0;
   double d_max_frac = 1.0 / 2.0;
-  double z_min_mm = 0.0;
-  double z_max_mm = 20.0;
+  double z_min_mm = kDefaultFocusMinMm;
+  double z_max_mm = kDefaultFocusMaxMm;
   void validate(const std::string& what) const;
   /// Sets d_min_frac and d_max_frac from diameters in mm of the optics' blue eyebox E_b; expects
   /// 0 < lo_mm ≤ hi_mm ≤ E_b (else holocl::Error naming `what`).

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "fft/backends.hpp"
+#include "holocl/detail/enum_names.hpp"
 #include "holocl/error.hpp"
 #include "holocl/detail/programs.hpp"
 
@@ -14,22 +15,15 @@ namespace bc = boost::compute;
 
 namespace holocl {
 
-const char* to_string(FftBackend b) {
-  switch (b) {
-    case FftBackend::automatic: return "auto";
-    case FftBackend::clfft: return "clfft";
-    case FftBackend::vkfft: return "vkfft";
-    case FftBackend::fftw: return "fftw";
-  }
-  return "?";
-}
+namespace {
+constexpr EnumName<FftBackend> kFftBackends[] = {
+    {FftBackend::automatic, "auto"}, {FftBackend::clfft, "clfft"}, {FftBackend::vkfft, "vkfft"}, {FftBackend::fftw, "fftw"}};
+}  // namespace
+
+const char* to_string(FftBackend b) { return enum_to_string(kFftBackends, b); }
 
 FftBackend parse_fft_backend(const std::string& text, const std::string& what) {
-  if (text == "auto") return FftBackend::automatic;
-  if (text == "clfft") return FftBackend::clfft;
-  if (text == "vkfft") return FftBackend::vkfft;
-  if (text == "fftw") return FftBackend::fftw;
-  throw Error(what, "unknown FFT backend '" + text + "'; expected auto, clfft, vkfft or fftw");
+  return parse_enum(kFftBackends, text, what, "FFT backend");
 }
 
 bool clfft_supports_length(std::size_t n) {

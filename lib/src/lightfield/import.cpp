@@ -7,6 +7,7 @@
 #include <map>
 #include <sstream>
 
+#include "holocl/detail/enum_names.hpp"
 #include "holocl/error.hpp"
 #include "runtime/parallel.hpp"
 
@@ -134,20 +135,15 @@ std::optional<std::vector<std::size_t>> ViewPattern::match(const std::string& na
 
 // --- settings -------------------------------------------------------------------------------------------------------
 
-const char* to_string(SpatialFit f) {
-  switch (f) {
-    case SpatialFit::none: return "none";
-    case SpatialFit::crop: return "crop";
-    case SpatialFit::resample: return "resample";
-  }
-  return "?";
-}
+namespace {
+constexpr EnumName<SpatialFit> kSpatialFits[] = {
+    {SpatialFit::none, "none"}, {SpatialFit::crop, "crop"}, {SpatialFit::resample, "resample"}};
+}  // namespace
+
+const char* to_string(SpatialFit f) { return enum_to_string(kSpatialFits, f); }
 
 SpatialFit parse_spatial_fit(const std::string& text, const std::string& what) {
-  if (text == "none") return SpatialFit::none;
-  if (text == "crop") return SpatialFit::crop;
-  if (text == "resample") return SpatialFit::resample;
-  throw Error(what, "expected none, crop or resample, got '" + text + "'");
+  return parse_enum(kSpatialFits, text, what);
 }
 
 void ImportSettings::validate() const {

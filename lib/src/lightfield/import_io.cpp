@@ -17,8 +17,10 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 
 #include "holocl/detail/atomic_file.hpp"
+#include "holocl/detail/enum_names.hpp"
 #include "holocl/error.hpp"
 #include "holocl/import.hpp"
 #include "holocl/png.hpp"
@@ -27,30 +29,18 @@ namespace fs = std::filesystem;
 
 namespace holocl {
 
-const char* to_string(Transfer t) {
-  switch (t) {
-    case Transfer::automatic: return "auto";
-    case Transfer::srgb: return "srgb";
-    case Transfer::linear: return "linear";
-  }
-  return "?";
-}
+namespace {
+constexpr EnumName<Transfer> kTransfers[] = {
+    {Transfer::automatic, "auto"}, {Transfer::srgb, "srgb"}, {Transfer::linear, "linear"}};
+constexpr EnumName<ImageFormat> kImageFormats[] = {
+    {ImageFormat::png, "PNG"}, {ImageFormat::jpeg, "JPEG"}, {ImageFormat::exr, "EXR"}};
+}  // namespace
 
-Transfer parse_transfer(const std::string& text, const std::string& what) {
-  if (text == "auto") return Transfer::automatic;
-  if (text == "srgb") return Transfer::srgb;
-  if (text == "linear") return Transfer::linear;
-  throw Error(what, "expected auto, srgb or linear, got '" + text + "'");
-}
+const char* to_string(Transfer t) { return enum_to_string(kTransfers, t); }
 
-const char* to_string(ImageFormat f) {
-  switch (f) {
-    case ImageFormat::png: return "PNG";
-    case ImageFormat::jpeg: return "JPEG";
-    case ImageFormat::exr: return "EXR";
-  }
-  return "?";
-}
+Transfer parse_transfer(const std::string& text, const std::string& what) { return parse_enum(kTransfers, text, what); }
+
+const char* to_string(ImageFormat f) { return enum_to_string(kImageFormats, f); }
 
 ImageFormat sniff_image_format(const std::string& path) {
   std::error_code ec;
@@ -328,6 +318,14 @@ std::optional<std::pair<double, double>> read_depth_range(const std::string& pat
   } catch (const std::exception& e) {
     throw Error(file, std::string("cannot read the light-field header: ") + e.what());
   }
+}
+
+FocusRange choose_focus_range(const std::optional<std::pair<double, double>>& given,
+                              const std::optional<std::pair<double, double>>& scene_depth_range) {
+  FocusRange r;
+  if (given) std::tie(r.z_min_mm, r.z_max_mm) = *given, r.source = "given";
+  else if (scene_depth_range) std::tie(r.z_min_mm, r.z_max_mm) = *scene_depth_range, r.source = "the light field's depth range";
+  return r;
 }
 
 }  // namespace holocl

@@ -248,4 +248,17 @@ LightField conform(LightField lf, const Optics& optics, const std::string& where
   return out;
 }
 
+Optics optics_for_lightfield(const LightField& lf, const ExrAttributes& attributes, const std::string& where) {
+  if (auto it = attributes.strings.find("holocl.optics"); it != attributes.strings.end())
+    return Optics::from_json(it->second, where + " (holocl.optics)");
+  Optics o;
+  o.rows = lf.rows();
+  o.cols = lf.cols();
+  o.pitch_um = lf.geometry().pitch_um;
+  o.f1_mm = lf.geometry().f1_mm;
+  if (lf.channel_count() == 1) o.wavelengths_nm = {520.0}, o.phase_range_pi = {2.0};
+  o.validate();
+  return o;
+}
+
 }  // namespace holocl

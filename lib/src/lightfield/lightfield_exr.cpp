@@ -25,6 +25,7 @@
 
 #include "io/exr_guard.hpp"
 #include "holocl/detail/atomic_file.hpp"
+#include "holocl/detail/enum_names.hpp"
 #include "holocl/error.hpp"
 #include "holocl/lightfield.hpp"
 
@@ -350,20 +351,15 @@ void read_part(Imf::MultiPartInputFile& in, int part, const std::string& file, c
 
 }  // namespace
 
-const char* to_string(LightFieldCompression c) {
-  switch (c) {
-    case LightFieldCompression::none: return "none";
-    case LightFieldCompression::zip: return "zip";
-    case LightFieldCompression::piz: return "piz";
-  }
-  return "?";
-}
+namespace {
+constexpr EnumName<LightFieldCompression> kCompressions[] = {
+    {LightFieldCompression::none, "none"}, {LightFieldCompression::zip, "zip"}, {LightFieldCompression::piz, "piz"}};
+}  // namespace
+
+const char* to_string(LightFieldCompression c) { return enum_to_string(kCompressions, c); }
 
 LightFieldCompression parse_compression(const std::string& text, const std::string& what) {
-  if (text == "none") return LightFieldCompression::none;
-  if (text == "zip") return LightFieldCompression::zip;
-  if (text == "piz") return LightFieldCompression::piz;
-  throw Error(what, "expected none, zip or piz, got '" + text + "'");
+  return parse_enum(kCompressions, text, what);
 }
 
 void write_lightfield(const std::string& path, const LightField& lf, const ExrAttributes& extra,

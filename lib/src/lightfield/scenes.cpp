@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "holocl/error.hpp"
+#include "holocl/rng.hpp"
 #include "holocl/detail/host_fft.hpp"
 #include "runtime/parallel.hpp"
 
@@ -17,33 +18,11 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-// xoshiro256** seeded by splitmix64: a fixed, specified generator (std::uniform_real_distribution differs between
-// standard libraries), one independent stream per layer so layers can be generated in parallel.
-struct Rng {
-  std::uint64_t s[4];
-  Rng(std::uint64_t seed, std::uint64_t stream) {
-    std::uint64_t x = seed * 0xD1B54A32D192ED03ull + stream * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull;
-    for (auto& v : s) {
-      x += 0x9E3779B97F4A7C15ull;
-      std::uint64_t z = x;
-      z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-      z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-      v = z ^ (z >> 31);
-    }
-  }
-  static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-  std::uint64_t next() {
-    const std::uint64_t r = rotl(s[1] * 5, 7) * 9, t = s[1] << 17;
-    s[2] ^= s[0];
-    s[3] ^= s[1];
-    s[1] ^= s[2];
-    s[0] ^= s[3];
-    s[2] ^= t;
-    s[3] = rotl(s[3], 45);
-    return r;
-  }
-  double uniform() { return double(next() >> 11) * 0x1.0p-53; }
-  double uniform(double a, double b) { return a + (b - a) * uniform(); }
+// A layer's stream: the library's generator (holocl/rng.hpp) from the scene seed mixed with the stream number, so
+// layers can be generated in parallel; its normal deviate is one Box–Muller draw with no cached spare.
+struct SceneRng : Rng {
+  SceneRng(std::uint64_t seed, std::uint64_t stream)
+      : Rng(seed * 0xD1B54A32D192ED03ull + stream * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull) {}
   double normal() {
     const double u1 = 1.0 - uniform(), u2 = uniform();
     return std::sqrt(-2.0 * std::log(u1)) * std::cos(2 * kPi * u2);
@@ -70,7 +49,7 @@ Rgb hsv(double h, double s, double v) {
 // A palette: hues around a base hue, moderate saturation, values spread over most of the range.
 struct Palette {
   double hue = 0, hue_spread = 0.15, sat_lo = 0.1, sat_hi = 0.55, val_lo = 0.12, val_hi = 0.9;
-  Rgb draw(Rng& rng) const {
+  Rgb draw(SceneRng& rng) const {
     return hsv(hue + hue_spread * (rng.uniform() - 0.5) * 2, rng.uniform(sat_lo, sat_hi), rng.uniform(val_lo, val_hi));
   }
 };
@@ -125,7 +104,7 @@ std::size_t smooth_length(std::size_t n) {
 }
 
 // Gaussian noise with a 1/f amplitude spectrum (the average spectrum of natural images), zero mean, unit std.
-std::vector<float> pink_noise(std::size_t rows, std::size_t cols, Rng& rng) {
+std::vector<float> pink_noise(std::size_t rows, std::size_t cols, SceneRng& rng) {
   const std::size_t R = smooth_length(rows), C = smooth_length(cols);
   std::vector<std::complex<double>> spec(R * C);
   const double fmin = 1.0 / double(std::max(R, C));
@@ -157,7 +136,7 @@ std::vector<float> pink_noise(std::size_t rows, std::size_t cols, Rng& rng) {
 
 // Dead leaves: opaque disks with radii ∝ r^−3 on [rmin, rmax] painted back to front — a scale-invariant occlusion
 // model whose images have edges at every scale and a ~1/f spectrum. Edges are antialiased over one pixel.
-void paint_leaves(Canvas& cv, Rng& rng, const Palette& pal, double rmin, double rmax) {
+void paint_leaves(Canvas& cv, SceneRng& rng, const Palette& pal, double rmin, double rmax) {
   const double ext = rmax;
   const double area = (double(cv.rows) + 2 * ext) * (double(cv.cols) + 2 * ext);
   const double a2 = 1 / (rmin * rmin), b2 = 1 / (rmax * rmax);
@@ -191,7 +170,7 @@ void paint_leaves(Canvas& cv, Rng& rng, const Palette& pal, double rmin, double 
 }
 
 // Multiplicative 1/f shading exp(strength·n): texture inside every leaf, detail down to the pixel.
-void shade(Canvas& cv, Rng& rng, double strength) {
+void shade(Canvas& cv, SceneRng& rng, double strength) {
   const auto n = pink_noise(cv.rows, cv.cols, rng);
   for (std::size_t c = 0; c < 3; ++c) {
     float* p = cv.ch(c);
@@ -316,12 +295,166 @@ std::string num(double v) {
 struct Plan {
   std::string name;
   double z;
-  std::function<Canvas(Rng&)> make;
+  std::function<Canvas(SceneRng&)> make;
 };
+
+// What a scene's planner draws on: the scene being built (its size), the layout stream and the shared sizes.
+struct Layout {
+  const Scene& s;
+  const SceneOptions& o;
+  SceneRng& rng;
+  double W, H, M, rmin, rmax;
+  double jitter(double a) { return rng.uniform(-a, a); }
+  double hue() { return rng.uniform(); }
+  // Full-frame textured ground.
+  Plan ground(double z, Palette pal, double shading, double checker_period, double checker_strength) const {
+    const Scene& sc = s;
+    const double lo = rmin, hi = rmax;
+    return Plan{"ground", z, [&sc, pal, shading, checker_period, checker_strength, lo, hi](SceneRng& r) {
+                  Canvas cv = full_canvas(sc);
+                  paint_leaves(cv, r, pal, lo, hi);
+                  shade(cv, r, shading);
+                  if (checker_strength > 0) paint_pattern(cv, checker(checker_period), {0.05, 0.05, 0.05}, checker_strength);
+                  expose(cv, 0.4);
+                  return cv;
+                }};
+  }
+};
+
+void plan_layers(Layout& L, std::vector<Plan>& plans) {
+  const Scene& s = L.s;
+  const double W = L.W, H = L.H, M = L.M, rmin = L.rmin;
+  plans.push_back(L.ground(0.0, Palette{L.hue()}, 0.35, 0, 0));
+  {  // a card at ~6 mm, left of centre
+    const double cx = (0.34 + L.jitter(0.03)) * W, cy = (0.47 + L.jitter(0.03)) * H, hx = 0.22 * W, hy = 0.30 * H;
+    const double rr = 0.05 * M;
+    const Palette pal{L.hue(), 0.2, 0.2, 0.6, 0.15, 0.9};
+    plans.push_back({"card", 6 + L.jitter(0.5), [&s, cx, cy, hx, hy, rr, pal, rmin, M](SceneRng& r) {
+                       Canvas cv = make_canvas(s, cx - hx, cy - hy, cx + hx, cy + hy);
+                       set_shape(cv, rounded_rect(cx, cy, hx, hy, rr));
+                       paint_leaves(cv, r, pal, rmin, std::max(4.0, 0.08 * M));
+                       shade(cv, r, 0.3);
+                       expose(cv, 0.42);
+                       return cv;
+                     }});
+  }
+  {  // a disk with a Siemens star at ~12 mm, overlapping the card
+    const double cx = (0.58 + L.jitter(0.03)) * W, cy = (0.55 + L.jitter(0.03)) * H, rad = 0.26 * H;
+    const Rgb light = hsv(L.hue(), 0.15, 0.9), dark = hsv(L.hue(), 0.5, 0.12);
+    plans.push_back({"star", 12 + L.jitter(0.5), [&s, cx, cy, rad, light, dark](SceneRng& r) {
+                       Canvas cv = make_canvas(s, cx - rad, cy - rad, cx + rad, cy + rad);
+                       set_shape(cv, disk(cx, cy, rad));
+                       for (std::size_t i = 0; i < cv.n(); ++i)
+                         cv.ch(0)[i] = float(light.r), cv.ch(1)[i] = float(light.g), cv.ch(2)[i] = float(light.b);
+                       paint_pattern(cv, siemens_star(cx, cy, 48), dark);
+                       shade(cv, r, 0.15);
+                       expose(cv, 0.42);
+                       return cv;
+                     }});
+  }
+  {  // a tall bar with bar groups at ~18 mm, overlapping the star
+    const double cx = (0.75 + L.jitter(0.02)) * W, cy = (0.5 + L.jitter(0.03)) * H, hx = 0.055 * W, hy = 0.4 * H;
+    const Rgb paper = hsv(L.hue(), 0.1, 0.85), ink = hsv(L.hue(), 0.6, 0.1);
+    plans.push_back({"bars", 18 + L.jitter(0.5), [&s, cx, cy, hx, hy, paper, ink, M](SceneRng& r) {
+                       Canvas cv = make_canvas(s, cx - hx, cy - hy, cx + hx, cy + hy);
+                       set_shape(cv, rounded_rect(cx, cy, hx, hy, 0.02 * M));
+                       for (std::size_t i = 0; i < cv.n(); ++i)
+                         cv.ch(0)[i] = float(paper.r), cv.ch(1)[i] = float(paper.g), cv.ch(2)[i] = float(paper.b);
+                       paint_pattern(cv, bar_groups(cx - hx, cy - 0.9 * hy, 1.8 * hy, false), ink);
+                       shade(cv, r, 0.2);
+                       expose(cv, 0.42);
+                       return cv;
+                     }});
+  }
+}
+
+void plan_cards(Layout& L, std::vector<Plan>& plans) {
+  const Scene& s = L.s;
+  const double W = L.W, H = L.H, M = L.M, rmin = L.rmin;
+  plans.push_back(L.ground(0.0, Palette{L.hue(), 0.3}, 0.35, 0, 0));
+  std::vector<double> zs(10);
+  for (auto& z : zs) z = L.rng.uniform(2, 20);
+  std::sort(zs.begin(), zs.end());
+  for (std::size_t k = 0; k < zs.size(); ++k) {
+    const double cx = L.rng.uniform(0.08, 0.92) * W, cy = L.rng.uniform(0.08, 0.92) * H;
+    const double hx = L.rng.uniform(0.06, 0.16) * W, hy = L.rng.uniform(0.08, 0.22) * H;
+    const double rr = L.rng.uniform(0.01, 0.04) * M;
+    const Palette pal{L.hue(), 0.2, 0.15, 0.6, 0.12, 0.9};
+    const double period = (k % 3 == 2) ? std::round(L.rng.uniform(4, 16)) : 0;
+    plans.push_back({"card" + std::to_string(k), zs[k], [&s, cx, cy, hx, hy, rr, pal, period, rmin, M](SceneRng& r) {
+                       Canvas cv = make_canvas(s, cx - hx, cy - hy, cx + hx, cy + hy);
+                       set_shape(cv, rounded_rect(cx, cy, hx, hy, std::min({rr, hx, hy})));
+                       paint_leaves(cv, r, pal, rmin, std::max(4.0, 0.06 * M));
+                       shade(cv, r, 0.3);
+                       if (period > 0) paint_pattern(cv, checker(period), {0.9, 0.9, 0.9}, 0.5);
+                       expose(cv, 0.42);
+                       return cv;
+                     }});
+  }
+}
+
+void plan_targets(Layout& L, std::vector<Plan>& plans) {
+  const Scene& s = L.s;
+  const double W = L.W, H = L.H, M = L.M;
+  plans.push_back(L.ground(0.0, Palette{L.hue(), 0.1, 0.0, 0.25, 0.3, 0.8}, 0.25, std::max(4.0, std::round(M / 45)), 0.5));
+  for (int k = 0; k < 5; ++k) {  // Siemens stars at 4 … 20 mm
+    const double cx = (0.12 + 0.19 * k) * W, cy = 0.3 * H, rad = 0.12 * H;
+    const Rgb light = hsv(L.hue(), 0.1, 0.92), dark = hsv(L.hue(), 0.4, 0.08);
+    plans.push_back({"star" + std::to_string(k), 4.0 * (k + 1), [&s, cx, cy, rad, light, dark](SceneRng& r) {
+                       Canvas cv = make_canvas(s, cx - rad, cy - rad, cx + rad, cy + rad);
+                       set_shape(cv, disk(cx, cy, rad));
+                       for (std::size_t i = 0; i < cv.n(); ++i)
+                         cv.ch(0)[i] = float(light.r), cv.ch(1)[i] = float(light.g), cv.ch(2)[i] = float(light.b);
+                       paint_pattern(cv, siemens_star(cx, cy, 36), dark);
+                       shade(cv, r, 0.1);
+                       expose(cv, 0.45);
+                       return cv;
+                     }});
+  }
+  const double zb[] = {2, 7, 13, 19};
+  for (int k = 0; k < 4; ++k) {  // bar groups, vertical over horizontal, at 2 … 19 mm
+    const double cx = (0.17 + 0.22 * k) * W, cy = 0.73 * H, hx = 0.09 * W, hy = 0.16 * H;
+    const Rgb paper = hsv(L.hue(), 0.1, 0.88), ink = hsv(L.hue(), 0.5, 0.08);
+    plans.push_back({"bars" + std::to_string(k), zb[k], [&s, cx, cy, hx, hy, paper, ink, M](SceneRng& r) {
+                       Canvas cv = make_canvas(s, cx - hx, cy - hy, cx + hx, cy + hy);
+                       set_shape(cv, rounded_rect(cx, cy, hx, hy, 0.015 * M));
+                       for (std::size_t i = 0; i < cv.n(); ++i)
+                         cv.ch(0)[i] = float(paper.r), cv.ch(1)[i] = float(paper.g), cv.ch(2)[i] = float(paper.b);
+                       auto top = bar_groups(cx - 0.9 * hx, 0, 1.8 * hx, true);
+                       auto left = bar_groups(0, cy, 0.85 * hy, false);
+                       paint_pattern(cv, [=](double x, double y) {
+                         if (y < cy - 0.85 * hy || y > cy + 0.85 * hy) return 0.0;
+                         return y < cy - 0.05 * hy ? top(x, y) : (x < cx - 0.05 * hx && x > cx - 0.9 * hx ? left(x, y) : 0.0);
+                       }, ink);
+                       shade(cv, r, 0.1);
+                       expose(cv, 0.45);
+                       return cv;
+                     }});
+  }
+}
+
+void plan_plane(Layout& L, std::vector<Plan>& plans) {
+  plans.push_back(L.ground(L.o.plane_z_mm, Palette{L.hue()}, 0.35, 0, 0));
+  plans.back().name = "plane";
+}
+
+// The catalogue of built-in scenes: each name and the planner that lays out its layers (builtin_scenes() lists it).
+struct CatalogueEntry {
+  const char* name;
+  void (*plan)(Layout&, std::vector<Plan>&);
+};
+const CatalogueEntry kCatalogue[] = {
+    {"layers", plan_layers}, {"cards", plan_cards}, {"targets", plan_targets}, {"plane", plan_plane}};
 
 }  // namespace
 
-std::vector<std::string> builtin_scenes() { return {"layers", "cards", "targets", "plane"}; }
+std::vector<std::string> builtin_scenes() {
+  std::vector<std::string> names;
+  for (const CatalogueEntry& e : kCatalogue) names.push_back(e.name);
+  return names;
+}
+
+
 
 std::size_t Scene::margin_needed(const LightFieldGeometry& g) const {
   double zmax = 0;
@@ -369,10 +502,12 @@ void Scene::validate() const {
 }
 
 Scene make_scene(const std::string& name, const SceneOptions& o, const LightFieldGeometry& geometry) {
-  const auto names = builtin_scenes();
-  if (std::find(names.begin(), names.end(), name) == names.end()) {
+  const CatalogueEntry* entry = nullptr;
+  for (const CatalogueEntry& e : kCatalogue)
+    if (name == e.name) entry = &e;
+  if (!entry) {
     std::string list;
-    for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+    for (const auto& n : builtin_scenes()) list += (list.empty() ? "" : ", ") + n;
     throw Error("scene", "unknown built-in scene '" + name + "'; expected one of " + list);
   }
   if (o.rows < 16 || o.cols < 16 || o.rows > 16384 || o.cols > 16384)
@@ -390,128 +525,10 @@ Scene make_scene(const std::string& name, const SceneOptions& o, const LightFiel
   s.cols = o.cols;
   s.channels = o.channels == 3 ? std::vector<std::string>{"R", "G", "B"} : std::vector<std::string>{"Y"};
   const double W = double(o.cols), H = double(o.rows), M = std::min(W, H);
-  Rng rng(o.seed, 0);  // scene layout; each layer's texture has its own stream
-  auto jitter = [&](double a) { return rng.uniform(-a, a); };
-  const double rmin = 1.5, rmax = std::max(4.0, 0.2 * M);
+  SceneRng rng(o.seed, 0);  // scene layout; each layer's texture has its own stream
+  Layout layout{s, o, rng, W, H, M, 1.5, std::max(4.0, 0.2 * M)};
   std::vector<Plan> plans;
-
-  // Full-frame textured ground.
-  auto ground = [&](double z, Palette pal, double shading, double checker_period, double checker_strength) {
-    return Plan{"ground", z, [&s, pal, shading, checker_period, checker_strength, rmin, rmax](Rng& r) {
-                  Canvas cv = full_canvas(s);
-                  paint_leaves(cv, r, pal, rmin, rmax);
-                  shade(cv, r, shading);
-                  if (checker_strength > 0) paint_pattern(cv, checker(checker_period), {0.05, 0.05, 0.05}, checker_strength);
-                  expose(cv, 0.4);
-                  return cv;
-                }};
-  };
-  auto hue = [&] { return rng.uniform(); };
-
-  if (name == "plane") {
-    plans.push_back(ground(o.plane_z_mm, Palette{hue()}, 0.35, 0, 0));
-    plans.back().name = "plane";
-  } else if (name == "layers") {
-    plans.push_back(ground(0.0, Palette{hue()}, 0.35, 0, 0));
-    {  // a card at ~6 mm, left of centre
-      const double cx = (0.34 + jitter(0.03)) * W, cy = (0.47 + jitter(0.03)) * H, hx = 0.22 * W, hy = 0.30 * H;
-      const double rr = 0.05 * M;
-      const Palette pal{hue(), 0.2, 0.2, 0.6, 0.15, 0.9};
-      plans.push_back({"card", 6 + jitter(0.5), [&s, cx, cy, hx, hy, rr, pal, rmin, M](Rng& r) {
-                         Canvas cv = make_canvas(s, cx - hx, cy - hy, cx + hx, cy + hy);
-                         set_shape(cv, rounded_rect(cx, cy, hx, hy, rr));
-                         paint_leaves(cv, r, pal, rmin, std::max(4.0, 0.08 * M));
-                         shade(cv, r, 0.3);
-                         expose(cv, 0.42);
-                         return cv;
-                       }});
-    }
-    {  // a disk with a Siemens star at ~12 mm, overlapping the card
-      const double cx = (0.58 + jitter(0.03)) * W, cy = (0.55 + jitter(0.03)) * H, rad = 0.26 * H;
-      const Rgb light = hsv(hue(), 0.15, 0.9), dark = hsv(hue(), 0.5, 0.12);
-      plans.push_back({"star", 12 + jitter(0.5), [&s, cx, cy, rad, light, dark](Rng& r) {
-                         Canvas cv = make_canvas(s, cx - rad, cy - rad, cx + rad, cy + rad);
-                         set_shape(cv, disk(cx, cy, rad));
-                         for (std::size_t i = 0; i < cv.n(); ++i)
-                           cv.ch(0)[i] = float(light.r), cv.ch(1)[i] = float(light.g), cv.ch(2)[i] = float(light.b);
-                         paint_pattern(cv, siemens_star(cx, cy, 48), dark);
-                         shade(cv, r, 0.15);
-                         expose(cv, 0.42);
-                         return cv;
-                       }});
-    }
-    {  // a tall bar with bar groups at ~18 mm, overlapping the star
-      const double cx = (0.75 + jitter(0.02)) * W, cy = (0.5 + jitter(0.03)) * H, hx = 0.055 * W, hy = 0.4 * H;
-      const Rgb paper = hsv(hue(), 0.1, 0.85), ink = hsv(hue(), 0.6, 0.1);
-      plans.push_back({"bars", 18 + jitter(0.5), [&s, cx, cy, hx, hy, paper, ink, M](Rng& r) {
-                         Canvas cv = make_canvas(s, cx - hx, cy - hy, cx + hx, cy + hy);
-                         set_shape(cv, rounded_rect(cx, cy, hx, hy, 0.02 * M));
-                         for (std::size_t i = 0; i < cv.n(); ++i)
-                           cv.ch(0)[i] = float(paper.r), cv.ch(1)[i] = float(paper.g), cv.ch(2)[i] = float(paper.b);
-                         paint_pattern(cv, bar_groups(cx - hx, cy - 0.9 * hy, 1.8 * hy, false), ink);
-                         shade(cv, r, 0.2);
-                         expose(cv, 0.42);
-                         return cv;
-                       }});
-    }
-  } else if (name == "cards") {
-    plans.push_back(ground(0.0, Palette{hue(), 0.3}, 0.35, 0, 0));
-    std::vector<double> zs(10);
-    for (auto& z : zs) z = rng.uniform(2, 20);
-    std::sort(zs.begin(), zs.end());
-    for (std::size_t k = 0; k < zs.size(); ++k) {
-      const double cx = rng.uniform(0.08, 0.92) * W, cy = rng.uniform(0.08, 0.92) * H;
-      const double hx = rng.uniform(0.06, 0.16) * W, hy = rng.uniform(0.08, 0.22) * H;
-      const double rr = rng.uniform(0.01, 0.04) * M;
-      const Palette pal{hue(), 0.2, 0.15, 0.6, 0.12, 0.9};
-      const double period = (k % 3 == 2) ? std::round(rng.uniform(4, 16)) : 0;
-      plans.push_back({"card" + std::to_string(k), zs[k], [&s, cx, cy, hx, hy, rr, pal, period, rmin, M](Rng& r) {
-                         Canvas cv = make_canvas(s, cx - hx, cy - hy, cx + hx, cy + hy);
-                         set_shape(cv, rounded_rect(cx, cy, hx, hy, std::min({rr, hx, hy})));
-                         paint_leaves(cv, r, pal, rmin, std::max(4.0, 0.06 * M));
-                         shade(cv, r, 0.3);
-                         if (period > 0) paint_pattern(cv, checker(period), {0.9, 0.9, 0.9}, 0.5);
-                         expose(cv, 0.42);
-                         return cv;
-                       }});
-    }
-  } else {  // targets
-    plans.push_back(ground(0.0, Palette{hue(), 0.1, 0.0, 0.25, 0.3, 0.8}, 0.25, std::max(4.0, std::round(M / 45)), 0.5));
-    for (int k = 0; k < 5; ++k) {  // Siemens stars at 4 … 20 mm
-      const double cx = (0.12 + 0.19 * k) * W, cy = 0.3 * H, rad = 0.12 * H;
-      const Rgb light = hsv(hue(), 0.1, 0.92), dark = hsv(hue(), 0.4, 0.08);
-      plans.push_back({"star" + std::to_string(k), 4.0 * (k + 1), [&s, cx, cy, rad, light, dark](Rng& r) {
-                         Canvas cv = make_canvas(s, cx - rad, cy - rad, cx + rad, cy + rad);
-                         set_shape(cv, disk(cx, cy, rad));
-                         for (std::size_t i = 0; i < cv.n(); ++i)
-                           cv.ch(0)[i] = float(light.r), cv.ch(1)[i] = float(light.g), cv.ch(2)[i] = float(light.b);
-                         paint_pattern(cv, siemens_star(cx, cy, 36), dark);
-                         shade(cv, r, 0.1);
-                         expose(cv, 0.45);
-                         return cv;
-                       }});
-    }
-    const double zb[] = {2, 7, 13, 19};
-    for (int k = 0; k < 4; ++k) {  // bar groups, vertical over horizontal, at 2 … 19 mm
-      const double cx = (0.17 + 0.22 * k) * W, cy = 0.73 * H, hx = 0.09 * W, hy = 0.16 * H;
-      const Rgb paper = hsv(hue(), 0.1, 0.88), ink = hsv(hue(), 0.5, 0.08);
-      plans.push_back({"bars" + std::to_string(k), zb[k], [&s, cx, cy, hx, hy, paper, ink, M](Rng& r) {
-                         Canvas cv = make_canvas(s, cx - hx, cy - hy, cx + hx, cy + hy);
-                         set_shape(cv, rounded_rect(cx, cy, hx, hy, 0.015 * M));
-                         for (std::size_t i = 0; i < cv.n(); ++i)
-                           cv.ch(0)[i] = float(paper.r), cv.ch(1)[i] = float(paper.g), cv.ch(2)[i] = float(paper.b);
-                         auto top = bar_groups(cx - 0.9 * hx, 0, 1.8 * hx, true);
-                         auto left = bar_groups(0, cy, 0.85 * hy, false);
-                         paint_pattern(cv, [=](double x, double y) {
-                           if (y < cy - 0.85 * hy || y > cy + 0.85 * hy) return 0.0;
-                           return y < cy - 0.05 * hy ? top(x, y) : (x < cx - 0.05 * hx && x > cx - 0.9 * hx ? left(x, y) : 0.0);
-                         }, ink);
-                         shade(cv, r, 0.1);
-                         expose(cv, 0.45);
-                         return cv;
-                       }});
-    }
-  }
+  entry->plan(layout, plans);
 
   {  // the margin every view needs, from the planned depths
     Scene probe;
@@ -524,7 +541,7 @@ Scene make_scene(const std::string& name, const SceneOptions& o, const LightFiel
                              " texture grid is too large; reduce the size, views or depth");
   s.layers.resize(plans.size());
   detail::parallel_for(plans.size(), [&](std::size_t k) {
-    Rng r(o.seed, k + 1);
+    SceneRng r(o.seed, k + 1);
     s.layers[k] = finish(plans[k].make(r), plans[k].name, plans[k].z, o.channels);
   });
   s.validate();

@@ -11,10 +11,10 @@ namespace bc = boost::compute;
 namespace holocl {
 
 void AdamSettings::validate(const std::string& what) const {
-  if (!(lr > 0) || !std::isfinite(lr)) throw Error(what, "learning rate must be a positive finite number");
-  if (!(eps > 0) || !std::isfinite(eps)) throw Error(what, "eps must be a positive finite number");
-  if (!(beta1 >= 0 && beta1 < 1)) throw Error(what, "beta1 must be in [0, 1)");
-  if (!(beta2 >= 0 && beta2 < 1)) throw Error(what, "beta2 must be in [0, 1)");
+  if (!(lr > 0) || !std::isfinite(lr)) throw Error(what + ".lr", "learning rate must be a positive finite number");
+  if (!(eps > 0) || !std::isfinite(eps)) throw Error(what + ".eps", "eps must be a positive finite number");
+  if (!(beta1 >= 0 && beta1 < 1)) throw Error(what + ".beta1", "beta1 must be in [0, 1)");
+  if (!(beta2 >= 0 && beta2 < 1)) throw Error(what + ".beta2", "beta2 must be in [0, 1)");
 }
 
 DeviceAdam::DeviceAdam(Device& device, Precision precision, std::size_t n, AdamSettings settings)

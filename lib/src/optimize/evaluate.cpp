@@ -7,28 +7,18 @@
 #include <set>
 #include <sstream>
 
+#include "holocl/detail/enum_names.hpp"
+#include "holocl/detail/atomic_file.hpp"
 #include "holocl/error.hpp"
 #include "holocl/image.hpp"
 #include "holocl/metrics.hpp"
+#include "holocl/rng.hpp"
 
 namespace bc = boost::compute;
 
 namespace holocl {
 
 namespace {
-
-// splitmix64 (Steele, Lea & Flood 2014): std::uniform_real_distribution's algorithm differs between standard
-// libraries, so the random family would not be reproducible across platforms with it.
-struct SplitMix {
-  std::uint64_t state;
-  std::uint64_t next() {
-    std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  double uniform() { return double(next() >> 11) * 0x1.0p-53; }  // [0, 1)
-};
 
 double linspace(double lo, double hi, std::size_t i, std::size_t n) {
   if (n == 1) return 0.5 * (lo + hi);
@@ -54,24 +44,21 @@ Stat stat(const std::vector<double>& v) {
 
 }  // namespace
 
-const char* to_string(Family f) {
-  switch (f) {
-    case Family::varying_aperture: return "varying_aperture";
-    case Family::focal_stack: return "focal_stack";
-    case Family::light_field: return "light_field";
-    case Family::random: return "random";
-  }
-  return "unknown";
-}
+namespace {
+constexpr EnumName<Family> kFamilies[] = {{Family::varying_aperture, "varying_aperture"},
+                                          {Family::focal_stack, "focal_stack"},
+                                          {Family::light_field, "light_field"},
+                                          {Family::random, "random"}};
+}  // namespace
 
-Family parse_family(const std::string& text, const std::string& what) {
-  for (Family f : all_families())
-    if (text == to_string(f)) return f;
-  throw Error(what, "expected varying_aperture, focal_stack, light_field or random, got '" + text + "'");
-}
+const char* to_string(Family f) { return enum_to_string(kFamilies, f); }
+
+Family parse_family(const std::string& text, const std::string& what) { return parse_enum(kFamilies, text, what); }
 
 std::vector<Family> all_families() {
-  return {Family::varying_aperture, Family::focal_stack, Family::light_field, Family::random};
+  std::vector<Family> out;
+  for (const auto& e : kFamilies) out.push_back(e.value);
+  return out;
 }
 
 void EvalSettings::validate() const {
@@ -144,7 +131,7 @@ std::vector<Pupil> family_pupils(Family family, const Optics& optics, const Eval
       break;
     }
     case Family::random: {
-      SplitMix rng{s.seed};
+      SplitMix64 rng(s.seed);  // std::uniform_real_distribution differs between libraries
       const double d_lo = E * (s.random_d_min_frac > 0 ? s.random_d_min_frac : s.d_min_frac);
       const double d_hi = E * (s.random_d_max_frac > 0 ? s.random_d_max_frac : s.d_max_frac);
       for (std::size_t i = 0; i < s.count; ++i) {

@@ -9,6 +9,8 @@
 #include <numeric>
 #include <sstream>
 
+#include "holocl/detail/enum_names.hpp"
+#include "holocl/detail/atomic_file.hpp"
 #include "holocl/error.hpp"
 #include "holocl/image.hpp"
 #include "holocl/detail/launch.hpp"
@@ -18,37 +20,30 @@ namespace bc = boost::compute;
 
 namespace holocl {
 
-const char* to_string(Method m) {
-  switch (m) {
-    case Method::slfh: return "slfh";
-    case Method::focal_stack: return "focal-stack";
-    case Method::stft: return "stft";
-  }
-  return "?";
-}
+namespace {
+constexpr EnumName<Method> kMethods[] = {
+    {Method::slfh, "slfh"}, {Method::focal_stack, "focal-stack"}, {Method::stft, "stft"}};
+}  // namespace
 
-Method parse_method(const std::string& t, const std::string& what) {
-  if (t == "slfh") return Method::slfh;
-  if (t == "focal-stack") return Method::focal_stack;
-  if (t == "stft") return Method::stft;
-  throw Error(what, "unknown method '" + t + "'; expected slfh, focal-stack or stft");
-}
+const char* to_string(Method m) { return enum_to_string(kMethods, m); }
+
+Method parse_method(const std::string& text, const std::string& what) { return parse_enum(kMethods, text, what, "method"); }
 
 void OptimizeSettings::validate() const {
-  if (iterations == 0) throw Error("--iterations", "must be ≥ 1");
-  if (pupils == 0 || pupils > 64) throw Error("--pupils", "expected 1 to 64 pupils per iteration, got " + std::to_string(pupils));
+  if (iterations == 0) throw Error("OptimizeSettings.iterations", "must be ≥ 1");
+  if (pupils == 0 || pupils > 64) throw Error("OptimizeSettings.pupils", "expected 1 to 64 pupils per iteration, got " + std::to_string(pupils));
   if (frames == 0 || frames > CoherentModel::max_frames)
-    throw Error("--frames", "expected 1 to " + std::to_string(CoherentModel::max_frames) + " frames, got " +
+    throw Error("OptimizeSettings.frames", "expected 1 to " + std::to_string(CoherentModel::max_frames) + " frames, got " +
                                 std::to_string(frames));
-  phase_adam.validate("--lr");
-  scale_adam.validate("--lr-scale");
-  if (!(init_sigma >= 0) || !std::isfinite(init_sigma)) throw Error("--init-sigma", "must be a finite number ≥ 0");
-  sampler.validate("pupil sampler");
-  if (focal_planes == 0) throw Error("--focal-planes", "must be ≥ 1");
-  if (!(stft_filter_frac > 0 && stft_filter_frac <= 2)) throw Error("--stft-filter", "must be in (0, 2]");
+  phase_adam.validate("OptimizeSettings.phase_adam");
+  scale_adam.validate("OptimizeSettings.scale_adam");
+  if (!(init_sigma >= 0) || !std::isfinite(init_sigma)) throw Error("OptimizeSettings.init_sigma", "must be a finite number ≥ 0");
+  sampler.validate("OptimizeSettings.sampler");
+  if (focal_planes == 0) throw Error("OptimizeSettings.focal_planes", "must be ≥ 1");
+  if (!(stft_filter_frac > 0 && stft_filter_frac <= 2)) throw Error("OptimizeSettings.stft_filter_frac", "must be in (0, 2]");
   if (!(time_budget_s >= 0) || !std::isfinite(time_budget_s))
-    throw Error("--time-budget", "must be a finite number of seconds ≥ 0 (0 = no budget)");
-  if (!(plateau_tol > 0)) throw Error("--plateau-tol", "must be > 0");
+    throw Error("OptimizeSettings.time_budget_s", "must be a finite number of seconds ≥ 0 (0 = no budget)");
+  if (!(plateau_tol > 0)) throw Error("OptimizeSettings.plateau_tol", "must be > 0");
 }
 
 namespace {

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "holocl/detail/atomic_file.hpp"
 #include "holocl/error.hpp"
 #include "holocl/image.hpp"
 #include "holocl/plot.hpp"
@@ -252,6 +253,32 @@ void write_views_png(const std::string& path, CoherentModel& model, const bc::bu
                     Tile{sim, l2.str(), peak}});
   }
   write_tile_grid(path, rows);
+}
+
+RunFacts run_facts(Optimizer& opt, const std::string& scene) {
+  const OptimizeSettings& s = opt.settings();
+  CoherentModel& model = opt.model();
+  const DeviceInfo& dev = model.device().info();
+  const double Eb = model.optics().eyebox_min_mm();
+  RunFacts f;
+  f.method = to_string(s.method);
+  f.scene = scene;
+  f.device = dev.platform + " / " + dev.name;
+  f.stop_reason = opt.stop_reason();
+  f.fft_backend = to_string(model.fft_backend());
+  f.precision = to_string(s.precision);
+  f.iterations = opt.iteration();
+  f.pupils = s.pupils;
+  f.seed = s.seed;
+  f.wall_s = opt.history().empty() ? 0.0 : opt.history().back().wall_s;
+  f.z_min_mm = s.sampler.z_min_mm;
+  f.z_max_mm = s.sampler.z_max_mm;
+  f.device_memory_bytes = opt.device_bytes();
+  f.frames = s.frames;
+  f.spectrum = model.optics().spectrum;
+  f.pupil_d_min_mm = s.sampler.d_min_frac * Eb;
+  f.pupil_d_max_mm = s.sampler.d_max_frac * Eb;
+  return f;
 }
 
 }  // namespace holocl
