@@ -5,7 +5,7 @@
 // fftfreq order (k' signed). For wavelength λ it sits in the Fourier plane at (X, Y) = (λ·f1·fx, λ·f1·fy) mm.
 //
 // H = exp(+i·2π·z·sqrt(1/λ² − f²)) without its piston: φ_H = −2π·z·λ·f²/(1 + sqrt(1 − λ²f²)), which has no
-// cancellation, so float keeps ~1e-7 relative phase accuracy at any z (physics.md fact 5). Evanescent bins
+// cancellation, so float keeps ~1e-7 relative phase accuracy at any z (docs/physics.md fact 5). Evanescent bins
 // (λ²f² ≥ 1) are 0 and the root is never taken of a negative number. The band limit of Matsushima & Shimobaba
 // (|fx| < 1/(λ·sqrt((2·Δfx·z)² + 1)), same for y, Δf = 1/(m·dx)) zeroes the bins where H would alias.
 // Work-item (g, k·c) handles HOLOCL_VEC neighbouring columns of row k: fy is shared, fx differs per lane.
@@ -231,7 +231,11 @@ __kernel void accumulate_box(__global const real2* w, __global real2* acc, BAND_
 // Work-item (m, r) writes band columns +m and −m (one read serves both) over a run of BAND_RUN rows; its neighbours
 // along m read the next bins of the same rows, which stay in cache. One element per work-item made every read (or,
 // transposed, every write) a cache miss; 8 × 8 tiles per work-item took ≈ 2× as long as these runs on PoCL.
-#define BAND_RUN 32
+// HOLOCL_BAND_RUN comes from the tuning table (lib/src/device/tuning.cpp), which the host's launch sizes also use.
+#ifndef HOLOCL_BAND_RUN
+#define HOLOCL_BAND_RUN 32
+#endif
+#define BAND_RUN HOLOCL_BAND_RUN
 __kernel void band_columns(__global const real2* Z, __global real2* out, const int ns, const int mrows,
                            const int mcols, const int channels, const int packed) {
   const int runs = (mrows + BAND_RUN - 1) / BAND_RUN;

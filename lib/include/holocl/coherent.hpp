@@ -1,6 +1,6 @@
 #pragma once
 // The coherent half of SLFH: what an eye (camera) sees through a pupil, and the hand-written adjoint of the
-// L2 loss against target images (physics.md §1, §2, §4; docs/conventions.md).
+// L2 loss against target images (docs/physics.md §1, §2, §4; docs/conventions.md).
 //
 // Forward, per channel c and pupil j:  U = FFT(e^{iφ_c});  v_j = IFFT(P_j·H_j·U) (cropped to the SLM when padded);
 // I_j = |v_j|². With unit illumination a constant phase seen through the whole eyebox at z = 0 gives I = 1.
@@ -109,15 +109,13 @@ class CoherentModel {
   /// accumulation run on a grid just large enough for its intensity's band, exactly (the gradient is unchanged).
   /// Only with padding 1 (a crop to the SLM would break the band limit); off by default.
   /// `max_fraction` (≤ 1/2): a pupil prunes only when its small grid has at most this share of the full grid's
-  /// pixels; the default is the break-even bench_pruning measured on PoCL (tests lower the bar to exercise
-  /// small grids).
-  /// The default bar: bench_pruning at 1080×1920×3 on PoCL measured a pruned pupil 1.22× faster at 0.28 of the
-  /// pixels and 0.87× at 0.44 (docs/pruning.md).
-  static constexpr double default_prune_max_fraction = 0.3;
-  void set_pruning(bool on, double max_fraction = default_prune_max_fraction) noexcept {
+  /// pixels; without one, the device's tuned bar (KernelParams::prune_max_fraction, the break-even bench_pruning
+  /// measured; tests lower the bar to exercise small grids).
+  void set_pruning(bool on, double max_fraction) noexcept {
     prune_ = on;
     prune_max_fraction_ = std::min(0.5, std::max(0.0, max_fraction));
   }
+  void set_pruning(bool on) noexcept { set_pruning(on, tuned_prune_max_fraction_); }
   bool pruning() const noexcept { return prune_ && optics_.padding == 1; }
   double prune_max_fraction() const noexcept { return prune_max_fraction_; }
   /// The small grid `pupil` would use: rows, cols ≥ 2·(box) + 1 rounded up to a 5-smooth multiple of 8; pruned
@@ -171,9 +169,11 @@ class CoherentModel {
   boost::compute::kernel k_field_mode_, k_grad_mode_, k_acc_intensity_, k_residual_image_, k_weight_field_;
   void evaluate_pruned(const Pupil& p, const PrunePlan& plan, double coef, double norm, std::vector<double>& partials,
                        double& loss_j, std::vector<double>& grad_scale);
-  std::size_t stride_ = 64;
+  std::size_t stride_ = 64;  ///< work-items per row of the residual partial sums (tuning table)
+  std::string spectrum_defines_;  ///< spectrum.cl's -D defines (vector width, band run)
+  std::size_t band_run_ = 32;  ///< HOLOCL_BAND_RUN of spectrum.cl (tuning table)
   bool prune_ = false;
-  double prune_max_fraction_ = default_prune_max_fraction;
+  double tuned_prune_max_fraction_ = 0.3, prune_max_fraction_ = 0.3;  ///< set from the tuning table
   void residual(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols, double coef,
                 const boost::compute::buffer& scale, const boost::compute::buffer& target,
                 const boost::compute::buffer& v);

@@ -107,6 +107,7 @@ class Refocuser {
   Border border_ = Border::clamp;
   LightFieldGeometry geometry_;
   std::size_t rows_ = 0, cols_ = 0, lf_channels_ = 0, channels_ = 0, vec_ = 1;
+  std::size_t segment_ = 256;  ///< RF_SEG, from the tuning table
   bool per_row_ = false;
   std::string defines_;
   std::vector<std::string> names_;

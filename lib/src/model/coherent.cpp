@@ -26,6 +26,10 @@ CoherentModel::CoherentModel(Device& device, const Optics& optics, Precision pre
     for (std::size_t m = 0; m < L; ++m)
       modes_.push_back(Mode{k, m, optics_.spectral_lines(0)[m].weight / double(frames_)});
   const std::size_t nm = modes_.size();
+  const KernelParams tuned = kernel_params(device_.info());
+  stride_ = std::size_t(tuned.partial_stride);
+  band_run_ = std::size_t(tuned.band_run);
+  tuned_prune_max_fraction_ = prune_max_fraction_ = tuned.prune_max_fraction;
   // Too large for the device: say so with the sizes before any plan or buffer exists, instead of a bare
   // CL_INVALID_BUFFER_SIZE (or an out-of-memory) from whichever allocation happens to fail first.
   {
@@ -74,11 +78,12 @@ CoherentModel::CoherentModel(Device& device, const Optics& optics, Precision pre
     write_reals(device_.queue(), alpha_.back(), alpha, precision_);
   }
   Programs& p = device_.programs();
-  vec_ = vector_width_for(kernel_params(device_.info()).vec, optics_.cols);
-  const std::string v = vec_define(vec_);
-  k_apply_ = p.kernel("spectrum.cl", "apply_pupil", precision_, v);
-  k_accumulate_ = p.kernel("spectrum.cl", "accumulate_adjoint", precision_, v);
-  k_gain_ = p.kernel("spectrum.cl", "pupil_gain", precision_, v);
+  vec_ = vector_width_for(tuned.vec, optics_.cols);
+  spectrum_defines_ = spectrum_defines(tuned, vec_);
+  const std::string v = vec_define(vec_), &sv = spectrum_defines_;
+  k_apply_ = p.kernel("spectrum.cl", "apply_pupil", precision_, sv);
+  k_accumulate_ = p.kernel("spectrum.cl", "accumulate_adjoint", precision_, sv);
+  k_gain_ = p.kernel("spectrum.cl", "pupil_gain", precision_, sv);
   // The pruned path's kernels are built on first use: a run without pruning never compiles them.
   if (single_mode()) {
     k_field_ = p.kernel("field.cl", "phase_to_field", precision_, v);
@@ -450,7 +455,7 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
   if (!k_crop_.get()) {
     Programs& pr = device_.programs();
     // The spectrum.cl program the full path already built (same defines): no further build.
-    const std::string v = vec_define(vec_);
+    const std::string& v = spectrum_defines_;
     k_crop_ = pr.kernel("spectrum.cl", "crop_pupil", precision_, v);
     k_accbox_ = pr.kernel("spectrum.cl", "accumulate_box", precision_, v);
     k_bandcols_ = pr.kernel("spectrum.cl", "band_columns", precision_, v);
@@ -525,7 +530,7 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
   k_bandcols_.set_arg(4, int(N));
   k_bandcols_.set_arg(5, int(C));
   k_bandcols_.set_arg(6, int(half));
-  launch_2d(q, k_bandcols_, ns / 2 + 1, (M + 31) / 32 * C);  // column pair ±m × runs of BAND_RUN rows
+  launch_2d(q, k_bandcols_, ns / 2 + 1, (M + band_run_ - 1) / band_run_ * C);  // column pair ±m × runs of BAND_RUN rows
   stage("band_columns");
   col_fft->forward(q, colspec_);
   stage("target column FFTs");
@@ -536,7 +541,7 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
   set_real_arg(k_bandrows_, 4, to_small, precision_);
   k_bandrows_.set_arg(5, int(M));
   k_bandrows_.set_arg(6, int(C));
-  launch_2d(q, k_bandrows_, ms, (ns + 31) / 32 * C);  // small row × runs of BAND_RUN columns
+  launch_2d(q, k_bandrows_, ms, (ns + band_run_ - 1) / band_run_ * C);  // small row × runs of BAND_RUN columns
   stage("band_rows");
   small_fft->inverse(q, small_t_);
   stage("small inverse FFT, target");

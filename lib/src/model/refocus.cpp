@@ -7,36 +7,27 @@
 #include <sstream>
 
 #include "holocl/device.hpp"
+#include "holocl/detail/enum_names.hpp"
 #include "holocl/error.hpp"
 #include "holocl/detail/launch.hpp"
+#include "holocl/detail/tuning.hpp"
 #include "holocl/detail/programs.hpp"
 
 namespace bc = boost::compute;
 
 namespace holocl {
 
-const char* to_string(Border b) {
-  switch (b) {
-    case Border::clamp: return "clamp";
-    case Border::zero: return "zero";
-    case Border::wrap: return "wrap";
-  }
-  return "?";
-}
+namespace {
+constexpr EnumName<Border> kBorders[] = {{Border::clamp, "clamp"}, {Border::zero, "zero"}, {Border::wrap, "wrap"}};
+}  // namespace
 
-Border parse_border(const std::string& text, const std::string& what) {
-  if (text == "clamp") return Border::clamp;
-  if (text == "zero") return Border::zero;
-  if (text == "wrap") return Border::wrap;
-  throw Error(what, "expected clamp, zero or wrap, got '" + text + "'");
-}
+const char* to_string(Border b) { return enum_to_string(kBorders, b); }
+
+Border parse_border(const std::string& text, const std::string& what) { return parse_enum(kBorders, text, what); }
 
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-// Pixels per work-item of refocus_rows (RF_SEG): long enough to amortize the per-tap setup, short enough that the
-// segment's accumulator stays in L1 and a 1080-row image still yields thousands of work-items.
-constexpr std::size_t kRowSegment = 256;
 
 // Gauss–Legendre nodes and weights on [−1, 1] (Newton on P_n): the disk–tent integrand is a trigonometric
 // polynomial of degree ≤ 4 between breakpoints, so 16 nodes per piece integrate it to rounding error.
@@ -188,13 +179,16 @@ void Refocuser::init(Device& device, const LightField& lf, RefocusOptions option
   cols_ = lf.cols();
   lf_channels_ = lf.channel_count();
   channels_ = options.channels ? options.channels : lf.channel_count();
-  vec_ = options.vector_width ? options.vector_width : (device.info().gpu ? 1 : 8);
-  per_row_ = options.kernel == RefocusOptions::Kernel::automatic ? !device.info().gpu
+  // Vector width, segment (RF_SEG) and kernel form come from the tuning table unless the options choose.
+  const KernelParams tuned = kernel_params(device.info());
+  vec_ = options.vector_width ? options.vector_width : std::size_t(tuned.refocus_vec);
+  segment_ = std::size_t(tuned.refocus_segment);
+  per_row_ = options.kernel == RefocusOptions::Kernel::automatic ? tuned.refocus_per_row
                                                                  : options.kernel == RefocusOptions::Kernel::per_row;
   device.require(precision_, "refocus");
   if (vec_ != 1 && vec_ != 2 && vec_ != 4 && vec_ != 8 && vec_ != 16)
     throw Error("refocus vector width", "expected 1, 2, 4, 8 or 16, got " + std::to_string(vec_));
-  defines_ = "-DRF_VEC=" + std::to_string(vec_) + " -DRF_SEG=" + std::to_string(kRowSegment);
+  defines_ = "-DRF_VEC=" + std::to_string(vec_) + " -DRF_SEG=" + std::to_string(segment_);
   lf.validate("light field", false);
   if (lf.data().empty()) throw Error("light field", "has no pixels to refocus");
   if (lf_channels_ != 1 && channels_ != lf_channels_)
@@ -295,7 +289,7 @@ void Refocuser::run(const std::vector<Tap>& taps, const bc::buffer& target, std:
   k.set_arg(9, target);
   k.set_arg(10, cl_ulong(offset));
   if (per_row_)
-    launch_2d(q, k, (cols_ + kRowSegment - 1) / kRowSegment, rows_ * channels_);
+    launch_2d(q, k, (cols_ + segment_ - 1) / segment_, rows_ * channels_);
   else
     launch_2d(q, k, (cols_ + vec_ - 1) / vec_, rows_);
 }
