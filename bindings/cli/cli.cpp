@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <sstream>
@@ -17,6 +18,46 @@ std::map<std::string, Verb>& verbs() {
   static std::map<std::string, Verb> v;
   return v;
 }
+
+namespace {
+// Library field → flag. Exact names, and prefixes ending in '.' for a struct whose every field one flag sets.
+const std::pair<const char*, const char*> kFieldFlags[] = {
+    {"OptimizeSettings.method", "--method"},
+    {"OptimizeSettings.iterations", "--iterations"},
+    {"OptimizeSettings.pupils", "--pupils"},
+    {"OptimizeSettings.frames", "--frames"},
+    {"OptimizeSettings.phase_adam.", "--lr"},
+    {"OptimizeSettings.scale_adam.", "--lr-scale"},
+    {"OptimizeSettings.init_sigma", "--init-sigma"},
+    {"OptimizeSettings.focal_planes", "--focal-planes"},
+    {"OptimizeSettings.time_budget_s", "--time-budget"},
+    {"OptimizeSettings.plateau_tol", "--plateau-tol"},
+    {"pupil", "--pupil"},
+};
+}  // namespace
+
+std::string flag_for(const std::string& where) {
+  for (const auto& [field, flag] : kFieldFlags) {
+    const std::string f = field;
+    if (where == f || (f.back() == '.' && where.rfind(f, 0) == 0)) return flag;
+  }
+  return where;
+}
+
+std::string cli_message(const Error& e) {
+  return Error(flag_for(e.where()), e.message(), e.code(), e.build_log()).what();
+}
+
+std::string default_text(double v) {
+  char b[40];
+  for (int digits = 1; digits <= 17; ++digits) {
+    std::snprintf(b, sizeof b, "%.*g", digits, v);
+    if (std::strtod(b, nullptr) == v) break;
+  }
+  return b;
+}
+
+std::string default_text(std::size_t v) { return std::to_string(v); }
 
 double now_s() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();

@@ -6,6 +6,10 @@
 #include <string>
 #include <vector>
 
+namespace holocl {
+class Error;
+}
+
 namespace holocl::cli {
 
 /// Options of one verb: `--name value` or `--flag`. Unknown options, missing values and repeated options
@@ -58,6 +62,16 @@ std::pair<double, double> parse_range(const std::string& text, const std::string
 /// Checks, before any work, that `path` can be written when the work is done: its folder exists and it is not a
 /// folder, device or FIFO. holocl::Error naming `what` (the option) otherwise.
 void check_output_file(const std::string& path, const std::string& what);
+
+/// The flag that sets a library field: the one table from the names library errors use (holocl::Error::where,
+/// "OptimizeSettings.iterations", "pupil") to the command line's flags ("--iterations", "--pupil"). A name the
+/// table does not hold comes back unchanged.
+std::string flag_for(const std::string& where);
+/// What the command line prints for a library error: its text with `where` renamed by flag_for.
+std::string cli_message(const holocl::Error& e);
+/// A default value as an option's fallback text: the shortest decimal that reads back as the same double.
+std::string default_text(double v);
+std::string default_text(std::size_t v);
 
 /// Seconds since an arbitrary epoch (steady clock).
 double now_s();

@@ -34,7 +34,7 @@ int main(int argc, char** argv) {
   try {
     return it->second.run(argc - 2, argv + 2);
   } catch (const holocl::Error& e) {
-    std::cerr << "holocl " << verb << ": error: " << e.what() << "\n";
+    std::cerr << "holocl " << verb << ": error: " << cli_message(e) << "\n";
     return 1;
   } catch (const std::exception& e) {
     std::cerr << "holocl " << verb << ": error: " << e.what() << "\n";

@@ -10,12 +10,6 @@
 namespace holocl::cli {
 namespace {
 
-Precision parse_precision(const std::string& s) {
-  if (s == "float") return Precision::f32;
-  if (s == "double") return Precision::f64;
-  throw Error("--precision", "expected float or double, got '" + s + "'");
-}
-
 int scene(int argc, char** argv) {
   Args args("scene", "--builtin NAME --views N --size HxW [--optics OPTICS.json] [--seed S] --out LF.exr");
   std::string names;
@@ -98,7 +92,7 @@ int refocus(int argc, char** argv) {
   const double t0 = now_s();
   const Pupil pupil = parse_pupil(args.get("pupil"));
   const Border border = parse_border(args.get("border"), "--border");
-  const Precision prec = parse_precision(args.get("precision"));
+  const Precision prec = parse_precision(args.get("precision"), "--precision");
   const std::string path = args.get("lightfield"), out = args.get("out");
   check_output_file(out, "--out");
   Optics optics;
@@ -110,16 +104,7 @@ int refocus(int argc, char** argv) {
   } else {
     const Optics prototype;
     lf = read_lightfield(path, &prototype, &attrs);
-    if (attrs.strings.count("holocl.optics")) {
-      optics = Optics::from_json(attrs.strings.at("holocl.optics"), path + " (holocl.optics)");
-    } else {
-      optics.rows = lf.rows();
-      optics.cols = lf.cols();
-      optics.pitch_um = lf.geometry().pitch_um;
-      optics.f1_mm = lf.geometry().f1_mm;
-      if (lf.channel_count() == 1) optics.wavelengths_nm = {520.0}, optics.phase_range_pi = {2.0};
-      optics.validate();
-    }
+    optics = optics_for_lightfield(lf, attrs, path);
   }
   const double t1 = now_s();
   lf = conform(std::move(lf), optics, path);

@@ -6,6 +6,7 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <iostream>
 
 #include "cli.hpp"
@@ -29,12 +30,6 @@ extern "C" void on_signal(int) {
   std::signal(SIGTERM, SIG_DFL);
 }
 
-Precision precision_arg(const std::string& s) {
-  if (s == "float") return Precision::f32;
-  if (s == "double") return Precision::f64;
-  throw Error("--precision", "expected float or double, got '" + s + "'");
-}
-
 void scene_options(Args& a) {
   a.option("lightfield", "light field EXR (multi-part, or a folder of r<i>_c<j>.exr)");
   a.option("builtin", "built-in scene instead of a file: layers, cards, targets or plane");
@@ -47,7 +42,8 @@ void scene_options(Args& a) {
   a.option("fft", "FFT backend: auto, clfft, vkfft or fftw", "auto");
   a.option("z-range", "focus range MIN:MAX in mm for sampled pupils and evaluation (default: the light field's "
                         "lightfield.depth_range_mm, else 0:20)");
-  a.option("eval-count", "pupils per evaluation family", "8");
+  a.option("eval-count", "pupils per evaluation family", default_text(EvalSettings{}.count));
+  // 12345, not EvalSettings{}.seed (1): the command line has always drawn its random family from this seed.
   a.option("eval-seed", "seed of the random evaluation family", "12345");
 }
 
@@ -58,18 +54,13 @@ struct SceneInput {
   std::optional<std::pair<double, double>> depth_range;  ///< lightfield.depth_range_mm, when the file has one
 };
 
-// The focus range of sampled pupils and evaluation: --z-range, else the scene's depth range, else 0..20 mm.
+// The focus range of sampled pupils and evaluation: --z-range, else the scene's depth range, else the default.
 const char* focus_range(const Args& a, const SceneInput& s, double* zmin, double* zmax) {
-  if (a.has("z-range")) {
-    std::tie(*zmin, *zmax) = parse_range(a.get("z-range"), "--z-range");
-    return "--z-range";
-  }
-  if (s.depth_range) {
-    std::tie(*zmin, *zmax) = *s.depth_range;
-    return "the light field's depth range";
-  }
-  *zmin = 0, *zmax = 20;
-  return "default";
+  std::optional<std::pair<double, double>> given;
+  if (a.has("z-range")) given = parse_range(a.get("z-range"), "--z-range");
+  const FocusRange r = choose_focus_range(given, s.depth_range);
+  *zmin = r.z_min_mm, *zmax = r.z_max_mm;
+  return given ? "--z-range" : r.source;
 }
 
 // Reads or renders the scene and fits it to the optics; no device work.
@@ -111,13 +102,7 @@ SceneInput load_scene(const Args& a) {
     ExrAttributes attrs;
     const Optics prototype;
     s.lf = read_lightfield(path, user_optics ? &optics : &prototype, &attrs);
-    if (!user_optics && attrs.strings.count("holocl.optics"))
-      optics = Optics::from_json(attrs.strings.at("holocl.optics"), path + " (holocl.optics)");
-    else if (!user_optics) {
-      optics.rows = s.lf.rows();
-      optics.cols = s.lf.cols();
-      if (s.lf.channel_count() == 1) optics.wavelengths_nm = {520.0}, optics.phase_range_pi = {2.0};
-    }
+    optics = user_optics ? optics : optics_for_lightfield(s.lf, attrs, path);
     optics.validate();
     s.depth_range = read_depth_range(path);
     s.lf = conform(std::move(s.lf), optics, path);
@@ -152,43 +137,41 @@ std::string fmt_time(double s) {
   return b;
 }
 
-int optimize(int argc, char** argv) {
-  Args a("optimize",
-         "(--lightfield LF.exr | --builtin NAME) [--optics OPTICS.json] --method slfh|focal-stack|stft "
-         "--iterations N --pupils B --seed S --out DIR");
+void optimize_options(Args& a) {
+  const OptimizeSettings d;
   scene_options(a);
-  a.option("method", "slfh, focal-stack or stft", "slfh");
-  a.option("iterations", "maximum iterations", "500");
-  a.option("pupils", "pupils per iteration B", "4");
-  a.option("frames", "K phase patterns shown in sequence, optimized jointly against their mean intensity", "1");
+  a.option("method", "slfh, focal-stack or stft", to_string(d.method));
+  a.option("iterations", "maximum iterations", default_text(d.iterations));
+  a.option("pupils", "pupils per iteration B", default_text(d.pupils));
+  a.option("frames", "K phase patterns shown in sequence, optimized jointly against their mean intensity",
+           default_text(d.frames));
   a.option("pupil-diameters", "diameter range MIN:MAX in mm of the training pupils and the random evaluation "
                               "family (default E_b/8:E_b/2 of the blue eyebox E_b)");
-  a.option("seed", "seed of the phase init and the pupil stream", "1");
+  a.option("seed", "seed of the phase init and the pupil stream", std::to_string(d.seed));
   a.required("out", "output folder (created if missing)");
-  a.option("time-budget", "stop after this many seconds of optimization (0 = none)", "0");
-  a.option("plateau", "stop when the mean loss over this many iterations improves by less than --plateau-tol", "0");
-  a.option("plateau-tol", "relative improvement that counts as progress", "0.001");
-  a.option("lr", "Adam learning rate of the phase", "0.1");
-  a.option("lr-scale", "Adam learning rate of the per-channel scale", "1.0");
-  a.option("init-sigma", "standard deviation of the N(0, σ) initial phase, radians", "3.14159265358979");
-  a.option("focal-planes", "focal planes J of the focal-stack method", "8");
-  a.option("probe-every", "probe PSNR every K iterations (0 = never)", "10");
+  a.option("time-budget", "stop after this many seconds of optimization (0 = none)", default_text(d.time_budget_s));
+  a.option("plateau", "stop when the mean loss over this many iterations improves by less than --plateau-tol",
+           default_text(d.plateau));
+  a.option("plateau-tol", "relative improvement that counts as progress", default_text(d.plateau_tol));
+  a.option("lr", "Adam learning rate of the phase", default_text(d.phase_adam.lr));
+  a.option("lr-scale", "Adam learning rate of the per-channel scale", default_text(d.scale_adam.lr));
+  a.option("init-sigma", "standard deviation of the N(0, σ) initial phase, radians", default_text(d.init_sigma));
+  a.option("focal-planes", "focal planes J of the focal-stack method", default_text(d.focal_planes));
+  a.option("probe-every", "probe PSNR every K iterations (0 = never)", default_text(d.probe_every));
   a.option("checkpoint", "save phase, scale, Adam and RNG state here (atomically) during and after the run");
   a.option("checkpoint-every", "iterations between checkpoints", "50");
   a.option("resume", "continue bit for bit from this checkpoint");
   a.flag("no-eval", "skip the final evaluation (metrics.json then has no families)");
   a.option("prune", "on: each pupil's work on a grid just large enough for its band (same gradients, less work); off",
-           "on");
-  if (!a.parse(argc, argv)) return 0;
+           d.prune ? "on" : "off");
+}
 
-  // Every argument is checked before a scene is rendered or a device touched.
+OptimizeSettings optimize_settings(const Args& a) {
   OptimizeSettings s;
   s.method = parse_method(a.get("method"));
   s.iterations = std::size_t(a.get_int("iterations", 1, 100000000));
   s.pupils = std::size_t(a.get_int("pupils", 1, 64));
   s.frames = std::size_t(a.get_int("frames", 1, std::int64_t(CoherentModel::max_frames)));
-  std::optional<std::pair<double, double>> diameters;
-  if (a.has("pupil-diameters")) diameters = parse_range(a.get("pupil-diameters"), "--pupil-diameters");
   s.seed = std::uint64_t(a.get_int("seed", 0, (1ll << 62)));
   s.time_budget_s = a.get_double("time-budget", 0, 1e9);
   s.plateau = std::size_t(a.get_int("plateau", 0, 1000000));
@@ -198,17 +181,103 @@ int optimize(int argc, char** argv) {
   s.init_sigma = a.get_double("init-sigma", 0, 1e3);
   s.focal_planes = std::size_t(a.get_int("focal-planes", 1, 1000));
   s.probe_every = std::size_t(a.get_int("probe-every", 0, 100000000));
-  s.precision = precision_arg(a.get("precision"));
+  s.precision = parse_precision(a.get("precision"), "--precision");
   s.fft = parse_fft_backend(a.get("fft"), "--fft");
   if (a.get("prune") != "on" && a.get("prune") != "off") throw Error("--prune", "expected on or off, got '" + a.get("prune") + "'");
   s.prune = a.get("prune") == "on";
   if (a.has("z-range")) std::tie(s.sampler.z_min_mm, s.sampler.z_max_mm) = parse_range(a.get("z-range"), "--z-range");
   s.validate();
+  return s;
+}
+
+// The progress line: a bar on a terminal, else a line every 5 s; also saves the checkpoints.
+ProgressFn progress_printer(const Args& a, Optimizer& opt, std::size_t ck_every) {
+  struct State {
+    std::size_t start_it;
+    double start_wall, last_psnr = NAN, last_print = 0;
+    bool tty;
+  };
+  auto st = std::make_shared<State>(State{opt.iteration(), opt.history().empty() ? 0.0 : opt.history().back().wall_s,
+                                          NAN, 0, ::isatty(2) != 0});
+  const std::size_t total = opt.settings().iterations;
+  const std::string checkpoint = a.has("checkpoint") ? a.get("checkpoint") : "";
+  return [st, total, checkpoint, ck_every, &opt](const IterationRecord& r, const std::vector<double>&) {
+    if (std::isfinite(r.probe_psnr)) st->last_psnr = r.probe_psnr;
+    const double rate = double(r.iteration - st->start_it) / std::max(1e-9, r.wall_s - st->start_wall);
+    const double eta = double(total - r.iteration) / rate;
+    const double now = now_s();
+    if (st->tty) {
+      const int width = 24, filled = int(width * double(r.iteration) / double(total));
+      std::fprintf(stderr, "\r[%s%s] %zu/%zu loss %.4e probe %.2f dB %.2f it/s ETA %s   ",
+                   std::string(std::size_t(filled), '#').c_str(), std::string(std::size_t(width - filled), '.').c_str(),
+                   r.iteration, total, r.loss, st->last_psnr, rate, fmt_time(eta).c_str());
+    } else if (now - st->last_print >= 5 || r.iteration == total || r.iteration == st->start_it + 1) {
+      std::fprintf(stderr, "iteration %zu/%zu loss %.4e probe %.2f dB %.2f it/s ETA %s\n", r.iteration, total,
+                   r.loss, st->last_psnr, rate, fmt_time(eta).c_str());
+      st->last_print = now;
+    }
+    if (!checkpoint.empty() && r.iteration % ck_every == 0) opt.save_checkpoint(checkpoint);
+    return true;
+  };
+}
+
+void print_families(const EvalResult& ev) {
+  for (const FamilyStats& f : ev.families)
+    std::printf("%-17s psnr %6.2f dB [%6.2f, %6.2f]  ssim %.3f  psnr_ls %6.2f dB  ssim_ls %.3f\n", to_string(f.family),
+                f.psnr.mean, f.psnr.min, f.psnr.max, f.ssim.mean, f.psnr_ls.mean, f.ssim_ls.mean);
+}
+
+// After the run: the stop line, memory, and every output file of the run folder.
+void write_run(const Args& a, Optimizer& opt, LightFieldTargets& targets, const SceneInput& scene,
+               const EvalSettings& es) {
+  const std::string out = a.get("out");
+  const double wall = opt.history().empty() ? 0.0 : opt.history().back().wall_s;
+  std::fprintf(stderr, "optimize: stopped (%s) after %zu iterations, %.1f s of optimization\n",
+               opt.stop_reason().c_str(), opt.iteration(), wall);
+  // Buffers only grow, so what is held now is the run's peak (FFT plans' work buffers not counted).
+  const RunFacts f = run_facts(opt, scene.name);
+  std::fprintf(stderr, "optimize: device memory %.1f MiB (%zu bytes: model, targets, Adam, images)\n",
+               double(f.device_memory_bytes) / double(1 << 20), f.device_memory_bytes);
+  if (opt.scale_projections())
+    std::fprintf(stderr, "optimize: %zu scale step(s) would have crossed 0 and kept a tenth of the scale instead "
+                         "(a scene much darker than the model at s = 1? see --lr-scale)\n", opt.scale_projections());
+  {
+    std::error_code ec;
+    fs::create_directories(out, ec);
+    if (ec || !fs::is_directory(out)) throw Error("--out", "cannot create the output folder '" + out + "'");
+  }
+  const auto phase = opt.phase();
+  write_phase_exr(out + "/phase.exr", scene.optics, phase, opt.scale(), f);
+  write_slm_pngs(out, scene.optics, phase);
+  write_convergence(out, opt.history());
+  EvalResult ev;
+  if (!a.is_set("no-eval")) {
+    const double te = now_s();
+    ev = evaluate(opt.model(), opt.phase_buffer(), opt.scale(), targets.target_fn(), es);
+    std::fprintf(stderr, "evaluate: %zu pupils in %.1f s\n", ev.pupils.size(), now_s() - te);
+    write_views_png(out + "/views.png", opt.model(), opt.phase_buffer(), opt.scale(), targets, ev);
+  }
+  write_metrics_json(out + "/metrics.json", f, opt.scale(), ev, es);
+  print_families(ev);
+  std::printf("wrote %s/{phase.exr, slm_*.png, metrics.json, convergence.csv, convergence.png%s}\n", out.c_str(),
+              a.is_set("no-eval") ? "" : ", views.png");
+}
+
+int optimize(int argc, char** argv) {
+  Args a("optimize",
+         "(--lightfield LF.exr | --builtin NAME) [--optics OPTICS.json] --method slfh|focal-stack|stft "
+         "--iterations N --pupils B --seed S --out DIR");
+  optimize_options(a);
+  if (!a.parse(argc, argv)) return 0;
+
+  // Every argument is checked before a scene is rendered or a device touched.
+  OptimizeSettings s = optimize_settings(a);
+  std::optional<std::pair<double, double>> diameters;
+  if (a.has("pupil-diameters")) diameters = parse_range(a.get("pupil-diameters"), "--pupil-diameters");
   const std::size_t ck_every = std::size_t(a.get_int("checkpoint-every", 1, 100000000));
   EvalSettings es = eval_settings(a, s.sampler.z_min_mm, s.sampler.z_max_mm);
-  const std::string out = a.get("out");
   if (a.has("resume") && !fs::exists(a.get("resume"))) throw Error("--resume", "no such checkpoint: " + a.get("resume"));
-  check_writable_dir(out);
+  check_writable_dir(a.get("out"));
   if (a.has("checkpoint")) check_output_file(a.get("checkpoint"), "--checkpoint");
 
   const double t0 = now_s();
@@ -242,85 +311,12 @@ int optimize(int argc, char** argv) {
 
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  const bool tty = ::isatty(2);
-  const std::size_t start_it = opt.iteration();
-  const double start_wall = opt.history().empty() ? 0.0 : opt.history().back().wall_s;
-  double last_psnr = NAN, last_print = 0;
-  const ProgressFn progress = [&](const IterationRecord& r, const std::vector<double>&) {
-    if (std::isfinite(r.probe_psnr)) last_psnr = r.probe_psnr;
-    const double rate = double(r.iteration - start_it) / std::max(1e-9, r.wall_s - start_wall);
-    const double eta = double(s.iterations - r.iteration) / rate;
-    const double now = now_s();
-    if (tty) {
-      const int width = 24, filled = int(width * double(r.iteration) / double(s.iterations));
-      std::fprintf(stderr, "\r[%s%s] %zu/%zu loss %.4e probe %.2f dB %.2f it/s ETA %s   ",
-                   std::string(std::size_t(filled), '#').c_str(), std::string(std::size_t(width - filled), '.').c_str(),
-                   r.iteration, s.iterations, r.loss, last_psnr, rate, fmt_time(eta).c_str());
-    } else if (now - last_print >= 5 || r.iteration == s.iterations || r.iteration == start_it + 1) {
-      std::fprintf(stderr, "iteration %zu/%zu loss %.4e probe %.2f dB %.2f it/s ETA %s\n", r.iteration, s.iterations,
-                   r.loss, last_psnr, rate, fmt_time(eta).c_str());
-      last_print = now;
-    }
-    if (a.has("checkpoint") && r.iteration % ck_every == 0) opt.save_checkpoint(a.get("checkpoint"));
-    return true;
-  };
-  opt.run(progress, &g_interrupt);
-  if (tty) std::fprintf(stderr, "\n");
+  opt.run(progress_printer(a, opt, ck_every), &g_interrupt);
+  if (::isatty(2)) std::fprintf(stderr, "\n");
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
   if (a.has("checkpoint")) opt.save_checkpoint(a.get("checkpoint"));
-  const double wall = opt.history().empty() ? 0.0 : opt.history().back().wall_s;
-  std::fprintf(stderr, "optimize: stopped (%s) after %zu iterations, %.1f s of optimization\n",
-               opt.stop_reason().c_str(), opt.iteration(), wall);
-  // Buffers only grow, so what is held now is the run's peak (FFT plans' work buffers not counted).
-  const std::size_t device_bytes = opt.device_bytes();
-  std::fprintf(stderr, "optimize: device memory %.1f MiB (%zu bytes: model, targets, Adam, images)\n",
-               double(device_bytes) / double(1 << 20), device_bytes);
-  if (opt.scale_projections())
-    std::fprintf(stderr, "optimize: %zu scale step(s) would have crossed 0 and kept a tenth of the scale instead "
-                         "(a scene much darker than the model at s = 1? see --lr-scale)\n", opt.scale_projections());
-
-  RunFacts f;
-  f.method = to_string(s.method);
-  f.scene = scene.name;
-  f.device = dev.info().platform + " / " + dev.info().name;
-  f.stop_reason = opt.stop_reason();
-  f.fft_backend = to_string(opt.model().fft_backend());
-  f.precision = to_string(s.precision);
-  f.iterations = opt.iteration();
-  f.pupils = s.pupils;
-  f.seed = s.seed;
-  f.wall_s = wall;
-  f.z_min_mm = s.sampler.z_min_mm;
-  f.z_max_mm = s.sampler.z_max_mm;
-  f.device_memory_bytes = device_bytes;
-  f.frames = s.frames;
-  f.spectrum = scene.optics.spectrum;
-  f.pupil_d_min_mm = s.sampler.d_min_frac * Eb;
-  f.pupil_d_max_mm = s.sampler.d_max_frac * Eb;
-  {
-    std::error_code ec;
-    fs::create_directories(out, ec);
-    if (ec || !fs::is_directory(out)) throw Error("--out", "cannot create the output folder '" + out + "'");
-  }
-  const auto phase = opt.phase();
-  write_phase_exr(out + "/phase.exr", scene.optics, phase, opt.scale(), f);
-  write_slm_pngs(out, scene.optics, phase);
-  write_convergence(out, opt.history());
-  EvalResult ev;
-  if (!a.is_set("no-eval")) {
-    const double te = now_s();
-    ev = evaluate(opt.model(), opt.phase_buffer(), opt.scale(), targets.target_fn(), es);
-    std::fprintf(stderr, "evaluate: %zu pupils in %.1f s\n", ev.pupils.size(), now_s() - te);
-    write_views_png(out + "/views.png", opt.model(), opt.phase_buffer(), opt.scale(), targets, ev);
-  }
-  write_metrics_json(out + "/metrics.json", f, opt.scale(), ev, es);
-  for (const FamilyStats& fs_ : ev.families)
-    std::printf("%-17s psnr %6.2f dB [%6.2f, %6.2f]  ssim %.3f  psnr_ls %6.2f dB  ssim_ls %.3f\n",
-                to_string(fs_.family), fs_.psnr.mean, fs_.psnr.min, fs_.psnr.max, fs_.ssim.mean, fs_.psnr_ls.mean,
-                fs_.ssim_ls.mean);
-  std::printf("wrote %s/{phase.exr, slm_*.png, metrics.json, convergence.csv, convergence.png%s}\n", out.c_str(),
-              a.is_set("no-eval") ? "" : ", views.png");
+  write_run(a, opt, targets, scene, es);
   return g_interrupt ? 130 : 0;
 }
 HOLOCL_VERB("optimize", "optimize an SLM phase (slfh, focal-stack or stft) and evaluate it", optimize);
@@ -334,9 +330,9 @@ int evaluate_verb(int argc, char** argv) {
   if (!a.parse(argc, argv)) return 0;
   check_output_file(a.get("out"), "--out");
   if (a.has("views-png")) check_output_file(a.get("views-png"), "--views-png");
-  const Precision prec = precision_arg(a.get("precision"));
+  const Precision prec = parse_precision(a.get("precision"), "--precision");
   const FftBackend fft = parse_fft_backend(a.get("fft"), "--fft");
-  double zmin = 0, zmax = 20;
+  double zmin = kDefaultFocusMinMm, zmax = kDefaultFocusMaxMm;
   if (a.has("z-range")) std::tie(zmin, zmax) = parse_range(a.get("z-range"), "--z-range");
   (void)eval_settings(a, zmin, zmax);  // the options are checked before the scene is read
   SceneInput scene = load_scene(a);
@@ -355,9 +351,7 @@ int evaluate_verb(int argc, char** argv) {
                zmin, zmax);
   write_eval_json(a.get("out"), ev, es);
   if (a.has("views-png")) write_views_png(a.get("views-png"), model, phase, pf.scale, targets, ev);
-  for (const FamilyStats& f : ev.families)
-    std::printf("%-17s psnr %6.2f dB [%6.2f, %6.2f]  ssim %.3f  psnr_ls %6.2f dB  ssim_ls %.3f\n", to_string(f.family),
-                f.psnr.mean, f.psnr.min, f.psnr.max, f.ssim.mean, f.psnr_ls.mean, f.ssim_ls.mean);
+  print_families(ev);
   std::printf("wrote %s\n", a.get("out").c_str());
   return 0;
 }

@@ -42,9 +42,7 @@ int view(int argc, char** argv) {
                                  ", got " + std::to_string(*frame));
   }
   pupil.validate(optics, "--pupil");
-  const Precision prec = args.get("precision") == "double" ? Precision::f64 : Precision::f32;
-  if (args.get("precision") != "float" && args.get("precision") != "double")
-    throw Error("--precision", "expected float or double, got '" + args.get("precision") + "'");
+  const Precision prec = parse_precision(args.get("precision"), "--precision");
   const FftBackend fft = parse_fft_backend(args.get("fft"), "--fft");
   const std::string out_path = args.get("out");
   check_output_file(out_path, "--out");
