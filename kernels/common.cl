@@ -1,6 +1,6 @@
 // Prepended to every holocl kernel file. One source, two precisions: the host builds each program with or
 // without -DHOLOCL_DOUBLE=1. OpenCL C 1.2 only, so the same kernels run on PoCL and GPU drivers.
-// HOLOCL_VEC (1, 2, 4 or 8, from the per-device parameter table, lib/src/device_params.cpp) is how many
+// HOLOCL_VEC (1, 2, 4 or 8, from the per-device parameter table, lib/src/device/tuning.cpp) is how many
 // neighbouring elements one work-item handles with explicit vector types: PoCL vectorizes plain arithmetic
 // across work-items but not math builtins, so the math-heavy kernels are written on `realV` (= real for 1).
 #ifdef HOLOCL_DOUBLE

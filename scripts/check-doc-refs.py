@@ -31,9 +31,7 @@ BARE_RE = re.compile(r"(?<![\w./-])([\w-]+\.md)`?\s*(?:§|fact\s+\d|T\d|Eq\.)")
 GENERATED = ("bench/results/",)
 # Stale references in files another branch is editing, to be fixed when it merges: (file, reference). Reported,
 # not failed. Remove an entry once its file is fixed (the check then fails if it comes back).
-PENDING = {
-    ("kernels/common.cl", "lib/src/device_params.cpp"),  # now lib/src/device/tuning.cpp
-}
+PENDING = set()
 
 
 def scanned_files():

@@ -1,4 +1,4 @@
-// The coherent model (physics.md §9 T2–T10): conventions, adjointness and hand-written gradients.
+// The coherent model (docs/physics.md §9 T2–T10): conventions, adjointness and hand-written gradients.
 #define BOOST_TEST_MODULE coherent
 #include <boost/test/data/test_case.hpp>
 #include <boost/test/unit_test.hpp>
@@ -144,7 +144,7 @@ BOOST_AUTO_TEST_CASE(round_trip_z_then_minus_z) {
       auto b = propagate(a, gain(m, full_eyebox(o, -z)), o.rows, o.cols, p);
       const double e = host::rel_l2(b, u);
       BOOST_TEST_MESSAGE(to_string(p) << " z=" << z << " mm round trip rel L2 " << e);
-      // physics.md T3: measured 2e-15 (fp64); ≤ 1e-5 for fp32 (four FFTs and two transfer products).
+      // docs/physics.md T3: measured 2e-15 (fp64); ≤ 1e-5 for fp32 (four FFTs and two transfer products).
       BOOST_TEST(e <= (p == Precision::f32 ? 1e-5 : 1e-12));
     }
     Optics small = make_optics(64, 80);
@@ -178,7 +178,7 @@ BOOST_AUTO_TEST_CASE(gaussian_beam_closed_form) {
     const double zr = M_PI * w0 * w0 / lam;
     test::cvec u(g.n * g.n), ref(g.n * g.n);
     const std::complex<double> q0(0, -zr), q(g.z_mm, -zr);
-    // u(r, z) = (q0/q)·exp(i·k·r²/(2q)) with q = z + q0, q0 = −i·z_R (physics.md §1.1, e^{−iωt} convention).
+    // u(r, z) = (q0/q)·exp(i·k·r²/(2q)) with q = z + q0, q0 = −i·z_R (docs/physics.md §1.1, e^{−iωt} convention).
     for (std::size_t r = 0; r < g.n; ++r)
       for (std::size_t c = 0; c < g.n; ++c) {
         const double y = (double(r) - g.n / 2.0) * dx, x = (double(c) - g.n / 2.0) * dx, r2 = x * x + y * y;
@@ -194,7 +194,7 @@ BOOST_AUTO_TEST_CASE(gaussian_beam_closed_form) {
         peak = std::max(peak, std::abs(ref[i]));
       }
       BOOST_TEST_MESSAGE("gaussian w0=" << g.w0_um << "um z=" << g.z_mm << " " << to_string(p) << ": " << err / peak);
-      // physics.md T5: measured 4e-7..1.7e-6 of the peak (the paraxial-vs-exact residual); tolerance 1e-5.
+      // docs/physics.md T5: measured 4e-7..1.7e-6 of the peak (the paraxial-vs-exact residual); tolerance 1e-5.
       BOOST_TEST(err / peak <= 1e-5);
     }
   }
@@ -243,7 +243,7 @@ BOOST_AUTO_TEST_CASE(point_source_parallax_and_sign) {
       const double centroid = sx / sw;
       const double expected = double(x0) + (z - z0) * (sf / sg) / dx;
       BOOST_TEST_MESSAGE("side " << side << " z " << z << ": centroid " << centroid << " expected " << expected);
-      // physics.md T6: measured 0.15 px; tolerance 0.25 px.
+      // docs/physics.md T6: measured 0.15 px; tolerance 0.25 px.
       BOOST_TEST(std::fabs(centroid - expected) <= 0.25);
       // The direction: for z < z0 the image moves against the pupil's side; it must flip with the side.
       BOOST_TEST((centroid - double(x0)) * side * (z - z0) > 0);
@@ -392,7 +392,7 @@ BOOST_DATA_TEST_CASE(gradient_against_finite_differences, boost::unit_test::data
   }
 }
 
-// T9b: the float path against the double path (same inputs): rel L2 ≤ 1e-4 (physics.md measured 5e-7).
+// T9b: the float path against the double path (same inputs): rel L2 ≤ 1e-4 (docs/physics.md measured 5e-7).
 BOOST_AUTO_TEST_CASE(float_gradient_against_double) {
   for (int padding : {1, 2}) {
     GradCase g = make_grad_case(padding);
