@@ -169,6 +169,17 @@ class CoherentModel {
   boost::compute::kernel k_field_mode_, k_grad_mode_, k_acc_intensity_, k_residual_image_, k_weight_field_;
   void evaluate_pruned(const Pupil& p, const PrunePlan& plan, double coef, double norm, std::vector<double>& partials,
                        double& loss_j, std::vector<double>& grad_scale);
+  // Steps of evaluate_pruned: the stage hook, the small grid's kernels and buffers, a band kernel's arguments, and
+  // the target low-passed to the band (returns its energy outside the band).
+  void stage(const char* name);
+  void reserve_pruned(const PrunePlan& plan);
+  void set_band_args(boost::compute::kernel& k, unsigned first, const Pupil& p, const PrunePlan& plan, double gain,
+                     std::size_t mode);
+  double band_limited_target(const PrunePlan& plan, FftPlan& small_fft, std::vector<double>& host_partials);
+  // Steps of loss_and_gradient: one pupil on the full grid (returns its loss), and ∂L/∂φ from the adjoints.
+  double evaluate_full(const Pupil& p, double coef, double norm, bool add,
+                       std::vector<double>& host_partials, std::vector<double>& grad_scale);
+  void phase_gradient(const boost::compute::buffer& phase, boost::compute::buffer& grad_phase);
   std::size_t stride_ = 64;  ///< work-items per row of the residual partial sums (tuning table)
   std::string spectrum_defines_;  ///< spectrum.cl's -D defines (vector width, band run)
   std::size_t band_run_ = 32;  ///< HOLOCL_BAND_RUN of spectrum.cl (tuning table)

@@ -436,21 +436,17 @@ std::size_t CoherentModel::device_bytes() const {
   return n;
 }
 
-void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, double coef, double norm,
-                                    std::vector<double>& host_partials, double& loss_j,
-                                    std::vector<double>& grad_scale) {
-  auto& q = device_.queue();
+void CoherentModel::stage(const char* name) {
   // With a stage hook set (bench_pruning's stage table), each stage is waited for and reported by name.
-  auto stage = [&](const char* name) {
-    if (!stage_hook_) return;
-    q.finish();
-    stage_hook_(name);
-  };
-  stage("target");  // the TargetFn's work and whatever else was queued before this pupil
+  if (!stage_hook_) return;
+  device_.queue().finish();
+  stage_hook_(name);
+}
+
+void CoherentModel::reserve_pruned(const PrunePlan& plan) {
   auto& ctx = device_.context();
   const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols(), L = lines();
   const std::size_t ms = plan.rows, ns = plan.cols, rs = real_size(precision_), nm = modes_.size();
-  // A real row of even length is transformed as N/2 complex values (half the work, no complex copy of the target).
   const bool half = N % 2 == 0;
   if (!k_crop_.get()) {
     Programs& pr = device_.programs();
@@ -475,44 +471,38 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
   reserve(colspec_, ctx, C * ns * M * 2 * rs);
   for (std::size_t m = 0; m < L; ++m) {
     std::vector<cl_int> centre(plan.centre.begin() + 2 * C * m, plan.centre.begin() + 2 * C * (m + 1));
-    q.enqueue_write_buffer(centre_[m], 0, centre.size() * sizeof(cl_int), centre.data());
+    device_.queue().enqueue_write_buffer(centre_[m], 0, centre.size() * sizeof(cl_int), centre.data());
   }
-  const double to_small = double(ms * ns) / double(M * N), to_full = 1.0 / to_small;
-  auto band_args = [&](bc::kernel& k, unsigned i, double gain, std::size_t mode) {
-    const std::size_t line = modes_[mode].line;
-    k.set_arg(i++, int(ms));
-    k.set_arg(i++, int(ns));
-    k.set_arg(i++, centre_[line]);
-    set_real_arg(k, i++, gain, precision_);
-    k.set_arg(i++, plan.row_lo);
-    k.set_arg(i++, int(plan.box_rows));
-    k.set_arg(i++, plan.col_lo);
-    k.set_arg(i++, int(plan.box_cols));
-    set_pupil_args(k, i, p, line);
-  };
-  // Plans are cached by the planner: after the first pupil of a size these are lookups.
+}
+
+void CoherentModel::set_band_args(bc::kernel& k, unsigned i, const Pupil& p, const PrunePlan& plan, double gain,
+                                  std::size_t mode) {
+  const std::size_t line = modes_[mode].line;
+  k.set_arg(i++, int(plan.rows));
+  k.set_arg(i++, int(plan.cols));
+  k.set_arg(i++, centre_[line]);
+  set_real_arg(k, i++, gain, precision_);
+  k.set_arg(i++, plan.row_lo);
+  k.set_arg(i++, int(plan.box_rows));
+  k.set_arg(i++, plan.col_lo);
+  k.set_arg(i++, int(plan.box_cols));
+  set_pupil_args(k, i, p, line);
+}
+
+double CoherentModel::band_limited_target(const PrunePlan& plan, FftPlan& small_fft, std::vector<double>& host_partials) {
+  auto& q = device_.queue();
+  const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols();
+  const std::size_t ms = plan.rows, ns = plan.cols;
+  // A real row of even length is transformed as N/2 complex values (half the work, no complex copy of the target).
+  const bool half = N % 2 == 0;
+  // Plans are cached by the planner: after the first pupil of a size these are lookups. The band's columns come
+  // in one size per pupil size: transient (no measuring on first use). The row pass has one shape per model and
+  // is worth measuring.
   auto& planner = device_.fft();
-  // The small grid and the band's columns come in one size per pupil size: transient (no measuring on first use).
-  // The row pass has one shape per model and is worth measuring.
-  auto small_fft = planner.plan({ms, ns, C}, precision_, fft_->backend(), FftPlanning::transient);
   auto row_fft = planner.plan({1, half ? N / 2 : N, C * M}, precision_, fft_->backend());
   auto col_fft = planner.plan({1, M, C * ns}, precision_, fft_->backend(), FftPlanning::transient);
-  // Each mode's field, sampled on the small grid (frequency-shifted to the pupil's centre bin for its line).
-  const std::size_t box_items = (plan.box_cols + vec_ - 1) / vec_;
-  for (std::size_t i = 0; i < nm; ++i) {
-    k_crop_.set_arg(0, spectrum_[i]);
-    k_crop_.set_arg(1, small_[i]);
-    const int zero = 0;
-    q.enqueue_fill_buffer(small_[i], &zero, 1, 0, C * ms * ns * 2 * rs);
-    band_args(k_crop_, 2, to_small, i);
-    launch_2d(q, k_crop_, box_items, plan.box_rows * C);
-    stage("crop_pupil");
-    small_fft->inverse(q, small_[i]);
-    stage("small inverse FFT, field");
-  }
-  // The target low-passed to the small grid's band: row FFTs (the target itself read as complex pairs when half),
-  // the band's ns columns, their column FFTs, the band's ms rows. Exact: the separable 2-D DFT restricted to the
-  // band's bins.
+  // Row FFTs (the target itself read as complex pairs when half), the band's ns columns, their column FFTs, the
+  // band's ms rows. Exact: the separable 2-D DFT restricted to the band's bins.
   if (half) {
     row_fft->execute(q, FftDirection::forward, target_, rowspec_);
   } else {
@@ -530,10 +520,11 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
   k_bandcols_.set_arg(4, int(N));
   k_bandcols_.set_arg(5, int(C));
   k_bandcols_.set_arg(6, int(half));
-  launch_2d(q, k_bandcols_, ns / 2 + 1, (M + band_run_ - 1) / band_run_ * C);  // column pair ±m × runs of BAND_RUN rows
+  launch_2d(q, k_bandcols_, ns / 2 + 1, (M + band_run_ - 1) / band_run_ * C);  // column pair ±m × runs of rows
   stage("band_columns");
   col_fft->forward(q, colspec_);
   stage("target column FFTs");
+  const double to_small = double(ms * ns) / double(M * N);
   k_bandrows_.set_arg(0, colspec_);
   k_bandrows_.set_arg(1, small_t_);
   k_bandrows_.set_arg(2, int(ms));
@@ -541,9 +532,9 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
   set_real_arg(k_bandrows_, 4, to_small, precision_);
   k_bandrows_.set_arg(5, int(M));
   k_bandrows_.set_arg(6, int(C));
-  launch_2d(q, k_bandrows_, ms, (ns + band_run_ - 1) / band_run_ * C);  // small row × runs of BAND_RUN columns
+  launch_2d(q, k_bandrows_, ms, (ns + band_run_ - 1) / band_run_ * C);  // small row × runs of columns
   stage("band_rows");
-  small_fft->inverse(q, small_t_);
+  small_fft.inverse(q, small_t_);
   stage("small inverse FFT, target");
   k_re_.set_arg(0, int(C * ms * ns));
   k_re_.set_arg(1, small_t_);
@@ -551,9 +542,39 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
   launch_1d(q, k_re_, C * ms * ns);
   stage("real part");
   // The loss stays the full-grid loss: add the target's energy outside the band, Σ_x T² − (M·N/(ms·ns))·Σ T_lp².
+  const double to_full = 1.0 / to_small;
   const double energy_out =
       target_energy(target_, M, N, host_partials) - to_full * target_energy(small_treal_, ms, ns, host_partials);
   stage("target energies");
+  return energy_out;
+}
+
+void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, double coef, double norm,
+                                    std::vector<double>& host_partials, double& loss_j,
+                                    std::vector<double>& grad_scale) {
+  auto& q = device_.queue();
+  stage("target");  // the TargetFn's work and whatever else was queued before this pupil
+  const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols();
+  const std::size_t ms = plan.rows, ns = plan.cols, rs = real_size(precision_), nm = modes_.size();
+  reserve_pruned(plan);
+  const double to_small = double(ms * ns) / double(M * N), to_full = 1.0 / to_small;
+  // The small grid comes in one size per pupil size: transient (no measuring on first use).
+  auto small_fft = device_.fft().plan({ms, ns, C}, precision_, fft_->backend(), FftPlanning::transient);
+  // Each mode's field, sampled on the small grid (frequency-shifted to the pupil's centre bin for its line).
+  const std::size_t box_items = (plan.box_cols + vec_ - 1) / vec_;
+  for (std::size_t i = 0; i < nm; ++i) {
+    k_crop_.set_arg(0, spectrum_[i]);
+    k_crop_.set_arg(1, small_[i]);
+    const int zero = 0;
+    q.enqueue_fill_buffer(small_[i], &zero, 1, 0, C * ms * ns * 2 * rs);
+    set_band_args(k_crop_, 2, p, plan, to_small, i);
+    launch_2d(q, k_crop_, box_items, plan.box_rows * C);
+    stage("crop_pupil");
+    small_fft->inverse(q, small_[i]);
+    stage("small inverse FFT, field");
+  }
+  // The target low-passed to the small grid's band.
+  const double energy_out = band_limited_target(plan, *small_fft, host_partials);
   // Residual and adjoint source on the small grid; sums scale back to the full grid by M·N/(ms·ns).
   if (nm == 1) {
     residual(ms, ns, ms, ns, coef, scale_, small_treal_, small_[0]);
@@ -569,7 +590,7 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
     stage("small FFT, adjoint");
     k_accbox_.set_arg(0, small_[i]);
     k_accbox_.set_arg(1, adjoint_[i]);
-    band_args(k_accbox_, 2, to_full, i);
+    set_band_args(k_accbox_, 2, p, plan, to_full, i);
     launch_2d(q, k_accbox_, box_items, plan.box_rows * C);
     stage("accumulate_box");
   }
@@ -600,90 +621,48 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
       grad_phase);
 }
 
-LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::vector<double>& scale,
-                                            const std::vector<Pupil>& pupils, const TargetFn& targets,
-                                            bc::buffer& grad_phase) {
-  const std::size_t C = optics_.channels();
-  // Everything is checked before the first kernel is enqueued.
-  check_phase(phase, "CoherentModel::loss_and_gradient(phase)");
-  check_phase(grad_phase, "CoherentModel::loss_and_gradient(grad_phase)");
-  if (pupils.empty()) throw Error("CoherentModel::loss_and_gradient(pupils)", "expected at least one pupil");
-  if (scale.size() != C)
-    throw Error("CoherentModel::loss_and_gradient(scale)",
-                "expected one scale per channel (" + std::to_string(C) + "), got " + std::to_string(scale.size()));
-  for (std::size_t c = 0; c < C; ++c)
-    if (!std::isfinite(scale[c]))
-      throw Error("CoherentModel::loss_and_gradient(scale[" + std::to_string(c) + "])", "must be finite");
-  for (std::size_t j = 0; j < pupils.size(); ++j) pupils[j].validate(optics_, "pupil " + std::to_string(j));
-
+double CoherentModel::evaluate_full(const Pupil& p, double coef, double norm, bool add,
+                                    std::vector<double>& host_partials, std::vector<double>& grad_scale) {
   auto& q = device_.queue();
-  write_reals(q, scale_, scale, precision_);
-  set_phase(phase);
-
-  const std::size_t B = pupils.size(), N = optics_.rows * optics_.cols;
-  const double coef = 4.0 / (double(B) * double(C) * double(N));
-  const double norm = 1.0 / (double(B) * double(C) * double(N));
+  const std::size_t C = optics_.channels(), nm = modes_.size();
   const std::size_t mrows = optics_.grid_rows(), mcols = optics_.grid_cols();
-  LossResult out;
-  out.grad_scale.assign(C, 0.0);
-  std::vector<double> host_partials(C * mrows * stride_ * 2);
+  std::vector<double> rr, ri;
+  if (nm == 1) {
+    apply_pupil(0, p, work_[0]);
+    fft_->inverse(q, work_[0]);
+    residual(optics_.rows, optics_.cols, mrows, mcols, coef, scale_, target_, work_[0]);
+    fft_->forward(q, work_[0]);
+    accumulate_adjoint(0, p, add);
+    fft_count_ += 2 * C;
+    sum_partials(mrows, host_partials, rr, ri);
+  } else {
+    // Every mode's field through the pupil first: the residual is that of their weighted intensity sum.
+    for (std::size_t i = 0; i < nm; ++i) {
+      apply_pupil(i, p, work_[i]);
+      fft_->inverse(q, work_[i]);
+      accumulate_intensity(optics_.rows, optics_.cols, mrows, mcols, modes_[i].weight, i == 0, work_[i], image_);
+    }
+    residual_image(optics_.rows, optics_.cols, coef, target_, image_);
+    for (std::size_t i = 0; i < nm; ++i) {
+      weight_field(optics_.rows, optics_.cols, mrows, mcols, modes_[i].weight, image_, work_[i]);
+      fft_->forward(q, work_[i]);
+      accumulate_adjoint(i, p, add);
+    }
+    fft_count_ += 2 * nm * C;
+    sum_partials(optics_.rows, host_partials, rr, ri);
+  }
+  double lj = 0;
+  for (std::size_t c = 0; c < C; ++c) {
+    lj += rr[c] * norm;
+    grad_scale[c] += 2.0 * ri[c] * norm;
+  }
+  return lj;
+}
 
-  std::vector<PrunePlan> plans;
-  bool any_pruned = false;
-  for (const Pupil& p : pupils) {
-    plans.push_back(pruning() ? prune_plan(p) : PrunePlan{});
-    any_pruned = any_pruned || plans.back().pruned;
-  }
-  // Pruned pupils add into their boxes only, so the accumulator starts from zero instead of the first pupil.
-  if (any_pruned) {
-    const int zero = 0;
-    for (bc::buffer& a : adjoint_) q.enqueue_fill_buffer(a, &zero, 1, 0, a.size());
-  }
-  const std::size_t nm = modes_.size();
-  for (std::size_t j = 0; j < B; ++j) {
-    targets(j, pupils[j], target_);
-    if (plans[j].pruned) {
-      double lj = 0;
-      evaluate_pruned(pupils[j], plans[j], coef, norm, host_partials, lj, out.grad_scale);
-      out.pupil_loss.push_back(lj);
-      out.loss += lj;
-      ++out.pruned_pupils;
-      continue;
-    }
-    std::vector<double> rr, ri;
-    if (nm == 1) {
-      apply_pupil(0, pupils[j], work_[0]);
-      fft_->inverse(q, work_[0]);
-      residual(optics_.rows, optics_.cols, mrows, mcols, coef, scale_, target_, work_[0]);
-      fft_->forward(q, work_[0]);
-      accumulate_adjoint(0, pupils[j], j > 0 || any_pruned);
-      fft_count_ += 2 * C;
-      sum_partials(mrows, host_partials, rr, ri);
-    } else {
-      // Every mode's field through the pupil first: the residual is that of their weighted intensity sum.
-      for (std::size_t i = 0; i < nm; ++i) {
-        apply_pupil(i, pupils[j], work_[i]);
-        fft_->inverse(q, work_[i]);
-        accumulate_intensity(optics_.rows, optics_.cols, mrows, mcols, modes_[i].weight, i == 0, work_[i], image_);
-      }
-      residual_image(optics_.rows, optics_.cols, coef, target_, image_);
-      for (std::size_t i = 0; i < nm; ++i) {
-        weight_field(optics_.rows, optics_.cols, mrows, mcols, modes_[i].weight, image_, work_[i]);
-        fft_->forward(q, work_[i]);
-        accumulate_adjoint(i, pupils[j], j > 0 || any_pruned);
-      }
-      fft_count_ += 2 * nm * C;
-      sum_partials(optics_.rows, host_partials, rr, ri);
-    }
-    double lj = 0;
-    for (std::size_t c = 0; c < C; ++c) {
-      lj += rr[c] * norm;
-      out.grad_scale[c] += 2.0 * ri[c] * norm;
-    }
-    out.pupil_loss.push_back(lj);
-    out.loss += lj;
-  }
-
+void CoherentModel::phase_gradient(const bc::buffer& phase, bc::buffer& grad_phase) {
+  auto& q = device_.queue();
+  const std::size_t C = optics_.channels(), nm = modes_.size();
+  const std::size_t mrows = optics_.grid_rows(), mcols = optics_.grid_cols();
   if (nm == 1) {
     fft_->inverse(q, adjoint_[0]);
     fft_count_ += C;
@@ -716,6 +695,62 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
       launch_2d(q, k_grad_mode_, optics_.cols / vec_, optics_.rows * C);
     }
   }
+}
+
+LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::vector<double>& scale,
+                                            const std::vector<Pupil>& pupils, const TargetFn& targets,
+                                            bc::buffer& grad_phase) {
+  const std::size_t C = optics_.channels();
+  // Everything is checked before the first kernel is enqueued.
+  check_phase(phase, "CoherentModel::loss_and_gradient(phase)");
+  check_phase(grad_phase, "CoherentModel::loss_and_gradient(grad_phase)");
+  if (pupils.empty()) throw Error("CoherentModel::loss_and_gradient(pupils)", "expected at least one pupil");
+  if (scale.size() != C)
+    throw Error("CoherentModel::loss_and_gradient(scale)",
+                "expected one scale per channel (" + std::to_string(C) + "), got " + std::to_string(scale.size()));
+  for (std::size_t c = 0; c < C; ++c)
+    if (!std::isfinite(scale[c]))
+      throw Error("CoherentModel::loss_and_gradient(scale[" + std::to_string(c) + "])", "must be finite");
+  for (std::size_t j = 0; j < pupils.size(); ++j) pupils[j].validate(optics_, "pupil " + std::to_string(j));
+
+  auto& q = device_.queue();
+  write_reals(q, scale_, scale, precision_);
+  set_phase(phase);
+
+  const std::size_t B = pupils.size(), N = optics_.rows * optics_.cols;
+  const double coef = 4.0 / (double(B) * double(C) * double(N));
+  const double norm = 1.0 / (double(B) * double(C) * double(N));
+  LossResult out;
+  out.grad_scale.assign(C, 0.0);
+  std::vector<double> host_partials(C * optics_.grid_rows() * stride_ * 2);
+
+  std::vector<PrunePlan> plans;
+  bool any_pruned = false;
+  for (const Pupil& p : pupils) {
+    plans.push_back(pruning() ? prune_plan(p) : PrunePlan{});
+    any_pruned = any_pruned || plans.back().pruned;
+  }
+  // Pruned pupils add into their boxes only, so the accumulator starts from zero instead of the first pupil.
+  if (any_pruned) {
+    const int zero = 0;
+    for (bc::buffer& a : adjoint_) q.enqueue_fill_buffer(a, &zero, 1, 0, a.size());
+  }
+  for (std::size_t j = 0; j < B; ++j) {
+    targets(j, pupils[j], target_);
+    if (plans[j].pruned) {
+      double lj = 0;
+      evaluate_pruned(pupils[j], plans[j], coef, norm, host_partials, lj, out.grad_scale);
+      out.pupil_loss.push_back(lj);
+      out.loss += lj;
+      ++out.pruned_pupils;
+      continue;
+    }
+    const double lj = evaluate_full(pupils[j], coef, norm, j > 0 || any_pruned, host_partials, out.grad_scale);
+    out.pupil_loss.push_back(lj);
+    out.loss += lj;
+  }
+
+  phase_gradient(phase, grad_phase);
   if (!std::isfinite(out.loss))
     throw Error("CoherentModel::loss_and_gradient", "the loss is not finite (NaN or Inf in the phase, targets or scale)");
   return out;
