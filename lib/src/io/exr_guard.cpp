@@ -115,116 +115,107 @@ void check_with_openexr_core(const std::string& path) {
 }
 }  // namespace
 
-void check_exr_structure(const std::string& path) {
-  std::error_code ec;
-  const std::uintmax_t size = std::filesystem::file_size(path, ec);
-  if (ec) return;  // not a regular file: OpenEXR reports it
-  Reader r(path, size);
-  if (size < 8) return;  // OpenEXR's own "not an EXR" message is clearer
-  if (r.value<std::uint32_t>("the magic number") != kMagic) return;
-  const std::uint32_t version = r.value<std::uint32_t>("the version");
-  const bool multi = version & kMultiPartFlag;
-  const std::size_t name_limit = (version & kLongNamesFlag) ? 255 : 31;
-  std::vector<PartFacts> parts;
-  for (;;) {
-    PartFacts p;
-    p.tiled = !multi && (version & kTiledFlag);
-    std::size_t attributes = 0;
-    for (;;) {
-      const std::string name = r.name(name_limit, "an attribute name");
-      if (name.empty()) break;
-      const std::string type = r.name(name_limit, "an attribute type");
-      const std::int32_t n = r.value<std::int32_t>("an attribute size");
-      if (n < 0 || std::uintmax_t(n) > r.remaining())
-        r.fail("attribute '" + name + "' (" + type + ") declares " + std::to_string(n) + " bytes but " +
-               std::to_string(r.remaining()) + " remain in the file");
-      ++attributes;
-      // OpenEXR reads a known type by its own layout, not by the declared size: a size that disagrees with the
-      // layout shifts every later read, and the next "size" is whatever bytes follow. Valid files always agree.
-      auto expect = [&](std::uintmax_t bytes) {
-        if (std::uintmax_t(n) != bytes)
-          r.fail("attribute '" + name + "' of type " + type + " declares " + std::to_string(n) + " bytes; its layout is " +
-                 std::to_string(bytes));
-      };
-      if (const auto f = kFixedSizes.find(type); f != kFixedSizes.end()) {
-        expect(f->second);
-        if (name == "dataWindow" && type == "box2i") {
-          p.x0 = r.value<std::int32_t>("dataWindow");
-          p.y0 = r.value<std::int32_t>("dataWindow");
-          p.x1 = r.value<std::int32_t>("dataWindow");
-          p.y1 = r.value<std::int32_t>("dataWindow");
-          p.have_window = true;
-        } else if (name == "chunkCount" && type == "int") {
-          const std::int32_t c = r.value<std::int32_t>("chunkCount");
-          if (c < 0) r.fail("chunkCount is " + std::to_string(c));
-          p.chunk_count = c;
-        } else if (name == "compression" && type == "compression") {
-          p.compression = r.value<std::uint8_t>("compression");
-        } else if (name == "tiles" && type == "tiledesc") {
-          p.tile_x = r.value<std::uint32_t>("tiles");
-          p.tile_y = r.value<std::uint32_t>("tiles");
-          r.skip(1);
-          p.have_tiles = true;
-        } else {
-          r.skip(f->second);
-        }
-      } else if (type == "chlist") {
-        // Entries: name NUL, pixel type (4), pLinear + 3 reserved (4), x and y sampling (8); an empty name ends it.
-        std::uintmax_t used = 0;
-        std::size_t count = 0;
-        for (;;) {
-          const std::string ch = r.name(255, "a channel name");
-          used += ch.size() + 1;
-          if (ch.empty()) break;
-          if (r.remaining() < 16) r.fail("channel list entry '" + ch + "' is cut short");
-          r.skip(16);
-          used += 16;
-          ++count;
-        }
-        expect(used);
-        p.channels = count;
-      } else if (type == "preview") {
-        const std::uint32_t w = r.value<std::uint32_t>("a preview size"), h = r.value<std::uint32_t>("a preview size");
-        expect(8 + 4 * std::uintmax_t(w) * h);
-        r.skip(4 * std::uintmax_t(w) * h);
-      } else if (type == "stringvector") {
-        // Each string: a 4-byte length and its bytes; OpenEXR allocates each length as given.
-        std::uintmax_t used = 0;
-        while (used < std::uintmax_t(n)) {
-          const std::int32_t len = r.value<std::int32_t>("a string length");
-          used += 4;
-          if (len < 0 || std::uintmax_t(len) > std::uintmax_t(n) - used)
-            r.fail("attribute '" + name + "' holds a string of " + std::to_string(len) + " bytes in " +
-                   std::to_string(n) + " bytes");
-          r.skip(std::uintmax_t(len));
-          used += std::uintmax_t(len);
-        }
-      } else if (type == "idmanifest") {
-        // A 4-byte uncompressed size, then zlib data: OpenEXR allocates the uncompressed size as given.
-        if (n < 4) r.fail("attribute '" + name + "' (idmanifest) is shorter than its size field");
-        const std::uint32_t raw = r.value<std::uint32_t>("an idmanifest size");
-        if (double(raw) > 2048.0 * double(n - 4) + 1024)
-          r.fail("attribute '" + name + "' (idmanifest) claims " + std::to_string(raw) + " bytes from " +
-                 std::to_string(n - 4) + " compressed ones");
-        r.skip(std::uintmax_t(n) - 4);
-      } else if (type == "floatvector") {
-        // OpenEXR reads size/4 floats: any other size leaves bytes it then parses as the next attribute.
-        if (n % 4 != 0) r.fail("attribute '" + name + "' (floatvector) declares " + std::to_string(n) + " bytes, not a "
-                               "whole number of floats");
-        r.skip(std::uintmax_t(n));
-      } else if (name == "type" && type == "string") {
-        std::string t(std::size_t(n), '\0');
-        r.bytes(t.data(), t.size(), "the part type");
-        p.tiled = p.tiled || t == "tiledimage";
-      } else {
-        r.skip(std::uintmax_t(n));  // string and opaque (unknown) types: read by the declared size
-      }
-    }
-    if (attributes == 0 && (multi || parts.empty())) break;  // the empty header that ends a multi-part list
-    parts.push_back(p);
-    if (!multi) break;
-  }
+namespace {
 
+// One header's attributes, each checked against its type's layout before OpenEXR would allocate by it; the facts
+// the chunk bounds need go into `p`. Returns the number of attributes (0: the empty header ending a part list).
+std::size_t read_attributes(Reader& r, std::size_t name_limit, PartFacts& p) {
+  std::size_t attributes = 0;
+  for (;;) {
+    const std::string name = r.name(name_limit, "an attribute name");
+    if (name.empty()) break;
+    const std::string type = r.name(name_limit, "an attribute type");
+    const std::int32_t n = r.value<std::int32_t>("an attribute size");
+    if (n < 0 || std::uintmax_t(n) > r.remaining())
+      r.fail("attribute '" + name + "' (" + type + ") declares " + std::to_string(n) + " bytes but " +
+             std::to_string(r.remaining()) + " remain in the file");
+    ++attributes;
+    // OpenEXR reads a known type by its own layout, not by the declared size: a size that disagrees with the
+    // layout shifts every later read, and the next "size" is whatever bytes follow. Valid files always agree.
+    auto expect = [&](std::uintmax_t bytes) {
+      if (std::uintmax_t(n) != bytes)
+        r.fail("attribute '" + name + "' of type " + type + " declares " + std::to_string(n) + " bytes; its layout is " +
+               std::to_string(bytes));
+    };
+    if (const auto f = kFixedSizes.find(type); f != kFixedSizes.end()) {
+      expect(f->second);
+      if (name == "dataWindow" && type == "box2i") {
+        p.x0 = r.value<std::int32_t>("dataWindow");
+        p.y0 = r.value<std::int32_t>("dataWindow");
+        p.x1 = r.value<std::int32_t>("dataWindow");
+        p.y1 = r.value<std::int32_t>("dataWindow");
+        p.have_window = true;
+      } else if (name == "chunkCount" && type == "int") {
+        const std::int32_t c = r.value<std::int32_t>("chunkCount");
+        if (c < 0) r.fail("chunkCount is " + std::to_string(c));
+        p.chunk_count = c;
+      } else if (name == "compression" && type == "compression") {
+        p.compression = r.value<std::uint8_t>("compression");
+      } else if (name == "tiles" && type == "tiledesc") {
+        p.tile_x = r.value<std::uint32_t>("tiles");
+        p.tile_y = r.value<std::uint32_t>("tiles");
+        r.skip(1);
+        p.have_tiles = true;
+      } else {
+        r.skip(f->second);
+      }
+    } else if (type == "chlist") {
+      // Entries: name NUL, pixel type (4), pLinear + 3 reserved (4), x and y sampling (8); an empty name ends it.
+      std::uintmax_t used = 0;
+      std::size_t count = 0;
+      for (;;) {
+        const std::string ch = r.name(255, "a channel name");
+        used += ch.size() + 1;
+        if (ch.empty()) break;
+        if (r.remaining() < 16) r.fail("channel list entry '" + ch + "' is cut short");
+        r.skip(16);
+        used += 16;
+        ++count;
+      }
+      expect(used);
+      p.channels = count;
+    } else if (type == "preview") {
+      const std::uint32_t w = r.value<std::uint32_t>("a preview size"), h = r.value<std::uint32_t>("a preview size");
+      expect(8 + 4 * std::uintmax_t(w) * h);
+      r.skip(4 * std::uintmax_t(w) * h);
+    } else if (type == "stringvector") {
+      // Each string: a 4-byte length and its bytes; OpenEXR allocates each length as given.
+      std::uintmax_t used = 0;
+      while (used < std::uintmax_t(n)) {
+        const std::int32_t len = r.value<std::int32_t>("a string length");
+        used += 4;
+        if (len < 0 || std::uintmax_t(len) > std::uintmax_t(n) - used)
+          r.fail("attribute '" + name + "' holds a string of " + std::to_string(len) + " bytes in " +
+                 std::to_string(n) + " bytes");
+        r.skip(std::uintmax_t(len));
+        used += std::uintmax_t(len);
+      }
+    } else if (type == "idmanifest") {
+      // A 4-byte uncompressed size, then zlib data: OpenEXR allocates the uncompressed size as given.
+      if (n < 4) r.fail("attribute '" + name + "' (idmanifest) is shorter than its size field");
+      const std::uint32_t raw = r.value<std::uint32_t>("an idmanifest size");
+      if (double(raw) > 2048.0 * double(n - 4) + 1024)
+        r.fail("attribute '" + name + "' (idmanifest) claims " + std::to_string(raw) + " bytes from " +
+               std::to_string(n - 4) + " compressed ones");
+      r.skip(std::uintmax_t(n) - 4);
+    } else if (type == "floatvector") {
+      // OpenEXR reads size/4 floats: any other size leaves bytes it then parses as the next attribute.
+      if (n % 4 != 0) r.fail("attribute '" + name + "' (floatvector) declares " + std::to_string(n) + " bytes, not a "
+                             "whole number of floats");
+      r.skip(std::uintmax_t(n));
+    } else if (name == "type" && type == "string") {
+      std::string t(std::size_t(n), '\0');
+      r.bytes(t.data(), t.size(), "the part type");
+      p.tiled = p.tiled || t == "tiledimage";
+    } else {
+      r.skip(std::uintmax_t(n));  // string and opaque (unknown) types: read by the declared size
+    }
+  }
+  return attributes;
+}
+
+// The declared chunks, the largest chunk and the pixels must fit what a file of `size` bytes can hold.
+void check_declared_sizes(Reader& r, const std::vector<PartFacts>& parts, std::uintmax_t size) {
   // Chunks need room: each has an 8-byte offset-table entry and at least an 8-byte header of its own.
   // OpenEXR also sizes its per-chunk buffers by the chunk (a tile, or the compressor's block of lines), not by the
   // data window, so a 2×134217730 tile on a 4×3 image asks for a gigabyte: the largest chunk is bounded too.
@@ -267,6 +258,31 @@ void check_exr_structure(const std::string& path) {
       << " bytes can hold (no lossless EXR compression exceeds ~1000:1); a damaged data window or channel list";
     r.fail(s.str());
   }
+}
+
+}  // namespace
+
+void check_exr_structure(const std::string& path) {
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec) return;  // not a regular file: OpenEXR reports it
+  Reader r(path, size);
+  if (size < 8) return;  // OpenEXR's own "not an EXR" message is clearer
+  if (r.value<std::uint32_t>("the magic number") != kMagic) return;
+  const std::uint32_t version = r.value<std::uint32_t>("the version");
+  const bool multi = version & kMultiPartFlag;
+  const std::size_t name_limit = (version & kLongNamesFlag) ? 255 : 31;
+  std::vector<PartFacts> parts;
+  for (;;) {
+    PartFacts p;
+    p.tiled = !multi && (version & kTiledFlag);
+    const std::size_t attributes = read_attributes(r, name_limit, p);
+    if (attributes == 0 && (multi || parts.empty())) break;  // the empty header that ends a multi-part list
+    parts.push_back(p);
+    if (!multi) break;
+  }
+
+  check_declared_sizes(r, parts, size);
   check_with_openexr_core(path);
 }
 

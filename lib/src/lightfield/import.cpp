@@ -272,17 +272,13 @@ LightField box_filter(const LightField& lf, std::size_t m) {
 
 }  // namespace
 
-ImportResult import_lightfield(const ImportSettings& s) {
-  s.validate();
-  const ViewPattern pattern = ViewPattern::parse(s.pattern, "import.pattern");
+// Step 1 of import_lightfield: which file is which view of the R × C grid (row-major names); every check here
+// precedes the decoding of any pixel.
+std::vector<std::string> view_files(const ImportSettings& s, const ViewPattern& pattern, std::size_t& R,
+                                    std::size_t& C) {
   const std::size_t base = std::size_t(s.index_base);
-  if (pattern.uses_index() && s.grid_rows == 0)
-    throw Error("import.grid", "the pattern '" + s.pattern + "' numbers views by {index}: give the grid (rows × cols)");
-  std::error_code ec;
-  if (!fs::is_directory(s.folder, ec)) throw Error(s.folder, "no such folder");
   const fs::path folder(s.folder);
-
-  // 1. Which file is which view; every check here precedes the decoding of any pixel.
+  std::error_code ec;
   struct Found {
     std::string name;
     std::vector<std::size_t> v;
@@ -303,7 +299,7 @@ ImportResult import_lightfield(const ImportSettings& s) {
       if (v < base)
         throw Error(path_of(f.name), "field value " + std::to_string(v) + " is below the base " + std::to_string(base) +
                                          " (0- or 1-based numbering)");
-  std::size_t R = s.grid_rows, C = s.grid_cols;
+  R = s.grid_rows, C = s.grid_cols;
   if (R == 0) {
     for (const Found& f : found) R = std::max(R, f.v[0] - base + 1), C = std::max(C, f.v[1] - base + 1);
     if (R < 2 || C < 2)
@@ -341,6 +337,95 @@ ImportResult import_lightfield(const ImportSettings& s) {
                                      dims(R, C) + " grid; the pattern '" + s.pattern + "' matched " +
                                      std::to_string(found.size()) + " of " + std::to_string(R * C) + " files");
     }
+
+  return file_of;
+}
+
+// Step 5 of import_lightfield: the window of each H × W source view that becomes a view, the box factor that
+// reduces it first (resample only) and the source pixel's size on the SLM.
+struct SpatialWindow {
+  std::size_t rows = 0, cols = 0, box = 1;
+  double pitch_src_um = 0;
+};
+SpatialWindow spatial_window(const ImportSettings& s, const Optics& optics, std::size_t H, std::size_t W) {
+  const std::size_t Ny = optics.rows, Nx = optics.cols;
+  SpatialWindow w;
+  std::size_t &win_r = w.rows, &win_c = w.cols, &box = w.box;
+  win_r = H, win_c = W, w.pitch_src_um = s.optics.pitch_um;
+  if (s.fit == SpatialFit::none) {
+    if (H != Ny || W != Nx)
+      throw Error("import.fit", "the views are " + dims(H, W) + " but the SLM is " + dims(Ny, Nx) +
+                                    ": choose a centre crop or a resample");
+  } else if (s.fit == SpatialFit::crop) {
+    if (H < Ny || W < Nx)
+      throw Error("import.fit", "cannot crop " + dims(H, W) + " views to the " + dims(Ny, Nx) +
+                                    " SLM (the views are smaller): resample instead");
+    win_r = Ny, win_c = Nx;
+  } else {
+    // The largest centred window of the SLM's aspect ratio.
+    if (double(W) * double(Ny) > double(H) * double(Nx))
+      win_c = std::size_t(std::llround(double(H) * double(Nx) / double(Ny)));
+    else
+      win_r = std::size_t(std::llround(double(W) * double(Ny) / double(Nx)));
+    // resample_pixels is bilinear without a prefilter: reduce by the integer part of a ≥ 2× factor with a box first.
+    const double factor = std::min(double(win_r) / double(Ny), double(win_c) / double(Nx));
+    if (factor >= 2) {
+      box = std::size_t(std::floor(factor));
+      win_r -= win_r % box, win_c -= win_c % box;
+    }
+    w.pitch_src_um = s.optics.pitch_um * std::sqrt(double(Ny) * double(Nx) / (double(win_r) * double(win_c)));
+  }
+  return w;
+}
+
+// Step 6 of import_lightfield: every view decoded, checked against the centre view `first`, re-centred (read at
+// p − d0·Δ, Δ its offset in source view steps) and cropped in one bilinear pass over the full source, so the
+// window uses real pixels where the shift brings them in.
+void decode_views(const ImportSettings& s, const std::vector<std::string>& files, std::size_t centre,
+                  const ViewImage& first, const std::vector<std::size_t>& rows_kept,
+                  const std::vector<std::size_t>& cols_kept, std::size_t Ro, std::size_t Co, double ox, double oy,
+                  LightField& lf) {
+  const std::size_t H = first.image.rows, W = first.image.cols, VC = cols_kept.size(), VR = rows_kept.size();
+  const std::size_t win_r = lf.rows(), win_c = lf.cols();
+  const double rc = 0.5 * double(Ro - 1), cc = 0.5 * double(Co - 1);
+  detail::parallel_for(VR * VC, [&](std::size_t k) {
+    const std::size_t i = k / VC, j = k % VC;
+    ViewImage other;
+    const ViewImage* v = &first;
+    if (k != centre) {
+      other = read_view_image(files[k], s.bit_depth, s.transfer);
+      v = &other;
+      if (other.image.rows != H || other.image.cols != W || other.image.channels != first.image.channels)
+        throw Error(files[k], "is " + dims(other.image.rows, other.image.cols) + " with " +
+                                      std::to_string(other.image.channels.size()) + " channel(s); the centre view " +
+                                      files[centre] + " is " + dims(H, W) + " with " +
+                                      std::to_string(first.image.channels.size()) + ": every view must match");
+      if (other.format != first.format || other.bit_depth != first.bit_depth)
+        throw Error(files[k], std::string("is ") + to_string(other.format) +
+                                      (other.bit_depth ? " " + std::to_string(other.bit_depth) + "-bit" : "") +
+                                      "; the centre view " + files[centre] + " is " + to_string(first.format) +
+                                      (first.bit_depth ? " " + std::to_string(first.bit_depth) + "-bit" : ""));
+    }
+    const double dy = -s.zero_disparity_px * (double(rows_kept[i]) - rc);
+    const double dx = -s.zero_disparity_px * (double(cols_kept[j]) - cc);
+    for (std::size_t c = 0; c < lf.channel_count(); ++c)
+      shifted_window(v->image.channel(c), H, W, lf.plane(i, j, c), win_r, win_c, ox + dx, oy + dy);
+  });
+}
+
+ImportResult import_lightfield(const ImportSettings& s) {
+  s.validate();
+  const ViewPattern pattern = ViewPattern::parse(s.pattern, "import.pattern");
+  if (pattern.uses_index() && s.grid_rows == 0)
+    throw Error("import.grid", "the pattern '" + s.pattern + "' numbers views by {index}: give the grid (rows × cols)");
+  std::error_code ec;
+  if (!fs::is_directory(s.folder, ec)) throw Error(s.folder, "no such folder");
+  const fs::path folder(s.folder);
+
+  // 1. Which file is which view.
+  std::size_t R = 0, C = 0;
+  const std::vector<std::string> file_of = view_files(s, pattern, R, C);
+  auto path_of = [&](const std::string& name) { return (folder / name).string(); };
 
   // 2. Orientation, then the angular selection on holocl's grid.
   const std::size_t Ro = s.transpose ? C : R, Co = s.transpose ? R : C;
@@ -387,31 +472,9 @@ ImportResult import_lightfield(const ImportSettings& s) {
     res.optics.validate();
   }
   const std::size_t Ny = res.optics.rows, Nx = res.optics.cols;
-  std::size_t win_r = H, win_c = W, box = 1;
-  double pitch_src_um = s.optics.pitch_um;
-  if (s.fit == SpatialFit::none) {
-    if (H != Ny || W != Nx)
-      throw Error("import.fit", "the views are " + dims(H, W) + " but the SLM is " + dims(Ny, Nx) +
-                                    ": choose a centre crop or a resample");
-  } else if (s.fit == SpatialFit::crop) {
-    if (H < Ny || W < Nx)
-      throw Error("import.fit", "cannot crop " + dims(H, W) + " views to the " + dims(Ny, Nx) +
-                                    " SLM (the views are smaller): resample instead");
-    win_r = Ny, win_c = Nx;
-  } else {
-    // The largest centred window of the SLM's aspect ratio.
-    if (double(W) * double(Ny) > double(H) * double(Nx))
-      win_c = std::size_t(std::llround(double(H) * double(Nx) / double(Ny)));
-    else
-      win_r = std::size_t(std::llround(double(W) * double(Ny) / double(Nx)));
-    // resample_pixels is bilinear without a prefilter: reduce by the integer part of a ≥ 2× factor with a box first.
-    const double factor = std::min(double(win_r) / double(Ny), double(win_c) / double(Nx));
-    if (factor >= 2) {
-      box = std::size_t(std::floor(factor));
-      win_r -= win_r % box, win_c -= win_c % box;
-    }
-    pitch_src_um = s.optics.pitch_um * std::sqrt(double(Ny) * double(Nx) / (double(win_r) * double(win_c)));
-  }
+  const SpatialWindow fit = spatial_window(s, res.optics, H, W);
+  const std::size_t win_r = fit.rows, win_c = fit.cols, box = fit.box;
+  const double pitch_src_um = fit.pitch_src_um;
   if (win_r < 1 || win_c < 1) throw Error("import.fit", "the views leave no pixels for the SLM's aspect ratio");
   const double oy = 0.5 * double(H - win_r), ox = 0.5 * double(W - win_c);
   res.mm_per_disparity_px = s.optics.f1_mm * pitch_src_um * 1e-3 / b_src;
@@ -426,32 +489,8 @@ ImportResult import_lightfield(const ImportSettings& s) {
   g.f1_mm = s.optics.f1_mm;
   LightField lf(g, win_r, win_c, first.image.channels);
 
-  // 6. Every view: decode, check, re-centre (read at p − d0·Δ, Δ its offset in source view steps) and crop in one
-  // bilinear pass over the full source, so the window uses real pixels where the shift brings them in.
-  const double rc = 0.5 * double(Ro - 1), cc = 0.5 * double(Co - 1);
-  detail::parallel_for(VR * VC, [&](std::size_t k) {
-    const std::size_t i = k / VC, j = k % VC;
-    ViewImage other;
-    const ViewImage* v = &first;
-    if (k != centre) {
-      other = read_view_image(res.files[k], s.bit_depth, s.transfer);
-      v = &other;
-      if (other.image.rows != H || other.image.cols != W || other.image.channels != first.image.channels)
-        throw Error(res.files[k], "is " + dims(other.image.rows, other.image.cols) + " with " +
-                                      std::to_string(other.image.channels.size()) + " channel(s); the centre view " +
-                                      res.files[centre] + " is " + dims(H, W) + " with " +
-                                      std::to_string(first.image.channels.size()) + ": every view must match");
-      if (other.format != first.format || other.bit_depth != first.bit_depth)
-        throw Error(res.files[k], std::string("is ") + to_string(other.format) +
-                                      (other.bit_depth ? " " + std::to_string(other.bit_depth) + "-bit" : "") +
-                                      "; the centre view " + res.files[centre] + " is " + to_string(first.format) +
-                                      (first.bit_depth ? " " + std::to_string(first.bit_depth) + "-bit" : ""));
-    }
-    const double dy = -s.zero_disparity_px * (double(rows_kept[i]) - rc);
-    const double dx = -s.zero_disparity_px * (double(cols_kept[j]) - cc);
-    for (std::size_t c = 0; c < lf.channel_count(); ++c)
-      shifted_window(v->image.channel(c), H, W, lf.plane(i, j, c), win_r, win_c, ox + dx, oy + dy);
-  });
+  // 6. Every view: decode, check, re-centre and crop.
+  decode_views(s, res.files, centre, first, rows_kept, cols_kept, Ro, Co, ox, oy, lf);
 
   // 7. Resample to the SLM; its pitch is then the SLM's (the window was cut to the SLM's aspect ratio).
   if (s.fit == SpatialFit::resample) {

@@ -219,6 +219,26 @@ int tick_label_width(const Axis& a) {
   return w;
 }
 
+// The legend line at height y: a colour swatch and the name of every series, centred.
+void draw_legend(Canvas& cv, const LinePlot& plot, bool have_left, int y, int W, int pad) {
+  struct Entry {
+    std::string name;
+    Rgb colour;
+  };
+  std::vector<Entry> entries;
+  for (std::size_t s = 0; s < plot.left.size(); ++s) entries.push_back({plot.left[s].name, left_palette[s % 5]});
+  for (std::size_t s = 0; s < plot.right.size(); ++s)
+    entries.push_back({plot.right[s].name + (have_left ? " (right)" : ""), right_palette[s % 5]});
+  const int swatch = 24, gap = 24;
+  int total = 0;
+  for (const auto& e : entries) total += swatch + 6 + font::text_width(e.name, text_scale) + gap;
+  int x = std::max(pad, (W - (total - gap)) / 2);
+  for (const auto& e : entries) {
+    cv.fill(x, y + cap_h / 2 - 1, x + swatch, y + cap_h / 2 + 2, e.colour);
+    cv.text(x + swatch + 6, y, e.name, text_scale, black);
+    x += swatch + 6 + font::text_width(e.name, text_scale) + gap;
+  }
+}
 }  // namespace
 
 Raster render_line_plot(const LinePlot& plot, const std::string& what) {
@@ -304,25 +324,7 @@ Raster render_line_plot(const LinePlot& plot, const std::string& what) {
     cv.text(std::max(0, (W - w) / 2), y, plot.title, text_scale, black);
     y += title_h;
   }
-  {
-    struct Entry {
-      std::string name;
-      Rgb colour;
-    };
-    std::vector<Entry> entries;
-    for (std::size_t s = 0; s < plot.left.size(); ++s) entries.push_back({plot.left[s].name, left_palette[s % 5]});
-    for (std::size_t s = 0; s < plot.right.size(); ++s)
-      entries.push_back({plot.right[s].name + (have_left ? " (right)" : ""), right_palette[s % 5]});
-    const int swatch = 24, gap = 24;
-    int total = 0;
-    for (const auto& e : entries) total += swatch + 6 + font::text_width(e.name, text_scale) + gap;
-    int x = std::max(pad, (W - (total - gap)) / 2);
-    for (const auto& e : entries) {
-      cv.fill(x, y + cap_h / 2 - 1, x + swatch, y + cap_h / 2 + 2, e.colour);
-      cv.text(x + swatch + 6, y, e.name, text_scale, black);
-      x += swatch + 6 + font::text_width(e.name, text_scale) + gap;
-    }
-  }
+  draw_legend(cv, plot, have_left, y, W, pad);
   if (!plot.x_label.empty()) {
     const int w = font::text_width(plot.x_label, text_scale);
     cv.text(std::max(0, (left + right - w) / 2), H - pad - text_h, plot.x_label, text_scale, black);
