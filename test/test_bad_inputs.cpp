@@ -105,7 +105,7 @@ BOOST_AUTO_TEST_CASE(optics_json) {
   row("O3", parse(""), "o.json: not valid JSON: [json.exception.parse_error.101] parse error", Match::prefix);
   row("O4", parse("[1, 2]"), "o.json: expected a JSON object at the top level");
   row("O5", parse(R"({"focal_mm": 400})"),
-      "o.json: focal_mm: unknown key; expected slm, f1_mm, wavelengths_nm, phase_range_pi or padding");
+      "o.json: focal_mm: unknown key; expected slm, f1_mm, wavelengths_nm, phase_range_pi, padding or spectrum");
   row("O6", parse(R"({"slm": 5})"), "o.json: slm: expected an object {rows, cols, pitch_um}");
   row("O7", parse(R"({"slm": {"row": 4}})"), "o.json: slm.row: unknown key; expected rows, cols or pitch_um");
   row("O8", parse(R"({"slm": {"rows": "48"}})"), "o.json: slm.rows: expected an integer, got \"48\"");

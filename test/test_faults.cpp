@@ -146,14 +146,14 @@ BOOST_AUTO_TEST_CASE(kernel_build_failures_name_the_file_options_and_log) {
   // A compile error: the last -D wins, and common.cl refuses a vector width of 3 with #error, in the build log.
   p.set_extra_options("-DHOLOCL_VEC=3");
   const std::string got = row("R3", [&] { CoherentModel(device(), o, Precision::f32); },
-                              "clBuildProgram(field.cl, \"-cl-std=CL1.2 ", Match::prefix);
+                              "clBuildProgram(spectrum.cl, \"-cl-std=CL1.2 ", Match::prefix);
   BOOST_TEST(got.find(" -DHOLOCL_VEC=3\"): kernel build failed (CL_BUILD_PROGRAM_FAILURE)\n--- build log ---\n") !=
              std::string::npos);
   BOOST_TEST(got.find("HOLOCL_VEC must be 1, 2, 4 or 8") != std::string::npos);
   // An option the compiler does not know.
   p.set_extra_options("-cl-no-such-option");
   const std::string opt = row("R4", [&] { CoherentModel(device(), o, Precision::f32); },
-                              "clBuildProgram(field.cl, \"-cl-std=CL1.2 ", Match::prefix);
+                              "clBuildProgram(spectrum.cl, \"-cl-std=CL1.2 ", Match::prefix);
   BOOST_TEST((opt.find("(CL_INVALID_BUILD_OPTIONS)") != std::string::npos ||
               opt.find("(CL_BUILD_PROGRAM_FAILURE)") != std::string::npos));
   // The failures were not cached: with the options gone, the same model builds.
