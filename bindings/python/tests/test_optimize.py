@@ -117,7 +117,7 @@ def test_settings_and_their_errors(lf, optics):
     assert s.precision == "float" and s.sampler.z_max_mm == 20
     with pytest.raises(TypeError, match="unexpected keyword argument 'iters'"):
         holocl.optimize(lf, optics, iters=3)
-    with pytest.raises(holocl.ArgumentError, match="--pupils"):
+    with pytest.raises(holocl.ArgumentError, match="OptimizeSettings.pupils"):
         holocl.optimize(lf, optics, pupils=0)
     with pytest.raises(holocl.ArgumentError, match="unknown method"):
         holocl.optimize(lf, optics, method="sgd")
