@@ -190,11 +190,21 @@ int run(int argc, char** argv) {
   // ---- 2. per scene: the whole SLFH loss and gradient, default sampler, refocused targets -------------------
   MdTable ts({"scene", "channels", "pupils pruned", "iteration, off (ms)", "iteration, on (ms)", "speed-up"});
   const int batches = quick ? 4 : 8;
-  std::vector<std::pair<std::string, std::size_t>> scenes;
-  for (const auto& n : builtin_scenes()) scenes.push_back({n, 3});
-  scenes.push_back({"layers", 1});
+  // Eye-sized pupils (issue 17): a display whose viewers' pupils are 1.4 to 2.75 mm says so with
+  // `--pupil-diameters 1.4:2.75` (SamplerSettings::set_diameters_mm); its row is the layers scene with that range.
+  const double eye_lo_mm = 1.4, eye_hi_mm = 2.75;
+  struct SceneCase {
+    std::string name;
+    std::size_t channels;
+    bool eye;
+  };
+  std::vector<SceneCase> scenes;
+  for (const auto& n : builtin_scenes()) scenes.push_back({n, 3, false});
+  scenes.push_back({"layers", 1, false});
+  scenes.push_back({"layers", 3, true});
+  double eye_speedup = NAN;
   const CpuSample c2 = cpu_sample();
-  for (const auto& [name, channels] : scenes) {
+  for (const auto& [name, channels, eye] : scenes) {
     const Optics so_optics = channels == 1 ? mono_of(o) : o;
     const LightFieldGeometry g = LightFieldGeometry::for_optics(so_optics, 7, 7);
     SceneOptions so;
@@ -210,7 +220,9 @@ int run(int argc, char** argv) {
     for (auto& v : p0) v = float(M_PI * rng.normal());
     dev.queue().enqueue_write_buffer(sph, 0, p0.size() * 4, p0.data());
     const TargetFn targets = [&](std::size_t, const Pupil& p, bc::buffer& tt) { lft.refocus(p, tt); };
-    PupilSampler sampler(so_optics, SamplerSettings{}, 7);
+    SamplerSettings ss;
+    if (eye) ss.set_diameters_mm(so_optics, eye_lo_mm, eye_hi_mm, "bench_pruning eye-sized range");
+    PupilSampler sampler(so_optics, ss, 7);
     std::vector<std::vector<Pupil>> draws;
     for (int b = 0; b < batches; ++b) draws.push_back(sampler.sample(4));
     const std::vector<double> sc(so_optics.channels(), 1.0);
@@ -229,11 +241,15 @@ int run(int argc, char** argv) {
     const std::vector<double> tt = round_robin(quick ? 2 : 3, {all_batches(false), all_batches(true)});
     pruned /= std::size_t(quick ? 3 : 4);  // the warm-up and the timed runs all counted
     const double med[2] = {tt[0] / batches, tt[1] / batches};
-    const std::string label = name + (channels == 1 ? " (grey)" : "");
+    const std::string label = name + (channels == 1 ? " (grey)" : "") +
+                              (eye ? ", d ~ U[" + fmt(eye_lo_mm) + ", " + fmt(eye_hi_mm) + "] mm" : "");
+    if (eye) eye_speedup = med[0] / med[1];
     rows.push(Json::object()
-                  .set("case", "scene_iteration")
+                  .set("case", eye ? "scene_iteration_eye_sized" : "scene_iteration")
                   .set("scene", name)
                   .set("channels", channels)
+                  .set("d_min_mm", eye ? eye_lo_mm : ss.d_min_frac * so_optics.eyebox_min_mm())
+                  .set("d_max_mm", eye ? eye_hi_mm : ss.d_max_frac * so_optics.eyebox_min_mm())
                   .set("pupils", 4 * batches)
                   .set("pruned_pupils", pruned)
                   .set("median_ms_off", med[0])
@@ -250,16 +266,19 @@ int run(int argc, char** argv) {
   // three transforms and pointwise passes on fewer points, nothing else), and the iteration's fixed part (the
   // phase's FFT, the adjoint's inverse FFT, the gradient) does not shrink. So with zero overhead the iteration's
   // speed-up is at most 1 / E[min(1, share)] over the sampler's pupils, whatever B.
-  double bound_share = 0;
-  {
-    PupilSampler bs(o, SamplerSettings{}, 11);
+  double bound_share = 0, eye_bound_share = 0;
+  for (int pass = 0; pass < 2; ++pass) {
+    SamplerSettings bss;
+    if (pass == 1) bss.set_diameters_mm(o, eye_lo_mm, eye_hi_mm, "bench_pruning eye-sized range");
+    double& share_sum = pass == 0 ? bound_share : eye_bound_share;
+    PupilSampler bs(o, bss, 11);
     CoherentModel& bm = model;
     bm.set_pruning(true, 0.5);
     const int n = 20000;
     for (int k = 0; k < n; ++k) {
       const PrunePlan pl = bm.prune_plan(bs.next());
       const double share = double(pl.rows * pl.cols) / double(o.rows * o.cols);
-      bound_share += std::min(1.0, pl.rows < o.rows || pl.cols < o.cols ? share : 1.0) / n;
+      share_sum += std::min(1.0, pl.rows < o.rows || pl.cols < o.cols ? share : 1.0) / n;
     }
     bm.set_pruning(true, max_fraction);
   }
@@ -267,6 +286,12 @@ int run(int argc, char** argv) {
                 .set("case", "bound_default_sampler")
                 .set("mean_share", bound_share)
                 .set("max_speedup", 1 / bound_share));
+  rows.push(Json::object()
+                .set("case", "bound_eye_sized")
+                .set("d_min_mm", eye_lo_mm)
+                .set("d_max_mm", eye_hi_mm)
+                .set("mean_share", eye_bound_share)
+                .set("max_speedup", 1 / eye_bound_share));
 
   // ---- 3. each scene-driven saving on its own -------------------------------------------------------------
   MdTable tv({"saving", "case", "without (ms)", "with (ms)", "ratio"});
@@ -319,6 +344,8 @@ int run(int argc, char** argv) {
                            return a;
                          }())
                          .set("rows", stages))
+      .set("eye_sized_speedup", eye_speedup)
+      .set("eye_sized_goal_met", eye_speedup > 2)
       .set("others_cpu_share_per_pupil", others_cpu_share(c0, c1))
       .set("others_cpu_share_scenes", others_cpu_share(c2, c3));
   std::ostringstream md;
@@ -338,11 +365,17 @@ int run(int argc, char** argv) {
      << batches << " batches, targets refocused from the scene's 7×7-view light field; all batches per run, off and "
      << "on in turn, min of " << (quick ? 2 : 3) << " runs, per batch. Others' "
      << "CPU during this part: " << percent(others_cpu_share(c2, c3)) << ".\n\n"
+     << "The last row draws the pupils from the eye-sized range d ~ U[" << fmt(eye_lo_mm) << ", " << fmt(eye_hi_mm)
+     << "] mm (`SamplerSettings::set_diameters_mm`, `holocl optimize --pupil-diameters " << fmt(eye_lo_mm) << ":"
+     << fmt(eye_hi_mm) << "`; E_b = " << fmt(Eb) << " mm), the range of a display whose viewers' pupils are "
+     << "eye-sized. Goal (issue 17): a whole-iteration speed-up above 2× there; measured " << fmt(eye_speedup)
+     << "×: **" << (eye_speedup > 2 ? "met" : "missed") << "**.\n\n"
      << ts.str() << "\n"
      << "Bound: a pupil's small grid has on average " << fmt(bound_share) << " of the full grid's pixels under the "
      << "default sampler (20 000 draws, every pupil whose grid shrinks counted as pruned), so even a pruned "
      << "evaluation with no overhead and no fixed per-iteration work would make an iteration at most "
-     << fmt(1 / bound_share) << "× faster.\n\n"
+     << fmt(1 / bound_share) << "× faster; for the eye-sized range the share is " << fmt(eye_bound_share)
+     << ", a bound of " << fmt(1 / eye_bound_share) << "×.\n\n"
      << "### Each saving on its own\n\n"
      << tv.str() << "\n"
      << "Views with zero weight are never read: `bench_kernels` times the refocus by views touched. Kernels and "
