@@ -187,6 +187,16 @@ def goals(benches):
         out.append(f"- Goal, a whole SLFH iteration with the default sampler ≥ 2× with pruning: "
                    + ", ".join(f"{r['scene']} {r['speedup']:.2f}×" for r in scen)
                    + (" — **met**." if ok else " — **missed** (docs/pruning.md derives the bound for this sampler)."))
+    eye = [r for r in prun.get("rows", []) if r.get("case") == "scene_iteration_eye_sized"]
+    if full_size and eye:
+        r = eye[0]
+        out.append(f"- Goal, a whole SLFH iteration with eye-sized pupils (d ~ U[{r['d_min_mm']:g}, {r['d_max_mm']:g}] "
+                   f"mm) > 2× with pruning: {r['speedup']:.2f}× — " + ("**met**." if r["speedup"] > 2 else "**missed**."))
+    fr = benches.get("frames", {}).get("json", {})
+    for g in fr.get("goals", []):  # bench/frames states its goals from its own measurements
+        out.append(f"- Goal (bench/frames, {fr.get('meta', {}).get('size', '?')}"
+                   f"{', quick' if fr.get('meta', {}).get('quick') else ''}), {g['goal']}: {g['measured']} — "
+                   + ("**met**." if g["met"] else "**missed**."))
     kern = benches.get("kernels", {}).get("json", {})
     rows = [r for r in kern.get("rows", []) if r.get("kernel") in POINTWISE and r.get("precision") == "float"]
     if rows:
