@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """The README's headline table, from results already measured in one folder: seconds per SLFH iteration
 (iteration.json, bench_iteration), the ratio to PyTorch and to the FFT floor (peers.json, bench/peers/torch_slfh.py),
-and the time to reach a stated probe PSNR (convergence.json, bench/convergence). Writes headline.md; measures
+the time to reach a stated probe PSNR (convergence.json, bench/convergence) and psnr_ls against frames K
+(frames.json, bench/frames). Writes headline.md; measures
 nothing itself.    python3 bench/peers/headline.py <results folder> [--pupils 4]"""
 import argparse
 import json
@@ -55,11 +56,24 @@ def main():
             share = cr.get("others_cpu_share")
             if isinstance(share, (int, float)) and share == share and share > 0.1:
                 load_notes.append(f"the convergence run had {100 * share:.0f}% of the CPUs taken by others")
-    dev = (peers or {}).get("meta", {}).get("holocl_device", "?")
-    md = [f"Measured on {dev} (PoCL) / {(peers or {}).get('meta', {}).get('host_cpu', '?')}, "
-          f"{(peers or {}).get('meta', {}).get('host_threads', '?')} threads, "
-          f"{(peers or {}).get('meta', {}).get('date_utc', '?')}"
-          + (" (quick mode)" if (peers or {}).get("meta", {}).get("quick") else "") + ".\n\n", "\n".join(lines), "\n"]
+    fr = load(folder, "frames")
+    if fr:
+        # bench/frames: random-pupil psnr_ls against frames K at equal iterations (issue 17).
+        eq = sorted((r for r in fr["rows"] if r.get("case") == "frames_equal_iterations" and "error" not in r),
+                    key=lambda r: r["frames"])
+        if eq:
+            fm = fr["meta"]
+            lines.append(f"| random-pupil psnr_ls (σ = 2 px blur), {fm['scene']} {fm['size']}, K = "
+                         + " / ".join(str(r["frames"]) for r in eq) + f" frames, {fm['iterations']} iterations | "
+                         + " / ".join(f"{r['psnr_ls']:.1f}" for r in eq) + " dB ("
+                         + " / ".join(f"{r['psnr_ls_blur']:.1f}" for r in eq) + ") | bench/frames |")
+            share = max((r.get("others_cpu_share") or 0) for r in eq)
+            if share > 0.1:
+                load_notes.append(f"bench/frames ran with up to {100 * share:.0f}% of the CPUs taken by others")
+    pm = (peers or {}).get("meta") or (fr or {}).get("meta", {})  # a folder without peers: bench/frames' meta
+    dev = pm.get("holocl_device", "?")
+    md = [f"Measured on {dev} (PoCL) / {pm.get('host_cpu', '?')}, {pm.get('host_threads', '?')} threads, "
+          f"{pm.get('date_utc', '?')}" + (" (quick mode)" if pm.get("quick") else "") + ".\n\n", "\n".join(lines), "\n"]
     if load_notes:
         md.append("\nTaken under load: " + "; ".join(load_notes) + " — absolute seconds are inflated.\n")
     (folder / "headline.md").write_text("".join(md), encoding="utf-8")
