@@ -339,10 +339,19 @@ int evaluate_verb(int argc, char** argv) {
   const char* range_source = focus_range(a, scene, &zmin, &zmax);
   const EvalSettings es = eval_settings(a, zmin, zmax);
   std::fprintf(stderr, "evaluate: focus range %g..%g mm (%s)\n", zmin, zmax, range_source);
+  // The display is the phase's: without --optics, the source spectrum stored with the phase is the one scored
+  // (the scene fixes the geometry, which read_phase_exr checks against the file).
+  if (!a.has("optics")) {
+    const PhaseFile stored = read_phase_exr(a.get("phase"));
+    scene.optics.spectrum = stored.optics.spectrum;
+    scene.optics.validate();
+  }
   PhaseFile pf = read_phase_exr(a.get("phase"), &scene.optics);
   Device dev = Device::select(a.get("device"));
   LightFieldTargets targets(dev, scene.lf, scene.optics, prec, scene.name);
   CoherentModel model(dev, scene.optics, prec, fft, pf.frames);
+  if (scene.optics.lines() > 1)
+    std::fprintf(stderr, "evaluate: %zu spectral lines per channel (the phase's spectrum)\n", scene.optics.lines());
   bc::buffer phase = model.make_phase(pf.phase);
   if (pf.frames > 1) std::fprintf(stderr, "evaluate: %zu frames, scored by their mean intensity\n", pf.frames);
   const double t0 = now_s();

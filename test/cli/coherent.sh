@@ -65,6 +65,7 @@ cmp -s kv.exr kv2.exr && fail "view --frame 2 equals the 3-frame mean"
 ok evaluate_frames keval.json "$holocl" evaluate --phase kr/phase.exr --builtin layers --size 48x64 --views 3 \
   --eval-count 2 --out keval.json
 grep -q "3 frames" evaluate_frames.err || fail "evaluate does not say it scored 3 frames"
+grep -q "3 spectral lines" evaluate_frames.err || fail "evaluate does not score the phase's spectrum"
 ok resume_frames kr2/metrics.json "$holocl" optimize --builtin layers --size 48x64 --views 3 --iterations 8 \
   --pupils 2 --frames 3 --optics lines.json --pupil-diameters 2:6 --probe-every 3 --eval-count 2 --resume kck.bin \
   --out kr2
