@@ -5,14 +5,13 @@
 //
 // Every backend is first checked against host FFTW on the same input (forward error and round-trip error), so
 // a backend that is fast because it computes the wrong thing is reported invalid and never chosen.
-#include <fftw3.h>
-
 #include <complex>
 #include <functional>
 #include <random>
 #include <set>
 
 #include "bench_common.hpp"
+#include "holocl/detail/fftw.hpp"
 
 namespace bc = boost::compute;
 using namespace holocl;
@@ -20,44 +19,7 @@ using namespace holocl::bench;
 
 namespace {
 
-template <class T>
-struct Fftw;
-template <>
-struct Fftw<float> {
-  using plan = fftwf_plan;
-  using complex = fftwf_complex;
-  static void init_threads() { fftwf_init_threads(); }
-  static void threads(int n) { fftwf_plan_with_nthreads(n); }
-  static plan many(int rows, int cols, int batch, complex* a, int sign) {
-    const int n[2] = {rows, cols};
-    return fftwf_plan_many_dft(2, n, batch, a, nullptr, 1, rows * cols, a, nullptr, 1, rows * cols, sign,
-                               FFTW_MEASURE);
-  }
-  static void execute(plan p) { fftwf_execute(p); }
-  static void destroy(plan p) { fftwf_destroy_plan(p); }
-  static complex* alloc(std::size_t n) { return fftwf_alloc_complex(n); }
-  static void free(complex* p) { fftwf_free(p); }
-  static void import_wisdom(const std::string& f) { fftwf_import_wisdom_from_filename(f.c_str()); }
-  static constexpr const char* tag = "f";
-};
-template <>
-struct Fftw<double> {
-  using plan = fftw_plan;
-  using complex = fftw_complex;
-  static void init_threads() { fftw_init_threads(); }
-  static void threads(int n) { fftw_plan_with_nthreads(n); }
-  static plan many(int rows, int cols, int batch, complex* a, int sign) {
-    const int n[2] = {rows, cols};
-    return fftw_plan_many_dft(2, n, batch, a, nullptr, 1, rows * cols, a, nullptr, 1, rows * cols, sign,
-                              FFTW_MEASURE);
-  }
-  static void execute(plan p) { fftw_execute(p); }
-  static void destroy(plan p) { fftw_destroy_plan(p); }
-  static complex* alloc(std::size_t n) { return fftw_alloc_complex(n); }
-  static void free(complex* p) { fftw_free(p); }
-  static void import_wisdom(const std::string& f) { fftw_import_wisdom_from_filename(f.c_str()); }
-  static constexpr const char* tag = "d";
-};
+using detail::Fftw;
 
 constexpr const char* kHostFftw = "host-fftw";  // the floor row: not a holocl backend, never written as a choice
 
@@ -160,7 +122,7 @@ void measure_precision(Device& dev, const std::vector<FftShape>& shapes, int war
     threads_ready = true;
   }
   // holocl's FFTW backend keeps its wisdom here; reading it keeps a re-run from re-measuring every plan.
-  F::import_wisdom(Programs::default_cache_dir() + "/fftw-wisdom-" + F::tag + ".txt");
+  F::import_wisdom((Programs::default_cache_dir() + "/fftw-wisdom-" + F::tag + ".txt").c_str());
 
   for (const FftShape& s : shapes) {
     const std::size_t n = s.elements();
@@ -190,8 +152,9 @@ void measure_precision(Device& dev, const std::vector<FftShape>& shapes, int war
       C* ac = reinterpret_cast<C*>(host->a);
       const double t0 = now_ms();
       F::threads(int(hardware_threads()));
-      host->fwd = F::many(int(s.rows), int(s.cols), int(s.batch), host->a, FFTW_FORWARD);
-      host->inv = F::many(int(s.rows), int(s.cols), int(s.batch), host->a, FFTW_BACKWARD);
+      const int dims[2] = {int(s.rows), int(s.cols)};
+      host->fwd = F::many(2, dims, int(s.batch), host->a, host->a, FFTW_FORWARD, FFTW_MEASURE);
+      host->inv = F::many(2, dims, int(s.batch), host->a, host->a, FFTW_BACKWARD, FFTW_MEASURE);
       h.setup_ms = now_ms() - t0;
       if (!host->fwd || !host->inv)
         throw Error("fftw_plan_many_dft(" + label(s) + ")", "FFTW could not plan this transform");

@@ -3,7 +3,6 @@
 // kernel enqueued before, and the unmap is enqueued before any kernel after, so ordering with kernels holds.
 // Threads = the device's compute units (PoCL runs its kernels on the same cores, never at the same time as
 // an FFT, so the two never oversubscribe). Wisdom lives beside the kernel cache.
-#include <fftw3.h>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -17,6 +16,7 @@
 #include "fft/backends.hpp"
 #include "holocl/error.hpp"
 #include "holocl/fft.hpp"
+#include "holocl/detail/fftw.hpp"
 #include "holocl/detail/programs.hpp"
 
 namespace bc = boost::compute;
@@ -30,46 +30,7 @@ std::mutex& planner_mutex() {
   return m;
 }
 
-template <class T>
-struct Fftw;
-template <>
-struct Fftw<float> {
-  using plan = fftwf_plan;
-  using complex = fftwf_complex;
-  static void init_threads() { fftwf_init_threads(); }
-  static void threads(int n) { fftwf_plan_with_nthreads(n); }
-  static plan many(int rank, const int* n, int howmany, complex* in, complex* out, int sign, unsigned flags) {
-    return fftwf_plan_many_dft(rank, n, howmany, in, nullptr, 1, n[0] * (rank == 2 ? n[1] : 1), out, nullptr, 1,
-                               n[0] * (rank == 2 ? n[1] : 1), sign, flags);
-  }
-  static void execute(plan p, complex* in, complex* out) { fftwf_execute_dft(p, in, out); }
-  static void destroy(plan p) { fftwf_destroy_plan(p); }
-  static complex* alloc(std::size_t n) { return fftwf_alloc_complex(n); }
-  static void free(complex* p) { fftwf_free(p); }
-  static int alignment(const void* p) { return fftwf_alignment_of(reinterpret_cast<float*>(const_cast<void*>(p))); }
-  static int import_wisdom(const char* f) { return fftwf_import_wisdom_from_filename(f); }
-  static int export_wisdom(const char* f) { return fftwf_export_wisdom_to_filename(f); }
-  static constexpr const char* tag = "f";
-};
-template <>
-struct Fftw<double> {
-  using plan = fftw_plan;
-  using complex = fftw_complex;
-  static void init_threads() { fftw_init_threads(); }
-  static void threads(int n) { fftw_plan_with_nthreads(n); }
-  static plan many(int rank, const int* n, int howmany, complex* in, complex* out, int sign, unsigned flags) {
-    return fftw_plan_many_dft(rank, n, howmany, in, nullptr, 1, n[0] * (rank == 2 ? n[1] : 1), out, nullptr, 1,
-                              n[0] * (rank == 2 ? n[1] : 1), sign, flags);
-  }
-  static void execute(plan p, complex* in, complex* out) { fftw_execute_dft(p, in, out); }
-  static void destroy(plan p) { fftw_destroy_plan(p); }
-  static complex* alloc(std::size_t n) { return fftw_alloc_complex(n); }
-  static void free(complex* p) { fftw_free(p); }
-  static int alignment(const void* p) { return fftw_alignment_of(reinterpret_cast<double*>(const_cast<void*>(p))); }
-  static int import_wisdom(const char* f) { return fftw_import_wisdom_from_filename(f); }
-  static int export_wisdom(const char* f) { return fftw_export_wisdom_to_filename(f); }
-  static constexpr const char* tag = "d";
-};
+using detail::Fftw;
 
 template <class T>
 class FftwPlan final : public FftPlan {
