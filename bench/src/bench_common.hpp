@@ -27,6 +27,7 @@
 
 #include "holocl/detail/host_fft.hpp"
 #include "holocl/detail/launch.hpp"
+#include "holocl/detail/options.hpp"
 #include "holocl/detail/programs.hpp"
 #include "holocl/detail/tuning.hpp"
 #include "holocl/holocl.hpp"
@@ -228,27 +229,19 @@ class Cli {
   /// False when --help was given (usage printed).
   bool parse(int argc, char** argv) {
     for (int i = 1; i < argc; ++i) {
-      std::string a = argv[i];
-      if (a.rfind("--", 0) != 0) throw Error(program_, "unexpected argument '" + a + "'; see --help");
-      std::string name = a.substr(2), val;
-      bool has_inline = false;
-      if (auto eq = name.find('='); eq != std::string::npos) {
-        val = name.substr(eq + 1);
-        name = name.substr(0, eq);
-        has_inline = true;
-      }
-      auto it = opts_.find(name);
-      if (it == opts_.end()) throw Error("--" + name, "unknown option of " + program_ + "; see --help");
+      const std::string a = argv[i];
+      detail::OptionArg o;
+      if (!detail::read_option(a, o)) throw Error(program_, "unexpected argument '" + a + "'; see --help");
+      auto it = opts_.find(o.name);
+      if (it == opts_.end()) throw Error("--" + o.name, "unknown option of " + program_ + "; see --help");
       if (it->second.is_flag) {
-        if (has_inline) throw Error("--" + name, "is a flag and takes no value");
-        values_[name] = "1";
+        detail::check_flag(o);
+        values_[o.name] = "1";
         continue;
       }
-      if (!has_inline) {
-        if (i + 1 >= argc) throw Error("--" + name, "needs a value (" + it->second.metavar + ")");
-        val = argv[++i];
-      }
-      values_[name] = val;
+      if (!detail::take_value(argc, argv, i, o))
+        throw Error("--" + o.name, "needs a value (" + it->second.metavar + ")");
+      values_[o.name] = o.value;
     }
     if (has("help")) {
       std::cout << usage();

@@ -10,6 +10,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "holocl/detail/options.hpp"
 #include "holocl/error.hpp"
 
 namespace holocl::cli {
@@ -155,27 +156,18 @@ bool Args::parse(int argc, char** argv) {
       std::cout << help();
       return false;
     }
-    if (a.rfind("--", 0) != 0) throw Error(verb_, "unexpected argument '" + a + "'; options start with --");
-    std::string name = a.substr(2), value;
-    bool inline_value = false;
-    if (auto eq = name.find('='); eq != std::string::npos) {
-      value = name.substr(eq + 1);
-      name = name.substr(0, eq);
-      inline_value = true;
-    }
-    auto it = opts_.find(name);
-    if (it == opts_.end()) throw Error("--" + name, "unknown option for 'holocl " + verb_ + "' (see --help)");
+    detail::OptionArg o;
+    if (!detail::read_option(a, o)) throw Error(verb_, "unexpected argument '" + a + "'; options start with --");
+    auto it = opts_.find(o.name);
+    if (it == opts_.end()) throw Error("--" + o.name, "unknown option for 'holocl " + verb_ + "' (see --help)");
     if (it->second.is_flag) {
-      if (inline_value) throw Error("--" + name, "is a flag and takes no value");
-      flags_set_.insert(name);
+      detail::check_flag(o);
+      flags_set_.insert(o.name);
       continue;
     }
-    if (!inline_value) {
-      if (i + 1 >= argc) throw Error("--" + name, "expects a value");
-      value = argv[++i];
-    }
-    if (values_.count(name)) throw Error("--" + name, "given more than once");
-    values_[name] = value;
+    if (!detail::take_value(argc, argv, i, o)) throw Error("--" + o.name, "expects a value");
+    if (values_.count(o.name)) throw Error("--" + o.name, "given more than once");
+    values_[o.name] = o.value;
   }
   for (const auto& [n, o] : opts_)
     if (o.is_required && !values_.count(n)) throw Error("--" + n, "is required for 'holocl " + verb_ + "'");
