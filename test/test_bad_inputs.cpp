@@ -23,51 +23,20 @@ using namespace holocl;
 
 namespace {
 
+using test::Match;
+using test::row;
+using test::slurp;
+using test::spit;
+
 // The program's scratch folder, removed when the program ends.
-struct Scratch {
-  fs::path dir = fs::temp_directory_path() / ("holocl_bad_inputs_" + std::to_string(::getpid()));
-  Scratch() { fs::create_directories(dir); }
-  ~Scratch() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-  std::string path(const std::string& name) const { return (dir / name).string(); }
-};
-Scratch& scratch() {
-  static Scratch s;
+test::Scratch& scratch() {
+  static test::Scratch s("holocl_bad_inputs");
   return s;
 }
-
-std::string slurp(const std::string& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-void spit(const std::string& p, const std::string& bytes) { std::ofstream(p, std::ios::binary) << bytes; }
 std::string file_with(const std::string& name, const std::string& bytes) {
   const std::string p = scratch().path(name);
   spit(p, bytes);
   return p;
-}
-
-// One catalogue row: `call` must throw holocl::Error whose what() is `expected` (or starts with it, when the rest is a
-// third-party library's own text). Anything else (no error, another exception type) fails the row.
-enum class Match { exact, prefix };
-template <class F>
-void row(const char* id, F&& call, const std::string& expected, Match match = Match::exact) {
-  BOOST_TEST_CONTEXT("catalogue row " << id) {
-    try {
-      call();
-      BOOST_ERROR("row " << id << ": accepted; expected the error: " << expected);
-    } catch (const Error& e) {
-      const std::string got = e.what();
-      if (match == Match::exact)
-        BOOST_TEST(got == expected);
-      else
-        BOOST_TEST(got.substr(0, expected.size()) == expected, "got: " << got);
-    } catch (const std::exception& e) {
-      BOOST_ERROR("row " << id << ": not a holocl::Error: " << e.what());
-    }
-  }
 }
 
 Optics tiny_rgb(std::size_t rows = 4, std::size_t cols = 4) {

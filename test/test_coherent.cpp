@@ -14,24 +14,8 @@ using holocl::test::device;
 
 namespace {
 
-Optics make_optics(std::size_t rows, std::size_t cols, std::vector<double> wl = {520.0}, int padding = 1) {
-  Optics o;
-  o.rows = rows;
-  o.cols = cols;
-  o.wavelengths_nm = wl;
-  o.phase_range_pi.assign(wl.size(), 2.0);
-  o.padding = padding;
-  o.validate();
-  return o;
-}
-
-std::vector<double> random_phase(std::size_t n, unsigned seed, double sigma = M_PI) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> g(0, sigma);
-  std::vector<double> p(n);
-  for (auto& v : p) v = g(rng);
-  return p;
-}
+using test::make_optics;
+using test::random_phase;
 
 std::vector<double> view(CoherentModel& m, const std::vector<double>& phase, const Pupil& pupil) {
   bc::buffer ph = test::upload_real(phase, m.precision());

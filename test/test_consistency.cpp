@@ -26,13 +26,8 @@ Pupil pupil(double x, double y, double z, double d) {
   return p;
 }
 
-// Periodic band-limited texture (Gaussian-blurred noise, σ px), in [0.05, 0.95]: periodic because the unpadded
-// coherent model convolves circularly, so the light field wraps too.
-std::vector<double> periodic_texture(double sigma, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> g(0, 1);
-  test::cvec x(N * N);
-  for (auto& v : x) v = g(rng);
+// x (N × N) filtered in place by a periodic Gaussian of σ px, through the host FFT.
+void periodic_gaussian(test::cvec& x, double sigma) {
   host::fft2d(x, N, N, 1, FftDirection::forward);
   for (std::size_t r = 0; r < N; ++r)
     for (std::size_t c = 0; c < N; ++c) {
@@ -41,6 +36,16 @@ std::vector<double> periodic_texture(double sigma, unsigned seed) {
       x[r * N + c] *= std::exp(-2 * M_PI * M_PI * sigma * sigma * (fx * fx + fy * fy));
     }
   host::fft2d(x, N, N, 1, FftDirection::inverse);
+}
+
+// Periodic band-limited texture (Gaussian-blurred noise, σ px), in [0.05, 0.95]: periodic because the unpadded
+// coherent model convolves circularly, so the light field wraps too.
+std::vector<double> periodic_texture(double sigma, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> g(0, 1);
+  test::cvec x(N * N);
+  for (auto& v : x) v = g(rng);
+  periodic_gaussian(x, sigma);
   double lo = 1e300, hi = -1e300;
   for (auto& v : x) lo = std::min(lo, v.real()), hi = std::max(hi, v.real());
   std::vector<double> t(N * N);
@@ -51,14 +56,7 @@ std::vector<double> periodic_texture(double sigma, unsigned seed) {
 // Periodic Gaussian blur of σ px (the comparison blur of T13).
 std::vector<double> blur(const std::vector<double>& img, double sigma) {
   test::cvec x(img.begin(), img.end());
-  host::fft2d(x, N, N, 1, FftDirection::forward);
-  for (std::size_t r = 0; r < N; ++r)
-    for (std::size_t c = 0; c < N; ++c) {
-      const double fy = double(r < N / 2 ? long(r) : long(r) - long(N)) / N;
-      const double fx = double(c < N / 2 ? long(c) : long(c) - long(N)) / N;
-      x[r * N + c] *= std::exp(-2 * M_PI * M_PI * sigma * sigma * (fx * fx + fy * fy));
-    }
-  host::fft2d(x, N, N, 1, FftDirection::inverse);
+  periodic_gaussian(x, sigma);
   std::vector<double> out(img.size());
   for (std::size_t k = 0; k < out.size(); ++k) out[k] = x[k].real();
   return out;

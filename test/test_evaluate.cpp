@@ -21,32 +21,10 @@ using holocl::test::device;
 
 namespace {
 
-Optics tiny_optics(std::vector<double> wl = {520.0}) {
-  Optics o;
-  o.rows = 32;
-  o.cols = 48;
-  o.wavelengths_nm = wl;
-  o.phase_range_pi.assign(wl.size(), 2.0);
-  o.validate();
-  return o;
-}
+using test::error_where;
+using test::random_phase;
 
-std::vector<double> random_phase(std::size_t n, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> g(0, M_PI);
-  std::vector<double> p(n);
-  for (auto& v : p) v = g(rng);
-  return p;
-}
-
-std::string error_where(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.where();
-  }
-  return "no error";
-}
+Optics tiny_optics(std::vector<double> wl = {520.0}) { return test::make_optics(32, 48, wl); }
 
 const std::vector<Precision> precisions = {Precision::f32, Precision::f64};
 

@@ -25,23 +25,13 @@ using holocl::test::device;
 
 namespace {
 
-struct Scratch {
-  fs::path dir = fs::temp_directory_path() / ("holocl_faults_" + std::to_string(::getpid()));
-  Scratch() { fs::create_directories(dir); }
-  ~Scratch() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-  std::string path(const std::string& name) const { return (dir / name).string(); }
-};
-Scratch& scratch() {
-  static Scratch s;
-  return s;
-}
+using test::Match;
+using test::row;
+using test::slurp;
 
-std::string slurp(const std::string& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+test::Scratch& scratch() {
+  static test::Scratch s("holocl_faults");
+  return s;
 }
 
 std::size_t temporaries(const fs::path& dir) {
@@ -49,28 +39,6 @@ std::size_t temporaries(const fs::path& dir) {
   for (const auto& e : fs::recursive_directory_iterator(dir))
     if (e.path().extension() == ".tmp") ++n;
   return n;
-}
-
-// As in test_bad_inputs.cpp: `call` must throw holocl::Error whose what() is, or starts with, `expected`.
-enum class Match { exact, prefix };
-template <class F>
-std::string row(const char* id, F&& call, const std::string& expected, Match match = Match::exact) {
-  std::string got;
-  BOOST_TEST_CONTEXT("catalogue row " << id) {
-    try {
-      call();
-      BOOST_ERROR("row " << id << ": no error; expected: " << expected);
-    } catch (const Error& e) {
-      got = e.what();
-      if (match == Match::exact)
-        BOOST_TEST(got == expected);
-      else
-        BOOST_TEST(got.substr(0, expected.size()) == expected, "got: " << got);
-    } catch (const std::exception& e) {
-      BOOST_ERROR("row " << id << ": not a holocl::Error: " << e.what());
-    }
-  }
-  return got;
 }
 
 // A "full disk" for this process: writes past `bytes` fail with EFBIG instead of raising SIGXFSZ. A tiny tmpfs would

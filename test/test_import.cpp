@@ -25,19 +25,8 @@ using holocl::test::device;
 
 namespace {
 
-struct Scratch {
-  fs::path dir;
-  Scratch() {
-    dir = fs::temp_directory_path() / ("holocl_test_import_" + std::to_string(::getpid()));
-    fs::create_directories(dir);
-  }
-  ~Scratch() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-};
-Scratch& scratch() {
-  static Scratch s;
+test::Scratch& scratch() {
+  static test::Scratch s("holocl_test_import");
   return s;
 }
 // A fresh, empty folder per use.
@@ -155,12 +144,7 @@ const unsigned char kColourJpeg[] = {
 void write_bytes(const std::string& path, const unsigned char* p, std::size_t n) {
   std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(p), std::streamsize(n));
 }
-std::string slurp(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+using test::slurp;
 
 // The message of the holocl::Error `f` throws (the test fails if it throws nothing or something else).
 template <class F>

@@ -49,20 +49,8 @@ double sum_weights(const std::vector<ViewWeight>& w) {
 }
 
 // A scratch directory per test program run, removed at exit.
-struct Scratch {
-  fs::path dir;
-  Scratch() {
-    dir = fs::temp_directory_path() / ("holocl_test_lightfield_" + std::to_string(::getpid()));
-    fs::create_directories(dir);
-  }
-  ~Scratch() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-  std::string path(const std::string& name) const { return (dir / name).string(); }
-};
-Scratch& scratch() {
-  static Scratch s;
+test::Scratch& scratch() {
+  static test::Scratch s("holocl_test_lightfield");
   return s;
 }
 

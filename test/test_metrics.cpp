@@ -73,6 +73,14 @@ HostMetrics host_metrics(const std::vector<double>& I, const std::vector<double>
 }
 
 // A smooth random scene (structure at several scales, so SSIM is informative) in [0, amplitude].
+// f(value, channel) applied to every value of an image of d.
+template <class F>
+std::vector<double> per_channel(std::vector<double> v, Dims d, F f) {
+  for (std::size_t c = 0; c < d.C; ++c)
+    for (std::size_t i = 0; i < d.R * d.W; ++i) v[c * d.R * d.W + i] = f(v[c * d.R * d.W + i], c);
+  return v;
+}
+
 std::vector<double> scene(Dims d, unsigned seed, double amplitude = 1.0) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(0, 1);
@@ -191,9 +199,7 @@ BOOST_DATA_TEST_CASE(scale_is_applied_per_channel_before_clipping, bdata::make(p
   const auto T = scene(d, 7);
   // I = T / a_c: with scale a_c the image equals the target; with 1 it is off, and with a large scale it clips.
   const std::vector<double> a = {2.0, 0.5, 4.0};
-  std::vector<double> I(T);
-  for (std::size_t c = 0; c < d.C; ++c)
-    for (std::size_t i = 0; i < d.R * d.W; ++i) I[c * d.R * d.W + i] /= a[c];
+  const auto I = per_channel(T, d, [&](double v, std::size_t c) { return v / a[c]; });
   Metrics m(device(), p, d.C, d.R, d.W);
   bc::buffer bi = test::upload_real(I, p), bt = test::upload_real(T, p);
   const ImageMetrics exact = m.compare(bi, bt, a);
@@ -212,9 +218,7 @@ BOOST_DATA_TEST_CASE(least_squares_scale, bdata::make(precisions), p) {
   const Dims d{3, 13, 17};
   const auto I = scene(d, 8);
   const std::vector<double> a = {3.0, 0.25, 1.5};
-  std::vector<double> T(I);
-  for (std::size_t c = 0; c < d.C; ++c)
-    for (std::size_t i = 0; i < d.R * d.W; ++i) T[c * d.R * d.W + i] *= a[c];
+  const auto T = per_channel(I, d, [&](double v, std::size_t c) { return v * a[c]; });
   Metrics m(device(), p, d.C, d.R, d.W);
   bc::buffer bi = test::upload_real(I, p), bt = test::upload_real(T, p);
   const auto s = m.least_squares_scale(bi, bt);
@@ -272,14 +276,7 @@ BOOST_AUTO_TEST_CASE(invalid_inputs_are_refused) {
   const auto T = scene(d, 11);
   bc::buffer bt = test::upload_real(T, p);
   bc::buffer small = test::upload_real(std::vector<double>(d.n() - 1, 0.5), p);
-  auto where = [](auto&& f) {
-    try {
-      f();
-    } catch (const Error& e) {
-      return e.where();
-    }
-    return std::string("no error");
-  };
+  const auto& where = test::error_where;
   BOOST_TEST(where([&] { m.compare(small, bt, {1, 1}); }) == "Metrics::compare(intensity)");
   BOOST_TEST(where([&] { m.compare(bt, small, {1, 1}); }) == "Metrics::compare(target)");
   BOOST_TEST(where([&] { m.compare(bt, bt, {1}); }) == "Metrics::compare(scale)");

@@ -28,14 +28,7 @@ Optics make_optics(std::size_t rows, std::size_t cols, std::vector<double> wl, i
   return o;
 }
 
-std::vector<double> random_values(std::size_t n, unsigned seed, double a, double b, bool normal = false) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> g(a, b);
-  std::uniform_real_distribution<double> u(a, b);
-  std::vector<double> v(n);
-  for (auto& x : v) x = normal ? g(rng) : u(rng);
-  return v;
-}
+using test::random_values;
 
 Pupil pupil(double x, double y, double z, double d, double soft = 0) {
   Pupil p;
@@ -278,14 +271,7 @@ BOOST_AUTO_TEST_CASE(view_frame_shows_one_frame) {
 
 BOOST_AUTO_TEST_CASE(bad_modes_are_refused) {
   const Optics o = make_optics(8, 8, {520});
-  auto where = [](auto&& f) {
-    try {
-      f();
-    } catch (const Error& e) {
-      return e.where();
-    }
-    return std::string("no error");
-  };
+  const auto& where = test::error_where;
   BOOST_TEST(where([&] { CoherentModel(device(), o, Precision::f32, FftBackend::automatic, 0); }) == "CoherentModel(frames)");
   BOOST_TEST(where([&] { CoherentModel(device(), o, Precision::f32, FftBackend::automatic, 65); }) == "CoherentModel(frames)");
   const std::string base = R"({"wavelengths_nm": [520], "spectrum": )";

@@ -146,6 +146,29 @@ Optics tiny() {
   return o;
 }
 
+// Runs `s` straight through, and again as `half` iterations, a checkpoint at `ck` and a resume to s.iterations:
+// the two runs must end bit for bit alike. Returns the straight run's phase.
+template <class Scene>
+auto resumed_matches_straight(const Optics& o, Scene& scene, const OptimizeSettings& s, std::size_t half,
+                              const std::string& ck) {
+  Optimizer straight(device(), o, scene, s);
+  straight.run();
+  OptimizeSettings first_half = s;
+  first_half.iterations = half;
+  Optimizer first(device(), o, scene, first_half);
+  first.run();
+  first.save_checkpoint(ck);
+  Optimizer second(device(), o, scene, s);
+  second.resume(ck);
+  BOOST_TEST(second.iteration() == half);
+  second.run();
+  const auto a = straight.phase(), b = second.phase();
+  BOOST_TEST(std::memcmp(a.data(), b.data(), a.size() * 4) == 0);
+  BOOST_TEST(straight.scale() == second.scale());
+  BOOST_TEST(straight.history().back().loss == second.history().back().loss);
+  return a;
+}
+
 }  // namespace
 
 BOOST_AUTO_TEST_CASE(every_method_lowers_the_loss) {
@@ -199,21 +222,7 @@ BOOST_AUTO_TEST_CASE(checkpoint_resume_is_bit_exact) {
     s.precision = p;
     s.iterations = 20;
     s.probe_every = 0;
-    Optimizer straight(device(), o, scene, s);
-    straight.run();
-    OptimizeSettings half = s;
-    half.iterations = 9;
-    Optimizer first(device(), o, scene, half);
-    first.run();
-    first.save_checkpoint(ck);
-    Optimizer second(device(), o, scene, s);
-    second.resume(ck);
-    BOOST_TEST(second.iteration() == 9u);
-    second.run();
-    const auto a = straight.phase(), b = second.phase();
-    BOOST_TEST(std::memcmp(a.data(), b.data(), a.size() * 4) == 0);
-    BOOST_TEST(straight.scale() == second.scale());
-    BOOST_TEST(straight.history().back().loss == second.history().back().loss);
+    resumed_matches_straight(o, scene, s, 9, ck);
     // Another seed is another run: its checkpoint is refused.
     OptimizeSettings other = s;
     other.seed = 2;
@@ -235,21 +244,8 @@ BOOST_AUTO_TEST_CASE(multi_frame_checkpoint_resume_is_bit_exact) {
   s.frames = 3;
   s.iterations = 12;
   s.probe_every = 5;
-  Optimizer straight(device(), o, scene, s);
-  straight.run();
-  BOOST_TEST(straight.phase().size() == 3 * o.rows * o.cols);
-  OptimizeSettings half = s;
-  half.iterations = 5;
-  Optimizer first(device(), o, scene, half);
-  first.run();
-  first.save_checkpoint(ck);
-  Optimizer second(device(), o, scene, s);
-  second.resume(ck);
-  second.run();
-  const auto a = straight.phase(), b = second.phase();
-  BOOST_TEST(std::memcmp(a.data(), b.data(), a.size() * 4) == 0);
-  BOOST_TEST(straight.scale() == second.scale());
-  BOOST_TEST(straight.history().back().loss == second.history().back().loss);
+  const auto a = resumed_matches_straight(o, scene, s, 5, ck);
+  BOOST_TEST(a.size() == 3 * o.rows * o.cols);
   // The frames are not copies of one another: each started from its own draw.
   const std::size_t n = o.rows * o.cols;
   BOOST_TEST(std::memcmp(a.data(), a.data() + n, n * 4) != 0);

@@ -13,6 +13,7 @@
 #include "holocl/error.hpp"
 #include "holocl/plot.hpp"
 #include "holocl/png.hpp"
+#include "support/support.hpp"
 
 namespace fs = std::filesystem;
 using namespace holocl;
@@ -40,14 +41,7 @@ std::size_t files_in(const fs::path& dir) {
   return n;
 }
 
-std::string error_where(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.where();
-  }
-  return "no error";
-}
+using test::error_where;
 
 // --- a hand-made PNG encoder (stored deflate blocks): checks the reader independently of libpng's writer ---
 

@@ -19,15 +19,7 @@ struct Case {
   std::vector<Pupil> pupils;
 };
 
-Optics optics(std::size_t rows, std::size_t cols, std::vector<double> wl) {
-  Optics o;
-  o.rows = rows;
-  o.cols = cols;
-  o.wavelengths_nm = wl;
-  o.phase_range_pi.assign(wl.size(), 2.0);
-  o.validate();
-  return o;
-}
+Optics optics(std::size_t rows, std::size_t cols, std::vector<double> wl) { return test::make_optics(rows, cols, wl); }
 
 Pupil pupil(double x, double y, double z, double d, double soft = 0, PupilKind kind = PupilKind::disk) {
   Pupil p;

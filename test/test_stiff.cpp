@@ -14,23 +14,10 @@ using holocl::test::device;
 namespace {
 
 Optics optics(std::size_t rows, std::size_t cols, std::vector<double> wl = {660, 520, 440}, double pitch_um = 8.0) {
-  Optics o;
-  o.rows = rows;
-  o.cols = cols;
-  o.pitch_um = pitch_um;
-  o.wavelengths_nm = wl;
-  o.phase_range_pi.assign(wl.size(), 2.0);
-  o.validate();
-  return o;
+  return test::make_optics(rows, cols, wl, 1, pitch_um);
 }
 
-std::vector<double> phase(std::size_t n, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> g(0, M_PI);
-  std::vector<double> p(n);
-  for (auto& v : p) v = g(rng);
-  return p;
-}
+std::vector<double> phase(std::size_t n, unsigned seed) { return test::random_phase(n, seed); }
 
 std::vector<double> view(const Optics& o, Precision p, const std::vector<double>& ph, const Pupil& pu) {
   CoherentModel m(device(), o, p);

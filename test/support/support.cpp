@@ -1,6 +1,10 @@
 #include "support/support.hpp"
 
+#include <unistd.h>
+
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <memory>
 #include <random>
 
@@ -82,6 +86,55 @@ double rel_l2(const std::vector<double>& a, const std::vector<double>& b) {
     den += b[i] * b[i];
   }
   return den == 0 ? (num == 0 ? 0.0 : INFINITY) : double(std::sqrt(num / den));
+}
+
+std::vector<double> random_values(std::size_t n, unsigned seed, double a, double b, bool normal) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> g(a, b);
+  std::uniform_real_distribution<double> u(a, b);
+  std::vector<double> v(n);
+  for (auto& x : v) x = normal ? g(rng) : u(rng);
+  return v;
+}
+
+std::vector<double> random_phase(std::size_t n, unsigned seed, double sigma) {
+  return random_values(n, seed, 0, sigma, true);
+}
+
+Optics make_optics(std::size_t rows, std::size_t cols, std::vector<double> wl, int padding, double pitch_um) {
+  Optics o;
+  o.rows = rows;
+  o.cols = cols;
+  o.pitch_um = pitch_um;
+  o.wavelengths_nm = wl;
+  o.phase_range_pi.assign(wl.size(), 2.0);
+  o.padding = padding;
+  o.validate();
+  return o;
+}
+
+Scratch::Scratch(const std::string& prefix)
+    : dir(std::filesystem::temp_directory_path() / (prefix + "_" + std::to_string(::getpid()))) {
+  std::filesystem::create_directories(dir);
+}
+Scratch::~Scratch() {
+  std::error_code ec;
+  std::filesystem::remove_all(dir, ec);
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+void spit(const std::string& path, const std::string& bytes) { std::ofstream(path, std::ios::binary) << bytes; }
+
+std::string error_where(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.where();
+  }
+  return "no error";
 }
 
 }  // namespace holocl::test

@@ -2,7 +2,12 @@
 // Shared by the test programs: one Device per program (one OpenCL context for all its cases), host <-> device
 // copies in either precision, and error measures. Tolerances live beside each assertion with their reason.
 #include <boost/compute/buffer.hpp>
+#include <boost/test/unit_test.hpp>
+#include <cmath>
 #include <complex>
+#include <filesystem>
+#include <functional>
+#include <string>
 #include <vector>
 
 #include "holocl/detail/host_fft.hpp"
@@ -26,5 +31,55 @@ std::vector<double> download_real(const boost::compute::buffer& b, std::size_t n
 
 cvec random_complex(std::size_t n, unsigned seed);
 double rel_l2(const std::vector<double>& a, const std::vector<double>& b);
+
+/// n values from mt19937(seed): normal with mean a and deviation b when `normal`, else uniform in [a, b).
+std::vector<double> random_values(std::size_t n, unsigned seed, double a, double b, bool normal = false);
+/// n phases from mt19937(seed), normal with mean 0 and deviation sigma.
+std::vector<double> random_phase(std::size_t n, unsigned seed, double sigma = M_PI);
+
+/// Optics of rows × cols at the wavelengths wl (a 2π phase range each), validated.
+Optics make_optics(std::size_t rows, std::size_t cols, std::vector<double> wl = {520.0}, int padding = 1,
+                   double pitch_um = 8.0);
+
+/// A scratch folder `<temp>/<prefix>_<pid>`, created with the object and removed with it.
+struct Scratch {
+  explicit Scratch(const std::string& prefix);
+  ~Scratch();
+  Scratch(const Scratch&) = delete;
+  Scratch& operator=(const Scratch&) = delete;
+  std::string path(const std::string& name) const { return (dir / name).string(); }
+  std::filesystem::path dir;
+};
+
+/// A file's bytes ("" when it cannot be read), and a file written with exactly `bytes`.
+std::string slurp(const std::string& path);
+void spit(const std::string& path, const std::string& bytes);
+
+/// Error::where() of what f throws, or "no error".
+std::string error_where(const std::function<void()>& f);
+
+/// One row of the bad-input catalogue (docs/bad-inputs.md): `call` must throw holocl::Error whose what() is
+/// `expected` (or starts with it, when the rest is a third-party library's own text). Anything else (no error,
+/// another exception type) fails the row. Returns the what() it got.
+enum class Match { exact, prefix };
+template <class F>
+std::string row(const char* id, F&& call, const std::string& expected, Match match = Match::exact) {
+  std::string got;
+  BOOST_TEST_CONTEXT("catalogue row " << id) {
+    try {
+      call();
+      BOOST_ERROR("row " << id << ": accepted; expected the error: " << expected);
+    } catch (const Error& e) {
+      got = e.what();
+      if (match == Match::exact)
+        BOOST_TEST(got == expected);
+      else
+        BOOST_TEST(got.substr(0, expected.size()) == expected, "got: " << got);
+    } catch (const std::exception& e) {
+      BOOST_ERROR("row " << id << ": not a holocl::Error: " << e.what());
+    }
+  }
+  return got;
+}
 
 }  // namespace holocl::test
