@@ -333,31 +333,15 @@ PrunePlan CoherentModel::prune_plan(const Pupil& p) const {
 
 void CoherentModel::residual(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols, double coef,
                              const bc::buffer& scale, const bc::buffer& target, const bc::buffer& v) {
-  k_residual_.set_arg(0, int(rows));
-  k_residual_.set_arg(1, int(cols));
-  k_residual_.set_arg(2, int(mrows));
-  k_residual_.set_arg(3, int(mcols));
-  k_residual_.set_arg(4, int(optics_.channels()));
-  k_residual_.set_arg(5, int(stride_));
-  set_real_arg(k_residual_, 6, coef, precision_);
-  k_residual_.set_arg(7, scale);
-  k_residual_.set_arg(8, target);
-  k_residual_.set_arg(9, v);
-  k_residual_.set_arg(10, partials_);
+  set_args(k_residual_, precision_, int(rows), int(cols), int(mrows), int(mcols), int(optics_.channels()),
+           int(stride_), RealArg{coef}, scale, target, v, partials_);
   launch_2d(device_.queue(), k_residual_, stride_, mrows * optics_.channels());
 }
 
 void CoherentModel::residual_image(std::size_t rows, std::size_t cols, double coef, const bc::buffer& target,
                                    bc::buffer& image) {
-  k_residual_image_.set_arg(0, int(rows));
-  k_residual_image_.set_arg(1, int(cols));
-  k_residual_image_.set_arg(2, int(optics_.channels()));
-  k_residual_image_.set_arg(3, int(stride_));
-  set_real_arg(k_residual_image_, 4, coef, precision_);
-  k_residual_image_.set_arg(5, scale_);
-  k_residual_image_.set_arg(6, target);
-  k_residual_image_.set_arg(7, image);
-  k_residual_image_.set_arg(8, partials_);
+  set_args(k_residual_image_, precision_, int(rows), int(cols), int(optics_.channels()), int(stride_), RealArg{coef},
+           scale_, target, image, partials_);
   launch_2d(device_.queue(), k_residual_image_, stride_, rows * optics_.channels());
 }
 

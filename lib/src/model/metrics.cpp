@@ -12,7 +12,19 @@
 namespace bc = boost::compute;
 
 namespace holocl {
+namespace {
 
+// The sum of each of `channels` equal consecutive runs of v (a kernel's per-channel partial sums), each added up
+// from its start.
+std::vector<double> channel_sums(const std::vector<double>& v, std::size_t channels) {
+  const std::size_t per = v.size() / channels;
+  std::vector<double> sums(channels, 0.0);
+  for (std::size_t c = 0; c < channels; ++c)
+    for (std::size_t i = 0; i < per; ++i) sums[c] += v[c * per + i];
+  return sums;
+}
+
+}  // namespace
 
 double psnr_from_mse(double mse) {
   if (!(mse >= 0)) throw Error("psnr_from_mse", "expected a finite MSE ≥ 0");
@@ -72,13 +84,7 @@ void Metrics::check_image(const bc::buffer& b, const char* what) const {
 
 double Metrics::peak(const bc::buffer& intensity, const bc::buffer& target) {
   auto& q = device_.queue();
-  k_peak_.set_arg(0, int(rows_));
-  k_peak_.set_arg(1, int(cols_));
-  k_peak_.set_arg(2, int(channels_));
-  k_peak_.set_arg(3, int(stride_));
-  k_peak_.set_arg(4, intensity);
-  k_peak_.set_arg(5, target);
-  k_peak_.set_arg(6, partials_);
+  set_args(k_peak_, precision_, int(rows_), int(cols_), int(channels_), int(stride_), intensity, target, partials_);
   launch_2d(q, k_peak_, stride_, rows_ * channels_);
   const auto part = read_reals(q, partials_, 2 * channels_ * rows_ * stride_, precision_);
   double peak = -std::numeric_limits<double>::infinity(), bad = 0;
@@ -113,64 +119,35 @@ ImageMetrics Metrics::compare(const bc::buffer& intensity, const bc::buffer& tar
   const double inv_peak = 1.0 / m.peak;
   write_reals(q, scale_, scale, precision_);
 
-  k_sq_.set_arg(0, int(rows_));
-  k_sq_.set_arg(1, int(cols_));
-  k_sq_.set_arg(2, int(channels_));
-  k_sq_.set_arg(3, int(stride_));
-  set_real_arg(k_sq_, 4, inv_peak, precision_);
-  k_sq_.set_arg(5, scale_);
-  k_sq_.set_arg(6, intensity);
-  k_sq_.set_arg(7, target);
-  k_sq_.set_arg(8, partials_);
+  set_args(k_sq_, precision_, int(rows_), int(cols_), int(channels_), int(stride_), RealArg{inv_peak}, scale_,
+           intensity, target, partials_);
   launch_2d(q, k_sq_, stride_, rows_ * channels_);
   const auto sq = read_reals(q, partials_, channels_ * rows_ * stride_, precision_);
-  const std::size_t per_channel = rows_ * stride_;
-  m.channel_mse.assign(channels_, 0.0);
+  m.channel_mse = channel_sums(sq, channels_);
   double total = 0;
-  for (std::size_t c = 0; c < channels_; ++c) {
-    double s = 0;
-    for (std::size_t i = 0; i < per_channel; ++i) s += sq[c * per_channel + i];
+  for (double& s : m.channel_mse) {
     total += s;
-    m.channel_mse[c] = s / double(rows_ * cols_);
+    s /= double(rows_ * cols_);
   }
   m.mse = total / double(image_size());
   m.psnr = psnr_from_mse(m.mse);
 
   const int W = int(ssim_window);
   const std::size_t vrows = rows_ - ssim_window + 1, vcols = cols_ - ssim_window + 1;
-  k_h_.set_arg(0, int(rows_));
-  k_h_.set_arg(1, int(cols_));
-  k_h_.set_arg(2, int(channels_));
-  k_h_.set_arg(3, W);
-  set_real_arg(k_h_, 4, inv_peak, precision_);
-  k_h_.set_arg(5, scale_);
-  k_h_.set_arg(6, window_);
-  k_h_.set_arg(7, intensity);
-  k_h_.set_arg(8, target);
-  k_h_.set_arg(9, planes_);
+  set_args(k_h_, precision_, int(rows_), int(cols_), int(channels_), W, RealArg{inv_peak}, scale_, window_,
+           intensity, target, planes_);
   launch_2d(q, k_h_, vcols, rows_ * channels_);
   constexpr double L = 1.0;  // dynamic range after normalization by the target's peak
   const double c1 = (ssim_k1 * L) * (ssim_k1 * L), c2 = (ssim_k2 * L) * (ssim_k2 * L);
-  k_v_.set_arg(0, int(rows_));
-  k_v_.set_arg(1, int(cols_));
-  k_v_.set_arg(2, int(channels_));
-  k_v_.set_arg(3, W);
-  k_v_.set_arg(4, int(stride_));
-  set_real_arg(k_v_, 5, c1, precision_);
-  set_real_arg(k_v_, 6, c2, precision_);
-  k_v_.set_arg(7, window_);
-  k_v_.set_arg(8, planes_);
-  k_v_.set_arg(9, partials_);
+  set_args(k_v_, precision_, int(rows_), int(cols_), int(channels_), W, int(stride_), RealArg{c1}, RealArg{c2},
+           window_, planes_, partials_);
   launch_2d(q, k_v_, stride_, vrows * channels_);
   const auto ss = read_reals(q, partials_, channels_ * vrows * stride_, precision_);
-  const std::size_t per = vrows * stride_;
-  m.channel_ssim.assign(channels_, 0.0);
+  m.channel_ssim = channel_sums(ss, channels_);
   double mean = 0;
-  for (std::size_t c = 0; c < channels_; ++c) {
-    double s = 0;
-    for (std::size_t i = 0; i < per; ++i) s += ss[c * per + i];
-    m.channel_ssim[c] = s / double(vrows * vcols);
-    mean += m.channel_ssim[c];
+  for (double& s : m.channel_ssim) {
+    s /= double(vrows * vcols);
+    mean += s;
   }
   m.ssim = mean / double(channels_);
   return m;
@@ -180,13 +157,7 @@ std::vector<double> Metrics::least_squares_scale(const bc::buffer& intensity, co
   check_image(intensity, "Metrics::least_squares_scale(intensity)");
   check_image(target, "Metrics::least_squares_scale(target)");
   auto& q = device_.queue();
-  k_ls_.set_arg(0, int(rows_));
-  k_ls_.set_arg(1, int(cols_));
-  k_ls_.set_arg(2, int(channels_));
-  k_ls_.set_arg(3, int(stride_));
-  k_ls_.set_arg(4, intensity);
-  k_ls_.set_arg(5, target);
-  k_ls_.set_arg(6, partials_);
+  set_args(k_ls_, precision_, int(rows_), int(cols_), int(channels_), int(stride_), intensity, target, partials_);
   launch_2d(q, k_ls_, stride_, rows_ * channels_);
   const auto part = read_reals(q, partials_, 2 * channels_ * rows_ * stride_, precision_);
   const std::size_t per = rows_ * stride_;
