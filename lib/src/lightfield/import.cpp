@@ -10,6 +10,7 @@
 #include "holocl/detail/enum_names.hpp"
 #include "holocl/error.hpp"
 #include "runtime/parallel.hpp"
+#include "runtime/format.hpp"
 
 namespace fs = std::filesystem;
 
@@ -17,12 +18,7 @@ namespace holocl {
 
 namespace {
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
+std::string num(double v) { return detail::format_number(v, 6); }
 
 std::string dims(std::size_t r, std::size_t c) { return std::to_string(r) + "×" + std::to_string(c); }
 

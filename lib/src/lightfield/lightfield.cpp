@@ -7,6 +7,7 @@
 #include "holocl/device.hpp"
 #include "holocl/error.hpp"
 #include "runtime/parallel.hpp"
+#include "runtime/format.hpp"
 
 namespace bc = boost::compute;
 
@@ -14,12 +15,7 @@ namespace holocl {
 
 namespace {
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(7);
-  s << v;
-  return s.str();
-}
+std::string num(double v) { return detail::format_number(v, 7); }
 
 }  // namespace
 

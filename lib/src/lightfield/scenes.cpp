@@ -11,6 +11,7 @@
 #include "holocl/rng.hpp"
 #include "holocl/detail/host_fft.hpp"
 #include "runtime/parallel.hpp"
+#include "runtime/format.hpp"
 
 namespace holocl {
 
@@ -134,6 +135,11 @@ std::vector<float> pink_noise(std::size_t rows, std::size_t cols, SceneRng& rng)
   return out;
 }
 
+// Every pixel of the canvas in one colour.
+void fill(Canvas& cv, const Rgb& c) {
+  for (std::size_t i = 0; i < cv.n(); ++i) cv.ch(0)[i] = float(c.r), cv.ch(1)[i] = float(c.g), cv.ch(2)[i] = float(c.b);
+}
+
 // Dead leaves: opaque disks with radii ∝ r^−3 on [rmin, rmax] painted back to front — a scale-invariant occlusion
 // model whose images have edges at every scale and a ~1/f spectrum. Edges are antialiased over one pixel.
 void paint_leaves(Canvas& cv, SceneRng& rng, const Palette& pal, double rmin, double rmax) {
@@ -143,7 +149,7 @@ void paint_leaves(Canvas& cv, SceneRng& rng, const Palette& pal, double rmin, do
   const double mean_area = kPi * std::log(rmax / rmin) / (0.5 * (a2 - b2));
   const std::size_t count = std::size_t(4.0 * area / mean_area) + 1;
   const Rgb base = pal.draw(rng);
-  for (std::size_t i = 0; i < cv.n(); ++i) cv.ch(0)[i] = float(base.r), cv.ch(1)[i] = float(base.g), cv.ch(2)[i] = float(base.b);
+  fill(cv, base);
   float* R = cv.ch(0);
   float* G = cv.ch(1);
   float* B = cv.ch(2);
@@ -284,12 +290,7 @@ SceneLayer finish(Canvas&& cv, std::string name, double z, std::size_t channels)
   return L;
 }
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
+std::string num(double v) { return detail::format_number(v, 6); }
 
 // A layer to generate: depth (known before the textures, for the margin) and a generator given its own stream.
 struct Plan {
@@ -321,6 +322,21 @@ struct Layout {
   }
 };
 
+// A disk of `light` at (cx, cy) with a Siemens star of `spokes` spokes in `dark` on it, shaded by `shading` and
+// exposed to `exposure`.
+std::function<Canvas(SceneRng&)> star_disk(const Scene& s, double cx, double cy, double rad, Rgb light, Rgb dark,
+                                           int spokes, double shading, double exposure) {
+  return [&s, cx, cy, rad, light, dark, spokes, shading, exposure](SceneRng& r) {
+    Canvas cv = make_canvas(s, cx - rad, cy - rad, cx + rad, cy + rad);
+    set_shape(cv, disk(cx, cy, rad));
+    fill(cv, light);
+    paint_pattern(cv, siemens_star(cx, cy, spokes), dark);
+    shade(cv, r, shading);
+    expose(cv, exposure);
+    return cv;
+  };
+}
+
 void plan_layers(Layout& L, std::vector<Plan>& plans) {
   const Scene& s = L.s;
   const double W = L.W, H = L.H, M = L.M, rmin = L.rmin;
@@ -341,16 +357,7 @@ void plan_layers(Layout& L, std::vector<Plan>& plans) {
   {  // a disk with a Siemens star at ~12 mm, overlapping the card
     const double cx = (0.58 + L.jitter(0.03)) * W, cy = (0.55 + L.jitter(0.03)) * H, rad = 0.26 * H;
     const Rgb light = hsv(L.hue(), 0.15, 0.9), dark = hsv(L.hue(), 0.5, 0.12);
-    plans.push_back({"star", 12 + L.jitter(0.5), [&s, cx, cy, rad, light, dark](SceneRng& r) {
-                       Canvas cv = make_canvas(s, cx - rad, cy - rad, cx + rad, cy + rad);
-                       set_shape(cv, disk(cx, cy, rad));
-                       for (std::size_t i = 0; i < cv.n(); ++i)
-                         cv.ch(0)[i] = float(light.r), cv.ch(1)[i] = float(light.g), cv.ch(2)[i] = float(light.b);
-                       paint_pattern(cv, siemens_star(cx, cy, 48), dark);
-                       shade(cv, r, 0.15);
-                       expose(cv, 0.42);
-                       return cv;
-                     }});
+    plans.push_back({"star", 12 + L.jitter(0.5), star_disk(s, cx, cy, rad, light, dark, 48, 0.15, 0.42)});
   }
   {  // a tall bar with bar groups at ~18 mm, overlapping the star
     const double cx = (0.75 + L.jitter(0.02)) * W, cy = (0.5 + L.jitter(0.03)) * H, hx = 0.055 * W, hy = 0.4 * H;
@@ -358,8 +365,7 @@ void plan_layers(Layout& L, std::vector<Plan>& plans) {
     plans.push_back({"bars", 18 + L.jitter(0.5), [&s, cx, cy, hx, hy, paper, ink, M](SceneRng& r) {
                        Canvas cv = make_canvas(s, cx - hx, cy - hy, cx + hx, cy + hy);
                        set_shape(cv, rounded_rect(cx, cy, hx, hy, 0.02 * M));
-                       for (std::size_t i = 0; i < cv.n(); ++i)
-                         cv.ch(0)[i] = float(paper.r), cv.ch(1)[i] = float(paper.g), cv.ch(2)[i] = float(paper.b);
+                       fill(cv, paper);
                        paint_pattern(cv, bar_groups(cx - hx, cy - 0.9 * hy, 1.8 * hy, false), ink);
                        shade(cv, r, 0.2);
                        expose(cv, 0.42);
@@ -400,16 +406,7 @@ void plan_targets(Layout& L, std::vector<Plan>& plans) {
   for (int k = 0; k < 5; ++k) {  // Siemens stars at 4 … 20 mm
     const double cx = (0.12 + 0.19 * k) * W, cy = 0.3 * H, rad = 0.12 * H;
     const Rgb light = hsv(L.hue(), 0.1, 0.92), dark = hsv(L.hue(), 0.4, 0.08);
-    plans.push_back({"star" + std::to_string(k), 4.0 * (k + 1), [&s, cx, cy, rad, light, dark](SceneRng& r) {
-                       Canvas cv = make_canvas(s, cx - rad, cy - rad, cx + rad, cy + rad);
-                       set_shape(cv, disk(cx, cy, rad));
-                       for (std::size_t i = 0; i < cv.n(); ++i)
-                         cv.ch(0)[i] = float(light.r), cv.ch(1)[i] = float(light.g), cv.ch(2)[i] = float(light.b);
-                       paint_pattern(cv, siemens_star(cx, cy, 36), dark);
-                       shade(cv, r, 0.1);
-                       expose(cv, 0.45);
-                       return cv;
-                     }});
+    plans.push_back({"star" + std::to_string(k), 4.0 * (k + 1), star_disk(s, cx, cy, rad, light, dark, 36, 0.1, 0.45)});
   }
   const double zb[] = {2, 7, 13, 19};
   for (int k = 0; k < 4; ++k) {  // bar groups, vertical over horizontal, at 2 … 19 mm
@@ -418,8 +415,7 @@ void plan_targets(Layout& L, std::vector<Plan>& plans) {
     plans.push_back({"bars" + std::to_string(k), zb[k], [&s, cx, cy, hx, hy, paper, ink, M](SceneRng& r) {
                        Canvas cv = make_canvas(s, cx - hx, cy - hy, cx + hx, cy + hy);
                        set_shape(cv, rounded_rect(cx, cy, hx, hy, 0.015 * M));
-                       for (std::size_t i = 0; i < cv.n(); ++i)
-                         cv.ch(0)[i] = float(paper.r), cv.ch(1)[i] = float(paper.g), cv.ch(2)[i] = float(paper.b);
+                       fill(cv, paper);
                        auto top = bar_groups(cx - 0.9 * hx, 0, 1.8 * hx, true);
                        auto left = bar_groups(0, cy, 0.85 * hy, false);
                        paint_pattern(cv, [=](double x, double y) {

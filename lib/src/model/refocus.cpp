@@ -12,6 +12,7 @@
 #include "holocl/detail/launch.hpp"
 #include "holocl/detail/tuning.hpp"
 #include "holocl/detail/programs.hpp"
+#include "runtime/format.hpp"
 
 namespace bc = boost::compute;
 
@@ -32,29 +33,29 @@ constexpr double kPi = 3.14159265358979323846;
 // Gauss–Legendre nodes and weights on [−1, 1] (Newton on P_n): the disk–tent integrand is a trigonometric
 // polynomial of degree ≤ 4 between breakpoints, so 16 nodes per piece integrate it to rounding error.
 constexpr int kGauss = 16;
+// P_n'(t) for n = kGauss, by the three-term recurrence; *pn = P_n(t).
+double legendre_derivative(double t, double* pn) {
+  double p0 = 1, p1 = t;
+  for (int n = 2; n <= kGauss; ++n) {
+    const double p2 = ((2 * n - 1) * t * p1 - (n - 1) * p0) / n;
+    p0 = p1;
+    p1 = p2;
+  }
+  *pn = p1;
+  return kGauss * (t * p1 - p0) / (t * t - 1);
+}
 struct Gauss {
   std::array<double, kGauss> x{}, w{};
   Gauss() {
     for (int k = 0; k < kGauss; ++k) {
       double t = std::cos(kPi * (k + 0.75) / (kGauss + 0.5));
       for (int it = 0; it < 100; ++it) {
-        double p0 = 1, p1 = t;
-        for (int n = 2; n <= kGauss; ++n) {
-          const double p2 = ((2 * n - 1) * t * p1 - (n - 1) * p0) / n;
-          p0 = p1;
-          p1 = p2;
-        }
-        const double dp = kGauss * (t * p1 - p0) / (t * t - 1);
-        const double dt = p1 / dp;
+        double p = 0;
+        const double dp = legendre_derivative(t, &p);
+        const double dt = p / dp;
         t -= dt;
         if (std::fabs(dt) < 1e-16) {
-          double q0 = 1, q1 = t;
-          for (int n = 2; n <= kGauss; ++n) {
-            const double q2 = ((2 * n - 1) * t * q1 - (n - 1) * q0) / n;
-            q0 = q1;
-            q1 = q2;
-          }
-          const double d = kGauss * (t * q1 - q0) / (t * t - 1);
+          const double d = legendre_derivative(t, &p);
           x[k] = t;
           w[k] = 2 / ((1 - t * t) * d * d);
           break;
@@ -113,12 +114,7 @@ double disk_tent_weight(double p, double q, double r, double u, double v, double
   return sum / b;  // (1/b²)·b·(chord integral in units of b)·dη
 }
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
+std::string num(double v) { return detail::format_number(v, 6); }
 
 }  // namespace
 
