@@ -4,18 +4,6 @@
 // padding of a linear convolution (empty when padding = 1). Work-item (g, y·c) handles HOLOCL_VEC neighbouring
 // columns starting at g·HOLOCL_VEC; the host picks HOLOCL_VEC dividing cols.
 
-// field = e^{iφ} inside the SLM block, 0 in the padding. Unit illumination: |field| = 1 on the SLM.
-__kernel void phase_to_field(const int rows, const int cols, const int mrows, const int mcols, const int channels,
-                             __global const real* phase, __global real2* field) {
-  const int x = get_global_id(0) * HOLOCL_VEC, yc = get_global_id(1);
-  if (x >= mcols || yc >= mrows * channels) return;
-  const int c = yc / mrows, y = yc - c * mrows;
-  const size_t out = ((size_t)c * mrows + y) * mcols + x;
-  realV re = 0, im = 0;
-  if (x < cols && y < rows) im = sincos_v(VLOAD(((size_t)c * rows + y) * cols + x, phase), &re);
-  CSTORE(re, im, out, field);
-}
-
 // ∂L/∂φ = Im(e^{−iφ}·a), a = the adjoint field (IFFT of the accumulated residual spectra), on the SLM block.
 // (u = e^{iφ}, du = i·u·dφ, dL = Re(conj(a)·du) ⇒ ∂L/∂φ = Re(i·u·conj(a)) = Im(conj(u)·a).)
 __kernel void phase_gradient(const int rows, const int cols, const int mrows, const int mcols, const int channels,
@@ -41,19 +29,33 @@ inline realV displayed_phase(const realV phi, const int wrap) {
   return phi - two_pi * floor(phi * (REAL_C(1.0) / two_pi));
 }
 
-__kernel void phase_to_field_mode(const int rows, const int cols, const int mrows, const int mcols, const int channels,
-                                  const ulong offset, __global const real* alpha, const int wrap,
-                                  __global const real* phase, __global real2* field) {
+// One work-item of phase_to_field (alpha null, offset 0, no wrap) and of phase_to_field_mode.
+inline void mode_field(const int rows, const int cols, const int mrows, const int mcols, const int channels,
+                       const ulong offset, __global const real* alpha, const int wrap, __global const real* phase,
+                       __global real2* field) {
   const int x = get_global_id(0) * HOLOCL_VEC, yc = get_global_id(1);
   if (x >= mcols || yc >= mrows * channels) return;
   const int c = yc / mrows, y = yc - c * mrows;
   const size_t out = ((size_t)c * mrows + y) * mcols + x;
   realV re = 0, im = 0;
   if (x < cols && y < rows) {
-    const realV phi = displayed_phase(VLOAD(offset + ((size_t)c * rows + y) * cols + x, phase), wrap);
-    im = sincos_v(alpha[c] * phi, &re);
+    realV phi = displayed_phase(VLOAD(offset + ((size_t)c * rows + y) * cols + x, phase), wrap);
+    if (alpha) phi = alpha[c] * phi;
+    im = sincos_v(phi, &re);
   }
   CSTORE(re, im, out, field);
+}
+
+// field = e^{iφ} inside the SLM block, 0 in the padding. Unit illumination: |field| = 1 on the SLM.
+__kernel void phase_to_field(const int rows, const int cols, const int mrows, const int mcols, const int channels,
+                             __global const real* phase, __global real2* field) {
+  mode_field(rows, cols, mrows, mcols, channels, 0, 0, 0, phase, field);
+}
+
+__kernel void phase_to_field_mode(const int rows, const int cols, const int mrows, const int mcols, const int channels,
+                                  const ulong offset, __global const real* alpha, const int wrap,
+                                  __global const real* phase, __global real2* field) {
+  mode_field(rows, cols, mrows, mcols, channels, offset, alpha, wrap, phase, field);
 }
 
 // ∂L/∂φ of one mode, α·Im(e^{−iαφ}·a) (the chain rule through the scaling; the wrap has derivative 1 almost

@@ -11,6 +11,27 @@ __kernel void intensity(const int rows, const int cols, const int mrows, const i
   out[((size_t)c * rows + y) * cols + x] = cabs2(v[((size_t)c * mrows + y) * mcols + x]);
 }
 
+// sum += v with Kahan compensation (comp carries the lost low part), lane by lane. A macro, not a function, so
+// that `v` stays part of one expression with the subtraction, as the compiler contracted it before.
+#define KAHAN_ADD(sum, comp, v)         \
+  do {                                  \
+    const realV kahan_a = (v) - (comp);      \
+    const realV kahan_b = (sum) + kahan_a;        \
+    (comp) = (kahan_b - (sum)) - kahan_a;         \
+    (sum) = kahan_b;                         \
+  } while (0)
+
+// The sum of the lanes of v, in lane order.
+inline real lane_sum(realV v) {
+#if HOLOCL_VEC == 1
+  return v;
+#else
+  real s = 0;
+  for (int lane = 0; lane < HOLOCL_VEC; ++lane) s += ((real*)&v)[lane];
+  return s;
+#endif
+}
+
 // One pupil's share of L = (1/B)·Σ_j mean_{c,x} (s_c·I − T)², with I = |v|²:
 //   r = s·I − T;   v ← coef·s·r·v  (coef = 4/(B·C·N): the adjoint source w = 2·(∂L/∂I)·v), 0 in the padding;
 //   partials[c][y][g] = (Σ r², Σ r·I) over the pixels of row y that work-item g visits.
@@ -37,28 +58,14 @@ __kernel void residual_adjoint(const int rows, const int cols, const int mrows, 
       const realV r = s * I - VLOAD(x, t);
       const realV k = (coef * s) * r;
       CSTORE(k * ure, k * uim, x, row);
-      realV a = r * r - crr, b = srr + a;
-      crr = (b - srr) - a;
-      srr = b;
-      a = r * I - cri;
-      b = sri + a;
-      cri = (b - sri) - a;
-      sri = b;
+      KAHAN_ADD(srr, crr, r * r);
+      KAHAN_ADD(sri, cri, r * I);
     }
     for (int x = cols + g * HOLOCL_VEC; x < mcols; x += step) CSTORE(zero, zero, x, row);
   } else {
     for (int x = g * HOLOCL_VEC; x < mcols; x += step) CSTORE(zero, zero, x, row);
   }
-  real rr = 0, ri = 0;
-#if HOLOCL_VEC == 1
-  rr = srr;
-  ri = sri;
-#else
-  for (int lane = 0; lane < HOLOCL_VEC; ++lane) {
-    rr += ((real*)&srr)[lane];
-    ri += ((real*)&sri)[lane];
-  }
-#endif
+  const real rr = lane_sum(srr), ri = lane_sum(sri);
   partials[((size_t)c * mrows + y) * stride + g] = (real2)(rr, ri);
 }
 
@@ -97,24 +104,10 @@ __kernel void residual_image(const int rows, const int cols, const int channels,
     const realV I = VLOAD(x, im);
     const realV r = s * I - VLOAD(x, t);
     VSTORE((coef * s) * r, x, im);
-    realV a = r * r - crr, b = srr + a;
-    crr = (b - srr) - a;
-    srr = b;
-    a = r * I - cri;
-    b = sri + a;
-    cri = (b - sri) - a;
-    sri = b;
+    KAHAN_ADD(srr, crr, r * r);
+    KAHAN_ADD(sri, cri, r * I);
   }
-  real rr = 0, ri = 0;
-#if HOLOCL_VEC == 1
-  rr = srr;
-  ri = sri;
-#else
-  for (int lane = 0; lane < HOLOCL_VEC; ++lane) {
-    rr += ((real*)&srr)[lane];
-    ri += ((real*)&sri)[lane];
-  }
-#endif
+  const real rr = lane_sum(srr), ri = lane_sum(sri);
   partials[(size_t)yc * stride + g] = (real2)(rr, ri);
 }
 
