@@ -23,16 +23,7 @@ using namespace holocl;
 
 namespace {
 
-using test::Match;
-using test::row;
-using test::slurp;
-using test::spit;
-
-// The program's scratch folder, removed when the program ends.
-test::Scratch& scratch() {
-  static test::Scratch s("holocl_bad_inputs");
-  return s;
-}
+using namespace holocl::test;  // row(), Match, scratch(), slurp(), spit()
 std::string file_with(const std::string& name, const std::string& bytes) {
   const std::string p = scratch().path(name);
   spit(p, bytes);
@@ -472,31 +463,9 @@ BOOST_AUTO_TEST_CASE(import_readers) {
 
 // --- K: checkpoints (--resume) ---------------------------------------------------------------------------------------
 
-namespace {
-// Targets: a constant image; enough for an Optimizer to exist and save and refuse checkpoints.
-class FlatScene : public TargetSource {
- public:
-  explicit FlatScene(std::size_t n) : n_(n) {}
-  void refocus(const Pupil&, boost::compute::buffer& t) override { fill(t); }
-  void view(std::size_t, std::size_t, boost::compute::buffer& t) override { fill(t); }
-  std::size_t view_rows() const override { return 2; }
-  std::size_t view_cols() const override { return 2; }
-  double baseline_mm() const override { return 5; }
-  std::string name() const override { return "flat"; }
-
- private:
-  void fill(boost::compute::buffer& t) {
-    const float v = 0.25f;
-    test::device().queue().enqueue_fill_buffer(t, &v, sizeof v, 0, n_ * sizeof v);
-  }
-  std::size_t n_;
-};
-}  // namespace
 
 BOOST_AUTO_TEST_CASE(checkpoint_file) {
-  Optics o = tiny_rgb(8, 8);
-  o.wavelengths_nm = {520};
-  o.phase_range_pi = {2};
+  const Optics o = make_optics(8, 8);
   FlatScene scene(64);
   OptimizeSettings s;
   s.iterations = 3;

@@ -14,9 +14,6 @@ using holocl::test::device;
 
 namespace {
 
-using test::make_optics;
-using test::random_phase;
-
 std::vector<double> view(CoherentModel& m, const std::vector<double>& phase, const Pupil& pupil) {
   bc::buffer ph = test::upload_real(phase, m.precision());
   bc::buffer out = m.make_image();
@@ -62,11 +59,11 @@ Pupil full_eyebox(const Optics& o, double z = 0) {
 
 // Fact 8 / forward item 4: unit illumination, whole eyebox, z = 0 → I ≡ 1 for any phase.
 BOOST_DATA_TEST_CASE(whole_eyebox_at_focus_zero_is_uniform, boost::unit_test::data::make({1, 2}), padding) {
-  Optics o = make_optics(48, 64, {660, 520, 440}, padding);
+  Optics o = test::make_optics(48, 64, {660, 520, 440}, padding);
   for (Precision p : {Precision::f32, Precision::f64}) {
     CoherentModel m(device(), o, p);
     for (double sigma : {0.0, M_PI}) {
-      auto I = view(m, random_phase(m.image_size(), 3, sigma), full_eyebox(o));
+      auto I = view(m, test::random_phase(m.image_size(), 3, sigma), full_eyebox(o));
       double err = 0;
       for (double v : I) err = std::max(err, std::fabs(v - 1.0));
       // float: FFT round trip of a unit field ~1e-7·sqrt(log N); 1e-5 leaves 50× slack. double: 1e-12.
@@ -77,9 +74,9 @@ BOOST_DATA_TEST_CASE(whole_eyebox_at_focus_zero_is_uniform, boost::unit_test::da
 
 // T2 with a pupil and T4: at z = 0 the view is IFFT(P·FFT(u)); Parseval Σ|v|² = (1/N)·Σ|P·U|².
 BOOST_AUTO_TEST_CASE(pupil_at_z0_matches_host_reference_and_parseval) {
-  Optics o = make_optics(40, 56);
+  Optics o = test::make_optics(40, 56);
   CoherentModel m(device(), o, Precision::f64);
-  const auto phase = random_phase(m.image_size(), 11);
+  const auto phase = test::random_phase(m.image_size(), 11);
   Pupil pu;
   pu.x = 3.0;
   pu.y = -2.0;
@@ -120,7 +117,7 @@ BOOST_AUTO_TEST_CASE(pupil_at_z0_matches_host_reference_and_parseval) {
 // pass-band, and H(z)·H(−z) is exactly the 0/1 pass-band mask.
 BOOST_AUTO_TEST_CASE(round_trip_z_then_minus_z) {
   for (Precision p : {Precision::f32, Precision::f64}) {
-    Optics o = make_optics(256, 288);
+    Optics o = test::make_optics(256, 288);
     CoherentModel m(device(), o, p);
     auto u = test::random_complex(o.rows * o.cols, 5);
     for (double z : {1.0, 20.0, -20.0}) {
@@ -131,7 +128,7 @@ BOOST_AUTO_TEST_CASE(round_trip_z_then_minus_z) {
       // docs/physics.md T3: measured 2e-15 (fp64); ≤ 1e-5 for fp32 (four FFTs and two transfer products).
       BOOST_TEST(e <= (p == Precision::f32 ? 1e-5 : 1e-12));
     }
-    Optics small = make_optics(64, 80);
+    Optics small = test::make_optics(64, 80);
     CoherentModel ms(device(), small, p);
     auto v = test::random_complex(small.rows * small.cols, 6);
     const double z = 20.0;
@@ -157,7 +154,7 @@ BOOST_AUTO_TEST_CASE(gaussian_beam_closed_form) {
     std::size_t n;
   };
   for (const G& g : {G{100, 20, 520, 512}, G{50, 10, 440, 512}, G{100, -20, 660, 1024}}) {
-    Optics o = make_optics(g.n, g.n, {g.lambda_nm});
+    Optics o = test::make_optics(g.n, g.n, {g.lambda_nm});
     const double dx = o.pitch_mm(), w0 = g.w0_um * 1e-3, lam = o.wavelength_mm(0), k = 2 * M_PI / lam;
     const double zr = M_PI * w0 * w0 / lam;
     test::cvec u(g.n * g.n), ref(g.n * g.n);
@@ -188,7 +185,7 @@ BOOST_AUTO_TEST_CASE(gaussian_beam_closed_form) {
 // averaged over the pupil; the sign flips with the pupil's side. This pins the sign shared with the light field.
 BOOST_AUTO_TEST_CASE(point_source_parallax_and_sign) {
   const std::size_t n = 256;
-  Optics o = make_optics(n, n);
+  Optics o = test::make_optics(n, n);
   CoherentModel m(device(), o, Precision::f64);
   const double E = o.eyebox_mm(0), z0 = 10.0, lam = o.wavelength_mm(0), dx = o.pitch_mm();
   const std::size_t x0 = n / 2, y0 = n / 2;
@@ -236,7 +233,7 @@ BOOST_AUTO_TEST_CASE(point_source_parallax_and_sign) {
 
 // T7: a physical pupil maps to a different disk per wavelength: centre bin, bin count, (λ_b/λ)² ratios.
 BOOST_AUTO_TEST_CASE(pupil_mapping_per_wavelength) {
-  Optics o = make_optics(400, 512, {660, 520, 440});
+  Optics o = test::make_optics(400, 512, {660, 520, 440});
   CoherentModel m(device(), o, Precision::f64);
   Pupil pu;
   pu.x = 2.0;
@@ -273,7 +270,7 @@ BOOST_AUTO_TEST_CASE(pupil_mapping_per_wavelength) {
 
 // T8: ⟨A x, y⟩ = ⟨x, Aᴴ y⟩ for A = IFFT·diag(P·H)·FFT.
 BOOST_AUTO_TEST_CASE(adjoint_dot_product) {
-  Optics o = make_optics(72, 90);
+  Optics o = test::make_optics(72, 90);
   for (Precision p : {Precision::f32, Precision::f64}) {
     CoherentModel m(device(), o, p);
     Pupil pu;
@@ -305,9 +302,9 @@ struct GradCase {
 
 GradCase make_grad_case(int padding) {
   GradCase g;
-  g.optics = make_optics(24, 36, {660, 440}, padding);
+  g.optics = test::make_optics(24, 36, {660, 440}, padding);
   const std::size_t n = 2 * 24 * 36;
-  g.phase = random_phase(n, 21);
+  g.phase = test::random_phase(n, 21);
   g.scale = {0.9, 1.2};
   Pupil a, b;
   a.x = 2;
@@ -332,12 +329,7 @@ GradCase make_grad_case(int padding) {
 
 LossResult eval(CoherentModel& m, const GradCase& g, const std::vector<double>& phase, const std::vector<double>& scale,
                 std::vector<double>* grad) {
-  std::vector<bc::buffer> t;
-  for (const auto& x : g.targets) t.push_back(test::upload_real(x, m.precision()));
-  bc::buffer ph = test::upload_real(phase, m.precision()), gr = m.make_image();
-  LossResult r = m.loss_and_gradient(ph, scale, g.pupils, t, gr);
-  if (grad) *grad = test::download_real(gr, m.image_size(), m.precision());
-  return r;
+  return test::loss_and_gradient(m, g.pupils, g.targets, phase, scale, grad);
 }
 }  // namespace
 
@@ -448,7 +440,7 @@ BOOST_AUTO_TEST_CASE(vector_widths_agree) {
     GradCase g = make_grad_case(1);
     g.optics.cols = cols;
     const std::size_t n = 2 * g.optics.rows * cols;
-    g.phase = random_phase(n, 8);
+    g.phase = test::random_phase(n, 8);
     for (auto& t : g.targets) t.resize(n, 0.25);
     std::vector<double> ref_grad;
     double ref_loss = 0;
@@ -475,7 +467,7 @@ BOOST_AUTO_TEST_CASE(vector_widths_agree) {
 // skipped bins are exactly 0 in the dense form too, so both forms must agree bit for bit, at every width, for every
 // pupil kind, off-axis and defocused (a wrong reach, e.g. forgetting the soft edge, leaves a non-zero ring out).
 BOOST_AUTO_TEST_CASE(pupil_skip_equals_dense_form) {
-  Optics o = make_optics(36, 48, {660, 520, 440});
+  Optics o = test::make_optics(36, 48, {660, 520, 440});
   const std::size_t n = o.channels() * o.grid_rows() * o.grid_cols();
   std::vector<Pupil> pupils(5);
   const double e = o.eyebox_min_mm();

@@ -21,9 +21,6 @@ using holocl::test::device;
 
 namespace {
 
-using test::error_where;
-using test::random_phase;
-
 Optics tiny_optics(std::vector<double> wl = {520.0}) { return test::make_optics(32, 48, wl); }
 
 const std::vector<Precision> precisions = {Precision::f32, Precision::f64};
@@ -115,7 +112,7 @@ BOOST_AUTO_TEST_CASE(settings_are_validated) {
   auto where = [&](auto mutate) {
     EvalSettings s;
     mutate(s);
-    return error_where([&] { family_pupils(Family::random, o, s); });
+    return test::error_where([&] { family_pupils(Family::random, o, s); });
   };
   BOOST_TEST(where([](EvalSettings& s) { s.count = 0; }) == "evaluate.count");
   BOOST_TEST(where([](EvalSettings& s) { s.light_field_grid = 0; }) == "evaluate.light_field_grid");
@@ -128,13 +125,13 @@ BOOST_AUTO_TEST_CASE(settings_are_validated) {
   BOOST_TEST(where([](EvalSettings& s) { s.families = {Family::random, Family::random}; }) == "evaluate.families");
   BOOST_TEST(where([](EvalSettings& s) { s.soft_mm = -1; }) == "evaluate.soft_mm");
   BOOST_TEST(parse_family("focal_stack") == Family::focal_stack);
-  BOOST_TEST(error_where([] { parse_family("stack"); }) == "family");
+  BOOST_TEST(test::error_where([] { parse_family("stack"); }) == "family");
 }
 
 BOOST_DATA_TEST_CASE(own_views_as_targets_give_perfect_scores, bdata::make(precisions), p) {
   const Optics o = tiny_optics();
   CoherentModel model(device(), o, p), reference(device(), o, p);
-  bc::buffer phase = test::upload_real(random_phase(model.image_size(), 1), p);
+  bc::buffer phase = test::upload_real(test::random_phase(model.image_size(), 1), p);
   reference.set_phase(phase);
   // Targets: the same hologram seen through the same pupil by an independent model.
   std::size_t calls = 0;
@@ -173,7 +170,7 @@ BOOST_DATA_TEST_CASE(own_views_as_targets_give_perfect_scores, bdata::make(preci
 BOOST_DATA_TEST_CASE(perturbed_targets_score_lower_and_stats_aggregate_the_pupils, bdata::make(precisions), p) {
   const Optics o = tiny_optics({660.0, 440.0});
   CoherentModel model(device(), o, p), reference(device(), o, p);
-  const auto ph = random_phase(model.image_size(), 2);
+  const auto ph = test::random_phase(model.image_size(), 2);
   bc::buffer phase = test::upload_real(ph, p);
   // Targets from a slightly different hologram: related but not equal images.
   auto other = ph;
@@ -243,16 +240,16 @@ BOOST_DATA_TEST_CASE(perturbed_targets_score_lower_and_stats_aggregate_the_pupil
 BOOST_AUTO_TEST_CASE(bad_arguments_are_refused_before_device_work) {
   const Optics o = tiny_optics();
   CoherentModel model(device(), o, Precision::f32);
-  bc::buffer phase = test::upload_real(random_phase(model.image_size(), 4), Precision::f32);
+  bc::buffer phase = test::upload_real(test::random_phase(model.image_size(), 4), Precision::f32);
   std::size_t calls = 0;
   TargetFn t = [&](std::size_t, const Pupil&, bc::buffer&) { ++calls; };
-  BOOST_TEST(error_where([&] { evaluate(model, phase, {1.0, 1.0}, t); }) == "evaluate(scale)");
-  BOOST_TEST(error_where([&] { evaluate(model, phase, {INFINITY}, t); }) == "evaluate(scale[0])");
-  BOOST_TEST(error_where([&] { evaluate(model, phase, {1.0}, TargetFn{}); }) == "evaluate(targets)");
+  BOOST_TEST(test::error_where([&] { evaluate(model, phase, {1.0, 1.0}, t); }) == "evaluate(scale)");
+  BOOST_TEST(test::error_where([&] { evaluate(model, phase, {INFINITY}, t); }) == "evaluate(scale[0])");
+  BOOST_TEST(test::error_where([&] { evaluate(model, phase, {1.0}, TargetFn{}); }) == "evaluate(targets)");
   bc::buffer small = test::upload_real(std::vector<double>(10, 0.0), Precision::f32);
-  BOOST_TEST(error_where([&] { evaluate(model, small, {1.0}, t); }) == "evaluate(phase)");
+  BOOST_TEST(test::error_where([&] { evaluate(model, small, {1.0}, t); }) == "evaluate(phase)");
   EvalSettings s;
   s.count = 0;
-  BOOST_TEST(error_where([&] { evaluate(model, phase, {1.0}, t, s); }) == "evaluate.count");
+  BOOST_TEST(test::error_where([&] { evaluate(model, phase, {1.0}, t, s); }) == "evaluate.count");
   BOOST_TEST(calls == 0u);
 }

@@ -25,14 +25,7 @@ using holocl::test::device;
 
 namespace {
 
-using test::Match;
-using test::row;
-using test::slurp;
-
-test::Scratch& scratch() {
-  static test::Scratch s("holocl_faults");
-  return s;
-}
+using namespace holocl::test;  // row(), Match, scratch(), slurp()
 
 std::size_t temporaries(const fs::path& dir) {
   std::size_t n = 0;
@@ -66,23 +59,6 @@ Image noise(std::size_t rows, std::size_t cols, unsigned seed) {
   return img;
 }
 
-class FlatScene : public TargetSource {
- public:
-  explicit FlatScene(std::size_t n) : n_(n) {}
-  void refocus(const Pupil&, bc::buffer& t) override { fill(t); }
-  void view(std::size_t, std::size_t, bc::buffer& t) override { fill(t); }
-  std::size_t view_rows() const override { return 2; }
-  std::size_t view_cols() const override { return 2; }
-  double baseline_mm() const override { return 5; }
-  std::string name() const override { return "flat"; }
-
- private:
-  void fill(bc::buffer& t) {
-    const float v = 0.25f;
-    device().queue().enqueue_fill_buffer(t, &v, sizeof v, 0, n_ * sizeof v);
-  }
-  std::size_t n_;
-};
 
 }  // namespace
 
@@ -158,11 +134,7 @@ BOOST_AUTO_TEST_CASE(full_disk_keeps_the_old_result) {
   write_metrics_json(json, facts, {1.0}, EvalResult{}, EvalSettings{});
   const std::string json_before = slurp(json);
 
-  Optics o;
-  o.rows = 16;
-  o.cols = 16;
-  o.wavelengths_nm = {520};
-  o.phase_range_pi = {2};
+  const Optics o = make_optics(16, 16);
   FlatScene scene(256);
   OptimizeSettings s;
   s.iterations = 4;

@@ -25,10 +25,7 @@ using holocl::test::device;
 
 namespace {
 
-test::Scratch& scratch() {
-  static test::Scratch s("holocl_test_import");
-  return s;
-}
+using test::scratch;
 // A fresh, empty folder per use.
 std::string folder(const std::string& name) {
   const fs::path p = scratch().dir / name;
@@ -144,7 +141,6 @@ const unsigned char kColourJpeg[] = {
 void write_bytes(const std::string& path, const unsigned char* p, std::size_t n) {
   std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(p), std::streamsize(n));
 }
-using test::slurp;
 
 // The message of the holocl::Error `f` throws (the test fails if it throws nothing or something else).
 template <class F>
@@ -644,7 +640,7 @@ BOOST_AUTO_TEST_CASE(bad_inputs_name_the_file) {
   }
   {
     const std::string dir = make("truncated");
-    const std::string full = slurp(dir + "/v_0_0.png");
+    const std::string full = test::slurp(dir + "/v_0_0.png");
     std::ofstream(dir + "/v_0_0.png", std::ios::binary) << full.substr(0, full.size() / 2);
     CHECK_HAS(error_of([&] { import_lightfield(settings(dir)); }), dir + "/v_0_0.png: cannot read PNG");
   }
@@ -713,7 +709,7 @@ BOOST_AUTO_TEST_CASE(cli_import_then_focus_range_of_optimize_and_evaluate) {
   auto run = [&](const std::string& args, const std::string& log) {
     const std::string cmd = std::string(cli) + " " + args + " >" + dir + "/" + log + ".out 2>" + dir + "/" + log + ".err";
     const int rc = std::system(cmd.c_str());
-    return std::pair<int, std::string>{WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(dir + "/" + log + ".err")};
+    return std::pair<int, std::string>{WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, test::slurp(dir + "/" + log + ".err")};
   };
   const std::string lf = dir + "/lf.exr";
   const std::string common = "--folder " + views + " --pattern 'input_Cam{index:03}.png' --grid 3x3 --optics " + dir + "/grey.json";
@@ -737,7 +733,7 @@ BOOST_AUTO_TEST_CASE(cli_import_then_focus_range_of_optimize_and_evaluate) {
   BOOST_REQUIRE_MESSAGE(rc == 0, err);
   std::snprintf(expect, sizeof expect, "evaluate: focus range %g..%g mm (the light field's depth range)", range->first, range->second);
   CHECK_HAS(err, expect);
-  CHECK_HAS(slurp(dir + "/e.json"), "\"z_max_mm\"");
+  CHECK_HAS(test::slurp(dir + "/e.json"), "\"z_max_mm\"");
 
   // Failures: exit 1, the file named, no output, no temporary.
   fs::remove(views + "/input_Cam004.png");

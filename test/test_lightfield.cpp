@@ -48,11 +48,7 @@ double sum_weights(const std::vector<ViewWeight>& w) {
   return s;
 }
 
-// A scratch directory per test program run, removed at exit.
-test::Scratch& scratch() {
-  static test::Scratch s("holocl_test_lightfield");
-  return s;
-}
+using test::scratch;
 
 LightField random_lf(const LightFieldGeometry& g, std::size_t rows, std::size_t cols, std::size_t channels,
                      unsigned seed) {

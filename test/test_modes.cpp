@@ -59,12 +59,7 @@ Case make_case(const Optics& o) {
 
 LossResult eval(CoherentModel& m, const Case& c, const std::vector<double>& phase, const std::vector<double>& scale,
                 std::vector<double>* grad) {
-  std::vector<bc::buffer> t;
-  for (const auto& x : c.targets) t.push_back(test::upload_real(x, m.precision()));
-  bc::buffer ph = test::upload_real(phase, m.precision()), gr = m.make_phase();
-  LossResult r = m.loss_and_gradient(ph, scale, c.pupils, t, gr);
-  if (grad) *grad = test::download_real(gr, m.phase_size(), m.precision());
-  return r;
+  return test::loss_and_gradient(m, c.pupils, c.targets, phase, scale, grad);
 }
 
 // Central differences at a few pixels of every frame: ε = 1e-5 puts truncation (ε²·L''') and rounding

@@ -147,10 +147,11 @@ Optics tiny() {
 }
 
 // Runs `s` straight through, and again as `half` iterations, a checkpoint at `ck` and a resume to s.iterations:
-// the two runs must end bit for bit alike. Returns the straight run's phase.
+// the two runs must end bit for bit alike, and an optimizer with the settings `refused` must refuse the
+// checkpoint. Returns the straight run's phase.
 template <class Scene>
 auto resumed_matches_straight(const Optics& o, Scene& scene, const OptimizeSettings& s, std::size_t half,
-                              const std::string& ck) {
+                              const std::string& ck, const OptimizeSettings& refused) {
   Optimizer straight(device(), o, scene, s);
   straight.run();
   OptimizeSettings first_half = s;
@@ -166,6 +167,8 @@ auto resumed_matches_straight(const Optics& o, Scene& scene, const OptimizeSetti
   BOOST_TEST(std::memcmp(a.data(), b.data(), a.size() * 4) == 0);
   BOOST_TEST(straight.scale() == second.scale());
   BOOST_TEST(straight.history().back().loss == second.history().back().loss);
+  Optimizer wrong(device(), o, scene, refused);
+  BOOST_CHECK_THROW(wrong.resume(ck), Error);
   return a;
 }
 
@@ -222,12 +225,10 @@ BOOST_AUTO_TEST_CASE(checkpoint_resume_is_bit_exact) {
     s.precision = p;
     s.iterations = 20;
     s.probe_every = 0;
-    resumed_matches_straight(o, scene, s, 9, ck);
     // Another seed is another run: its checkpoint is refused.
     OptimizeSettings other = s;
     other.seed = 2;
-    Optimizer wrong(device(), o, scene, other);
-    BOOST_CHECK_THROW(wrong.resume(ck), Error);
+    resumed_matches_straight(o, scene, s, 9, ck, other);
   }
   std::filesystem::remove(ck);
 }
@@ -244,15 +245,13 @@ BOOST_AUTO_TEST_CASE(multi_frame_checkpoint_resume_is_bit_exact) {
   s.frames = 3;
   s.iterations = 12;
   s.probe_every = 5;
-  const auto a = resumed_matches_straight(o, scene, s, 5, ck);
+  OptimizeSettings two = s;
+  two.frames = 2;
+  const auto a = resumed_matches_straight(o, scene, s, 5, ck, two);
   BOOST_TEST(a.size() == 3 * o.rows * o.cols);
   // The frames are not copies of one another: each started from its own draw.
   const std::size_t n = o.rows * o.cols;
   BOOST_TEST(std::memcmp(a.data(), a.data() + n, n * 4) != 0);
-  OptimizeSettings two = s;
-  two.frames = 2;
-  Optimizer wrong(device(), o, scene, two);
-  BOOST_CHECK_THROW(wrong.resume(ck), Error);
   std::filesystem::remove(ck);
 }
 

@@ -113,6 +113,22 @@ Optics make_optics(std::size_t rows, std::size_t cols, std::vector<double> wl, i
   return o;
 }
 
+LossResult loss_and_gradient(CoherentModel& m, const std::vector<Pupil>& pupils,
+                             const std::vector<std::vector<double>>& targets, const std::vector<double>& phase,
+                             const std::vector<double>& scale, std::vector<double>* grad) {
+  std::vector<bc::buffer> t;
+  for (const auto& x : targets) t.push_back(upload_real(x, m.precision()));
+  bc::buffer ph = upload_real(phase, m.precision()), gr = m.make_phase();
+  LossResult r = m.loss_and_gradient(ph, scale, pupils, t, gr);
+  if (grad) *grad = download_real(gr, m.phase_size(), m.precision());
+  return r;
+}
+
+void FlatScene::fill(bc::buffer& t) {
+  const float v = 0.25f;
+  device().queue().enqueue_fill_buffer(t, &v, sizeof v, 0, n_ * sizeof v);
+}
+
 Scratch::Scratch(const std::string& prefix)
     : dir(std::filesystem::temp_directory_path() / (prefix + "_" + std::to_string(::getpid()))) {
   std::filesystem::create_directories(dir);
@@ -120,6 +136,11 @@ Scratch::Scratch(const std::string& prefix)
 Scratch::~Scratch() {
   std::error_code ec;
   std::filesystem::remove_all(dir, ec);
+}
+
+Scratch& scratch() {
+  static Scratch s("holocl_" + std::string(boost::unit_test::framework::master_test_suite().p_name.get()));
+  return s;
 }
 
 std::string slurp(const std::string& path) {

@@ -41,6 +41,29 @@ std::vector<double> random_phase(std::size_t n, unsigned seed, double sigma = M_
 Optics make_optics(std::size_t rows, std::size_t cols, std::vector<double> wl = {520.0}, int padding = 1,
                    double pitch_um = 8.0);
 
+/// m.loss_and_gradient of `phase` for `pupils`, one target image (host values) per pupil, uploaded in m's
+/// precision; *grad, when given, receives ∂L/∂φ (phase_size() values).
+LossResult loss_and_gradient(CoherentModel& m, const std::vector<Pupil>& pupils,
+                             const std::vector<std::vector<double>>& targets, const std::vector<double>& phase,
+                             const std::vector<double>& scale, std::vector<double>* grad);
+
+/// Targets: a constant image of n float values (0.25); enough for an Optimizer to exist and save and refuse
+/// checkpoints.
+class FlatScene : public TargetSource {
+ public:
+  explicit FlatScene(std::size_t n) : n_(n) {}
+  void refocus(const Pupil&, boost::compute::buffer& t) override { fill(t); }
+  void view(std::size_t, std::size_t, boost::compute::buffer& t) override { fill(t); }
+  std::size_t view_rows() const override { return 2; }
+  std::size_t view_cols() const override { return 2; }
+  double baseline_mm() const override { return 5; }
+  std::string name() const override { return "flat"; }
+
+ private:
+  void fill(boost::compute::buffer& t);
+  std::size_t n_;
+};
+
 /// A scratch folder `<temp>/<prefix>_<pid>`, created with the object and removed with it.
 struct Scratch {
   explicit Scratch(const std::string& prefix);
@@ -50,6 +73,10 @@ struct Scratch {
   std::string path(const std::string& name) const { return (dir / name).string(); }
   std::filesystem::path dir;
 };
+
+/// The program's scratch folder, `<temp>/holocl_<test module>_<pid>`, created on first use and removed when the
+/// program ends.
+Scratch& scratch();
 
 /// A file's bytes ("" when it cannot be read), and a file written with exactly `bytes`.
 std::string slurp(const std::string& path);
