@@ -199,15 +199,8 @@ void CoherentModel::apply_pupil(std::size_t mode, const Pupil& p, bc::buffer& ou
 
 void CoherentModel::accumulate_intensity(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols,
                                          double weight, bool first, const bc::buffer& v, bc::buffer& image) {
-  k_acc_intensity_.set_arg(0, int(rows));
-  k_acc_intensity_.set_arg(1, int(cols));
-  k_acc_intensity_.set_arg(2, int(mrows));
-  k_acc_intensity_.set_arg(3, int(mcols));
-  k_acc_intensity_.set_arg(4, int(optics_.channels()));
-  set_real_arg(k_acc_intensity_, 5, weight, precision_);
-  k_acc_intensity_.set_arg(6, int(first));
-  k_acc_intensity_.set_arg(7, v);
-  k_acc_intensity_.set_arg(8, image);
+  set_args(k_acc_intensity_, precision_, int(rows), int(cols), int(mrows), int(mcols), int(optics_.channels()),
+           RealArg{weight}, int(first), v, image);
   launch_2d(device_.queue(), k_acc_intensity_, cols / vec_, rows * optics_.channels());
 }
 
@@ -347,14 +340,8 @@ void CoherentModel::residual_image(std::size_t rows, std::size_t cols, double co
 
 void CoherentModel::weight_field(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols,
                                  double weight, const bc::buffer& g, bc::buffer& v) {
-  k_weight_field_.set_arg(0, int(rows));
-  k_weight_field_.set_arg(1, int(cols));
-  k_weight_field_.set_arg(2, int(mrows));
-  k_weight_field_.set_arg(3, int(mcols));
-  k_weight_field_.set_arg(4, int(optics_.channels()));
-  set_real_arg(k_weight_field_, 5, weight, precision_);
-  k_weight_field_.set_arg(6, g);
-  k_weight_field_.set_arg(7, v);
+  set_args(k_weight_field_, precision_, int(rows), int(cols), int(mrows), int(mcols), int(optics_.channels()),
+           RealArg{weight}, g, v);
   launch_2d(device_.queue(), k_weight_field_, mcols / vec_, mrows * optics_.channels());
 }
 
@@ -655,32 +642,17 @@ void CoherentModel::phase_gradient(const bc::buffer& phase, bc::buffer& grad_pha
   if (nm == 1) {
     fft_->inverse(q, adjoint_[0]);
     fft_count_ += C;
-    k_grad_.set_arg(0, int(optics_.rows));
-    k_grad_.set_arg(1, int(optics_.cols));
-    k_grad_.set_arg(2, int(mrows));
-    k_grad_.set_arg(3, int(mcols));
-    k_grad_.set_arg(4, int(C));
-    k_grad_.set_arg(5, phase);
-    k_grad_.set_arg(6, adjoint_[0]);
-    k_grad_.set_arg(7, grad_phase);
+    set_args(k_grad_, precision_, int(optics_.rows), int(optics_.cols), int(mrows), int(mcols), int(C), phase,
+             adjoint_[0], grad_phase);
     launch_2d(q, k_grad_, optics_.cols / vec_, optics_.rows * C);
   } else {
     // Each mode's adjoint into its frame's slice; a frame's further lines add to it.
     for (std::size_t i = 0; i < nm; ++i) {
       fft_->inverse(q, adjoint_[i]);
       fft_count_ += C;
-      k_grad_mode_.set_arg(0, int(optics_.rows));
-      k_grad_mode_.set_arg(1, int(optics_.cols));
-      k_grad_mode_.set_arg(2, int(mrows));
-      k_grad_mode_.set_arg(3, int(mcols));
-      k_grad_mode_.set_arg(4, int(C));
-      k_grad_mode_.set_arg(5, cl_ulong(modes_[i].frame * image_size()));
-      k_grad_mode_.set_arg(6, alpha_[modes_[i].line]);
-      k_grad_mode_.set_arg(7, int(lines() > 1));
-      k_grad_mode_.set_arg(8, int(modes_[i].line > 0));
-      k_grad_mode_.set_arg(9, phase);
-      k_grad_mode_.set_arg(10, adjoint_[i]);
-      k_grad_mode_.set_arg(11, grad_phase);
+      set_args(k_grad_mode_, precision_, int(optics_.rows), int(optics_.cols), int(mrows), int(mcols), int(C),
+               cl_ulong(modes_[i].frame * image_size()), alpha_[modes_[i].line], int(lines() > 1),
+               int(modes_[i].line > 0), phase, adjoint_[i], grad_phase);
       launch_2d(q, k_grad_mode_, optics_.cols / vec_, optics_.rows * C);
     }
   }

@@ -121,9 +121,12 @@ ImageMetrics Metrics::compare(const bc::buffer& intensity, const bc::buffer& tar
 
   set_args(k_sq_, precision_, int(rows_), int(cols_), int(channels_), int(stride_), RealArg{inv_peak}, scale_,
            intensity, target, partials_);
-  launch_2d(q, k_sq_, stride_, rows_ * channels_);
-  const auto sq = read_reals(q, partials_, channels_ * rows_ * stride_, precision_);
-  m.channel_mse = channel_sums(sq, channels_);
+  // Runs k over `rows` rows a channel and returns its partials summed per channel.
+  auto channel_totals = [&](bc::kernel& k, std::size_t rows) {
+    launch_2d(q, k, stride_, rows * channels_);
+    return channel_sums(read_reals(q, partials_, channels_ * rows * stride_, precision_), channels_);
+  };
+  m.channel_mse = channel_totals(k_sq_, rows_);
   double total = 0;
   for (double& s : m.channel_mse) {
     total += s;
@@ -141,9 +144,7 @@ ImageMetrics Metrics::compare(const bc::buffer& intensity, const bc::buffer& tar
   const double c1 = (ssim_k1 * L) * (ssim_k1 * L), c2 = (ssim_k2 * L) * (ssim_k2 * L);
   set_args(k_v_, precision_, int(rows_), int(cols_), int(channels_), W, int(stride_), RealArg{c1}, RealArg{c2},
            window_, planes_, partials_);
-  launch_2d(q, k_v_, stride_, vrows * channels_);
-  const auto ss = read_reals(q, partials_, channels_ * vrows * stride_, precision_);
-  m.channel_ssim = channel_sums(ss, channels_);
+  m.channel_ssim = channel_totals(k_v_, vrows);
   double mean = 0;
   for (double& s : m.channel_ssim) {
     s /= double(vrows * vcols);
