@@ -13,6 +13,7 @@ PACKAGES=(
   libpng-dev
   libjpeg-dev
   nlohmann-json3-dev
+  clang-format-14
 )
 
 missing=()
