@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "holocl/slm_response.hpp"
+
 namespace holocl {
 
 /// One wavelength of a channel's source spectrum and its share of the channel's intensity.
@@ -37,6 +39,7 @@ struct Optics {
   std::vector<double> phase_range_pi = {2.0, 4.9, 6.1};  ///< SLM phase range per channel, in units of π
   int padding = 1;  ///< 1: circular convolution on the SLM grid; 2: zero-padded (linear) convolution
   Spectrum spectrum;  ///< source bandwidth per channel (JSON key "spectrum"; absent: coherent)
+  SlmResponse slm;    ///< drive levels, phase LUT and fringing (JSON "slm": bits, lut, lut_file, fringing)
 
   std::size_t channels() const { return wavelengths_nm.size(); }
   /// "R", "G", "B" for three wavelengths in that order, "Y" for one, "C<i>" otherwise.

@@ -79,6 +79,7 @@ void Optics::validate() const {
   for (std::size_t i = 0; i < phase_range_pi.size(); ++i)
     positive(phase_range_pi[i], "phase_range_pi[" + std::to_string(i) + "]", "units of π");
   if (padding != 1 && padding != 2) throw Error("optics.padding", "expected 1 or 2, got " + std::to_string(padding));
+  slm.validate(channels());
   if (spectrum.lines < 1 || spectrum.lines > Spectrum::max_lines)
     throw Error("optics.spectrum.lines", "expected an integer in [1, " + std::to_string(Spectrum::max_lines) +
                                              "], got " + std::to_string(spectrum.lines));
@@ -106,6 +107,14 @@ void Optics::validate() const {
 }
 
 namespace {
+
+// The folder of an optics file (a relative slm.lut_file is read from there); empty when `source` is no file.
+std::string base_dir(const std::string& source) {
+  std::ifstream probe(source);
+  if (!probe) return {};
+  const auto slash = source.find_last_of('/');
+  return slash == std::string::npos ? std::string(".") : source.substr(0, slash);
+}
 
 double number(const json& j, const std::string& where) {
   if (!j.is_number()) throw Error(where, "expected a number, got " + std::string(j.type_name()));
@@ -156,6 +165,7 @@ Optics Optics::from_json(const std::string& text, const std::string& source) {
     const std::string where = source + ": " + key;
     if (key == "slm") {
       if (!it->is_object()) throw Error(where, "expected an object {rows, cols, pitch_um}");
+      if (it->contains("lut") && it->contains("lut_file")) throw Error(where, "give lut or lut_file, not both");
       for (auto s = it->begin(); s != it->end(); ++s) {
         const std::string w = source + ": slm." + s.key();
         if (s.key() == "rows")
@@ -164,8 +174,8 @@ Optics Optics::from_json(const std::string& text, const std::string& source) {
           o.cols = integer(*s, w);
         else if (s.key() == "pitch_um")
           o.pitch_um = number(*s, w);
-        else
-          throw Error(w, "unknown key; expected rows, cols or pitch_um");
+        else if (!detail::parse_slm_response_key(o.slm, s.key(), s->dump(), w, base_dir(source)))
+          throw Error(w, "unknown key; expected rows, cols, pitch_um, bits, lut, lut_file or fringing");
       }
     } else if (key == "f1_mm") {
       o.f1_mm = number(*it, where);
@@ -222,6 +232,8 @@ Optics Optics::load(const std::string& path) {
 std::string Optics::to_json() const {
   json j;
   j["slm"] = {{"rows", rows}, {"cols", cols}, {"pitch_um", pitch_um}};
+  // The SLM model's keys only when not the default 8-bit linear drive: old JSON and fingerprints are unchanged.
+  j["slm"].update(json::parse(detail::slm_response_json(slm)));
   j["f1_mm"] = f1_mm;
   j["wavelengths_nm"] = wavelengths_nm;
   j["phase_range_pi"] = phase_range_pi;
