@@ -13,6 +13,7 @@
 #include "holocl/optics.hpp"
 #include "holocl/pupil.hpp"
 #include "holocl/sampler.hpp"
+#include "holocl/slm_response.hpp"
 // io and plot
 #include "holocl/image.hpp"
 #include "holocl/png.hpp"
@@ -27,6 +28,7 @@
 #include "holocl/refocus.hpp"
 #include "holocl/metrics.hpp"
 #include "holocl/adam.hpp"
+#include "holocl/slm.hpp"
 // optimize and run
 #include "holocl/optimizer.hpp"
 #include "holocl/evaluate.hpp"

@@ -1,0 +1,209 @@
+#include "holocl/slm.hpp"
+
+#include <cmath>
+#include <vector>
+
+#include "holocl/error.hpp"
+#include "holocl/detail/launch.hpp"
+#include "holocl/detail/programs.hpp"
+
+namespace bc = boost::compute;
+
+namespace holocl {
+
+const char* to_string(Quantize q) {
+  switch (q) {
+    case Quantize::none: return "none";
+    case Quantize::ste: return "ste";
+    case Quantize::gumbel: return "gumbel";
+  }
+  return "?";
+}
+
+Quantize parse_quantize(const std::string& t, const std::string& what) {
+  if (t == "none") return Quantize::none;
+  if (t == "ste") return Quantize::ste;
+  if (t == "gumbel") return Quantize::gumbel;
+  throw Error(what, "expected none, ste or gumbel, got '" + t + "'");
+}
+
+SlmModel::SlmModel(Device& device, const Optics& optics, Precision precision, std::size_t frames)
+    : device_(device), optics_(optics), precision_(precision), frames_(frames),
+      n_(frames * optics.channels() * optics.rows * optics.cols) {
+  optics_.validate();
+  const SlmCoder coder(optics_);
+  levels_ = int(coder.levels());
+  const std::size_t C = optics_.channels();
+  std::vector<double> wrapped, lut;
+  std::vector<int> wcode, woff, wlen;
+  for (std::size_t c = 0; c < C; ++c) {
+    woff.push_back(int(wrapped.size()));
+    wlen.push_back(int(coder.wrapped(c).size()));
+    wrapped.insert(wrapped.end(), coder.wrapped(c).begin(), coder.wrapped(c).end());
+    wcode.insert(wcode.end(), coder.wrapped_codes(c).begin(), coder.wrapped_codes(c).end());
+    lut.insert(lut.end(), coder.lut(c).begin(), coder.lut(c).end());
+  }
+  const auto& ctx = device_.context();
+  auto& q = device_.queue();
+  const std::size_t rs = real_size(precision_);
+  wrapped_ = bc::buffer(ctx, wrapped.size() * rs);
+  lut_ = bc::buffer(ctx, lut.size() * rs);
+  write_reals(q, wrapped_, wrapped, precision_);
+  write_reals(q, lut_, lut, precision_);
+  auto ints = [&](bc::buffer& b, const std::vector<int>& v) {
+    b = bc::buffer(ctx, v.size() * sizeof(int));
+    q.enqueue_write_buffer(b, 0, v.size() * sizeof(int), v.data());
+  };
+  ints(wcode_, wcode);
+  ints(woff_, woff);
+  ints(wlen_, wlen);
+  const SlmResponse& r = optics_.slm;
+  if (r.fringing()) {
+    std::vector<double> taps = r.kernel.empty() ? r.gaussian_taps() : r.kernel;
+    radius_ = r.kernel.empty() ? r.gaussian_radius() : int(r.kernel_size / 2);
+    taps_ = bc::buffer(ctx, taps.size() * rs);
+    write_reals(q, taps_, taps, precision_);
+    tmp_ = bc::buffer(ctx, n_ * rs);
+    driven_ = bc::buffer(ctx, n_ * rs);
+  }
+  Programs& p = device_.programs();
+  k_drive_ = p.kernel("slm.cl", "slm_drive", precision_);
+  k_gumbel_ = p.kernel("slm.cl", "slm_gumbel", precision_);
+  k_scale_ = p.kernel("slm.cl", "slm_scale", precision_);
+  k_fringe1_ = p.kernel("slm.cl", "slm_fringe_1d", precision_);
+  k_fringe2_ = p.kernel("slm.cl", "slm_fringe_2d", precision_);
+}
+
+std::size_t SlmModel::device_bytes() const {
+  std::size_t b = 0;
+  for (const bc::buffer* x : {&wrapped_, &wcode_, &woff_, &wlen_, &lut_, &taps_, &tmp_, &driven_, &jac_})
+    if (x->get()) b += x->size();
+  return b;
+}
+
+double SlmModel::temperature(std::size_t it, std::size_t iterations) const {
+  const double t = iterations > 1 ? double(std::min(it, iterations - 1)) / double(iterations - 1) : 1.0;
+  return schedule_.tau_start * std::pow(schedule_.tau_end / schedule_.tau_start, t);
+}
+
+void SlmModel::drive(const bc::buffer& phase, bc::buffer& out, int mode) {
+  bc::kernel& k = k_drive_;
+  k.set_arg(0, int(n_));
+  k.set_arg(1, int(optics_.rows * optics_.cols));
+  k.set_arg(2, int(optics_.channels()));
+  k.set_arg(3, levels_);
+  k.set_arg(4, mode);
+  k.set_arg(5, phase);
+  k.set_arg(6, wrapped_);
+  k.set_arg(7, wcode_);
+  k.set_arg(8, woff_);
+  k.set_arg(9, wlen_);
+  k.set_arg(10, lut_);
+  k.set_arg(11, out);
+  launch_1d(device_.queue(), k, n_);
+}
+
+void SlmModel::convolve(const bc::buffer& in, bc::buffer& out, bool adjoint) {
+  const int rows = int(optics_.rows), cols = int(optics_.cols), images = int(n_ / (optics_.rows * optics_.cols));
+  const int edge = optics_.padding == 1 ? 0 : 1;
+  auto& q = device_.queue();
+  if (optics_.slm.kernel.empty()) {
+    // Separable: columns then rows forward; the adjoint of a product is the product of adjoints in reverse order
+    // (the two passes commute here, but the order is kept exact anyway).
+    auto pass = [&](const bc::buffer& src, bc::buffer& dst, int axis) {
+      bc::kernel& k = k_fringe1_;
+      k.set_arg(0, rows);
+      k.set_arg(1, cols);
+      k.set_arg(2, images);
+      k.set_arg(3, axis);
+      k.set_arg(4, radius_);
+      k.set_arg(5, edge);
+      k.set_arg(6, int(adjoint));
+      k.set_arg(7, taps_);
+      k.set_arg(8, src);
+      k.set_arg(9, dst);
+      launch_2d(q, k, optics_.cols, optics_.rows * std::size_t(images));
+    };
+    pass(in, tmp_, adjoint ? 1 : 0);
+    pass(tmp_, out, adjoint ? 0 : 1);
+    return;
+  }
+  bc::kernel& k = k_fringe2_;
+  k.set_arg(0, rows);
+  k.set_arg(1, cols);
+  k.set_arg(2, images);
+  k.set_arg(3, radius_);
+  k.set_arg(4, edge);
+  k.set_arg(5, int(adjoint));
+  k.set_arg(6, taps_);
+  k.set_arg(7, in);
+  k.set_arg(8, out);
+  launch_2d(q, k, optics_.cols, optics_.rows * std::size_t(images));
+}
+
+void SlmModel::fringe_forward(const bc::buffer& in, bc::buffer& out) {
+  if (!fringing()) throw Error("SlmModel::fringe_forward", "the optics have no fringing");
+  convolve(in, out, false);
+}
+void SlmModel::fringe_adjoint(const bc::buffer& in, bc::buffer& out) {
+  if (!fringing()) throw Error("SlmModel::fringe_adjoint", "the optics have no fringing");
+  convolve(in, out, true);
+}
+
+void SlmModel::forward(const bc::buffer& phase, bc::buffer& shown, Quantize q, std::size_t iteration,
+                       std::size_t iterations, std::uint64_t seed) {
+  jac_valid_ = false;
+  bc::buffer& driven = fringing() ? driven_ : shown;
+  if (q == Quantize::gumbel) {
+    if (!jac_.get()) jac_ = bc::buffer(device_.context(), n_ * real_size(precision_));
+    bc::kernel& k = k_gumbel_;
+    k.set_arg(0, int(n_));
+    k.set_arg(1, int(optics_.rows * optics_.cols));
+    k.set_arg(2, int(optics_.channels()));
+    k.set_arg(3, levels_);
+    set_real_arg(k, 4, temperature(iteration, iterations), precision_);
+    k.set_arg(5, cl_ulong(seed * 0x9E3779B97F4A7C15ull + iteration));
+    k.set_arg(6, phase);
+    k.set_arg(7, wrapped_);
+    k.set_arg(8, wcode_);
+    k.set_arg(9, woff_);
+    k.set_arg(10, wlen_);
+    k.set_arg(11, lut_);
+    k.set_arg(12, driven);
+    k.set_arg(13, jac_);
+    launch_1d(device_.queue(), k, n_);
+    jac_valid_ = true;
+  } else {
+    drive(phase, driven, q == Quantize::none ? 0 : 1);
+  }
+  if (fringing()) convolve(driven, shown, false);
+}
+
+void SlmModel::adjoint(bc::buffer& grad_shown, bc::buffer& grad_phase) {
+  if (fringing())
+    convolve(grad_shown, grad_phase, true);
+  else
+    device_.queue().enqueue_copy_buffer(grad_shown, grad_phase, 0, 0, n_ * real_size(precision_));
+  if (jac_valid_) {
+    bc::kernel& k = k_scale_;
+    k.set_arg(0, int(n_));
+    k.set_arg(1, jac_);
+    k.set_arg(2, grad_phase);
+    launch_1d(device_.queue(), k, n_);
+  }
+}
+
+void SlmModel::display(const bc::buffer& phase, bc::buffer& shown) {
+  bc::buffer& driven = fringing() ? driven_ : shown;
+  drive(phase, driven, 1);
+  if (fringing()) convolve(driven, shown, false);
+}
+
+void SlmModel::fringe(const bc::buffer& driven, bc::buffer& shown) {
+  if (fringing())
+    convolve(driven, shown, false);
+  else
+    device_.queue().enqueue_copy_buffer(driven, shown, 0, 0, n_ * real_size(precision_));
+}
+
+}  // namespace holocl
