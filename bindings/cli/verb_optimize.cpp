@@ -179,10 +179,14 @@ int optimize(int argc, char** argv) {
   a.flag("no-eval", "skip the final evaluation (metrics.json then has no families)");
   a.option("prune", "on: each pupil's work on a grid just large enough for its band (same gradients, less work); off",
            "on");
+  a.option("quantize", "SLM drive quantization in the optimization: none (quantize the output only), ste "
+                       "(straight-through) or gumbel (Gumbel-softmax); auto: none at 8 bits, ste below",
+           "auto");
   if (!a.parse(argc, argv)) return 0;
 
   // Every argument is checked before a scene is rendered or a device touched.
   OptimizeSettings s;
+  if (a.get("quantize") != "auto") s.quantize = parse_quantize(a.get("quantize"));
   s.method = parse_method(a.get("method"));
   s.iterations = std::size_t(a.get_int("iterations", 1, 100000000));
   s.pupils = std::size_t(a.get_int("pupils", 1, 64));
@@ -222,6 +226,10 @@ int optimize(int argc, char** argv) {
   }
   s.validate();
   es.validate();
+  if (a.get("quantize") == "auto") s.quantize = scene.optics.slm.bits < 8 ? Quantize::ste : Quantize::none;
+  std::fprintf(stderr, "optimize: SLM %d bit(s), %s LUT, fringing %s, --quantize %s\n", scene.optics.slm.bits,
+               scene.optics.slm.linear() ? "linear" : "given", scene.optics.slm.fringing() ? "on" : "off",
+               to_string(s.quantize));
   std::fprintf(stderr, "optimize: %s on scene '%s' (%zux%zu views of %zux%zu, %zu channel(s)), B = %zu, focus %g..%g mm (%s)\n",
                to_string(s.method), scene.name.c_str(), scene.lf.view_rows(), scene.lf.view_cols(), scene.lf.rows(),
                scene.lf.cols(), scene.optics.channels(), s.pupils, s.sampler.z_min_mm, s.sampler.z_max_mm, range_source);
@@ -298,28 +306,36 @@ int optimize(int argc, char** argv) {
   f.spectrum = scene.optics.spectrum;
   f.pupil_d_min_mm = s.sampler.d_min_frac * Eb;
   f.pupil_d_max_mm = s.sampler.d_max_frac * Eb;
+  f.quantize = to_string(s.quantize);
+  f.slm_bits = scene.optics.slm.bits;
   {
     std::error_code ec;
     fs::create_directories(out, ec);
     if (ec || !fs::is_directory(out)) throw Error("--out", "cannot create the output folder '" + out + "'");
   }
+  // phase.exr: the driven phase (each pixel's drive code through the LUT); the continuous one beside it.
   const auto phase = opt.phase();
-  write_phase_exr(out + "/phase.exr", scene.optics, phase, opt.scale(), f);
+  const auto driven = opt.driven_phase();
+  write_phase_exr(out + "/phase.exr", scene.optics, driven, opt.scale(), f);
+  write_phase_exr(out + "/phase_continuous.exr", scene.optics, phase, opt.scale(), f);
   write_slm_pngs(out, scene.optics, phase);
   write_convergence(out, opt.history());
   EvalResult ev;
   if (!a.is_set("no-eval")) {
     const double te = now_s();
-    ev = evaluate(opt.model(), opt.phase_buffer(), opt.scale(), targets.target_fn(), es);
+    // Scored as `holocl evaluate phase.exr` scores it: the driven phase through the optics' fringing.
+    bc::buffer drv = opt.model().make_phase(driven), shown = opt.model().make_phase();
+    opt.slm().fringe(drv, shown);
+    ev = evaluate(opt.model(), shown, opt.scale(), targets.target_fn(), es);
     std::fprintf(stderr, "evaluate: %zu pupils in %.1f s\n", ev.pupils.size(), now_s() - te);
-    write_views_png(out + "/views.png", opt.model(), opt.phase_buffer(), opt.scale(), targets, ev);
+    write_views_png(out + "/views.png", opt.model(), shown, opt.scale(), targets, ev);
   }
   write_metrics_json(out + "/metrics.json", f, opt.scale(), ev, es);
   for (const FamilyStats& fs_ : ev.families)
     std::printf("%-17s psnr %6.2f dB [%6.2f, %6.2f]  ssim %.3f  psnr_ls %6.2f dB  ssim_ls %.3f\n",
                 to_string(fs_.family), fs_.psnr.mean, fs_.psnr.min, fs_.psnr.max, fs_.ssim.mean, fs_.psnr_ls.mean,
                 fs_.ssim_ls.mean);
-  std::printf("wrote %s/{phase.exr, slm_*.png, metrics.json, convergence.csv, convergence.png%s}\n", out.c_str(),
+  std::printf("wrote %s/{phase.exr, phase_continuous.exr, slm_*.png, metrics.json, convergence.csv, convergence.png%s}\n", out.c_str(),
               a.is_set("no-eval") ? "" : ", views.png");
   return g_interrupt ? 130 : 0;
 }
@@ -348,6 +364,13 @@ int evaluate_verb(int argc, char** argv) {
   LightFieldTargets targets(dev, scene.lf, scene.optics, prec, scene.name);
   CoherentModel model(dev, scene.optics, prec, fft, pf.frames);
   bc::buffer phase = model.make_phase(pf.phase);
+  if (scene.optics.slm.fringing()) {  // the display's fringing, applied to the driven phase the file holds
+    SlmModel slm(dev, scene.optics, prec, pf.frames);
+    bc::buffer driven = phase;
+    phase = model.make_phase();
+    slm.fringe(driven, phase);
+    std::fprintf(stderr, "evaluate: the optics' fringing applied to the phase\n");
+  }
   if (pf.frames > 1) std::fprintf(stderr, "evaluate: %zu frames, scored by their mean intensity\n", pf.frames);
   const double t0 = now_s();
   EvalResult ev = evaluate(model, phase, pf.scale, targets.target_fn(), es);

@@ -53,6 +53,12 @@ int view(int argc, char** argv) {
   const double t0 = now_s();
   CoherentModel model(dev, optics, prec, fft, pf.frames);
   bc::buffer phase_buf = model.make_phase(pf.phase), img = model.make_image();
+  if (optics.slm.fringing()) {  // the display's fringing, applied to the driven phase the file holds
+    SlmModel slm(dev, optics, prec, pf.frames);
+    bc::buffer driven = phase_buf;
+    phase_buf = model.make_phase();
+    slm.fringe(driven, phase_buf);
+  }
   const double t1 = now_s();
   model.set_phase(phase_buf);
   if (frame)

@@ -23,6 +23,7 @@
 #include "holocl/adam.hpp"
 #include "holocl/coherent.hpp"
 #include "holocl/sampler.hpp"
+#include "holocl/slm.hpp"
 
 namespace holocl {
 
@@ -66,6 +67,8 @@ struct OptimizeSettings {
   Precision precision = Precision::f32;
   FftBackend fft = FftBackend::automatic;
   bool prune = true;  ///< pupil-band-limited evaluation (CoherentModel::set_pruning): same gradients, less work
+  /// The SLM model's surrogate for drive quantization (holocl/slm.hpp, docs/optimization.md "The SLM model").
+  Quantize quantize = Quantize::none;
   /// Throws holocl::Error naming the option ("--pupils") for bad values.
   void validate() const;
 };
@@ -99,6 +102,12 @@ class Optimizer {
   std::vector<float> phase() const;
   boost::compute::buffer& phase_buffer() noexcept { return phase_; }
   CoherentModel& model() noexcept { return model_; }
+  /// The SLM model between the phase and the field (optics.slm; holocl/slm.hpp).
+  SlmModel& slm() noexcept { return slm_; }
+  /// The driven phase, LUT_c[code(φ)] per pixel, [frames][channels][rows][cols] (what phase.exr holds).
+  std::vector<float> driven_phase() const;
+  /// What the display shows for the current phase, F ∗ LUT[code(φ)], on the device (for views and evaluation).
+  const boost::compute::buffer& shown_phase();
   /// Bytes of the device buffers held now: model, targets' source, phase Adam, phase, gradient and probe images.
   /// Buffers only grow (the model's pruned path on its first pruned pupil), so after run() this is the peak.
   std::size_t device_bytes() const;
@@ -118,6 +127,8 @@ class Optimizer {
 
  private:
   void fill_target(std::size_t j, const Pupil& p, boost::compute::buffer& t);
+  /// One loss and gradient through the SLM model (optimizer_slm.cpp): φ → φ_shown → L → ∂L/∂φ into grad_.
+  LossResult slm_loss_and_gradient(const std::vector<Pupil>& pupils, const TargetFn& targets);
   std::string fingerprint() const;
 
   Device& device_;
@@ -125,6 +136,8 @@ class Optimizer {
   TargetSource& scene_;
   OptimizeSettings settings_;
   CoherentModel model_;
+  SlmModel slm_;
+  boost::compute::buffer shown_, grad_shown_;  ///< φ_shown and ∂L/∂φ_shown, allocated when the model is not the identity
   PupilSampler sampler_;
   DeviceAdam phase_adam_;
   HostAdam scale_adam_;

@@ -5,8 +5,10 @@
 //                    (per channel), holocl.method, holocl.scene — readable by `holocl view` and `holocl evaluate`.
 //                    K > 1 frames: one part per frame, named frame0 … frame<K−1>, each with those channels and
 //                    attributes (one frame: the single-part file)
-//   slm_<ch>.png     8-bit SLM drive image per channel: the phase wrapped to [0, 2π) mapped through the channel's
-//                    phase range (0 → 0, phase_range_pi·π → 255), so 2π reaches 255·2/phase_range_pi;
+//                    It holds the **driven** phase, LUT_c[code] of each pixel's drive code (optics.slm; holocl/slm.hpp)
+//   phase_continuous.exr  the same for the optimized (continuous) phase, wrapped to (−π, π]
+//   slm_<ch>.png     8-bit SLM drive image per channel: each pixel's drive code (the code whose LUT phase is nearest
+//                    to the phase modulo 2π; slm_response.hpp), times 2^(8−b) for b-bit drive levels;
 //                    slm_<ch>_<k>.png per frame k when K > 1
 //   metrics.json     run facts and families.<family>.<metric>.{mean,min,max}
 //   convergence.csv  iteration, wall_s, loss, probe_psnr (empty where no probe was taken)
@@ -31,6 +33,8 @@ struct RunFacts {
   std::size_t frames = 1;                ///< K
   Spectrum spectrum;                     ///< the optics' source spectrum (empty fwhm_nm: coherent)
   double pupil_d_min_mm = 0, pupil_d_max_mm = 0;  ///< the training pupils' diameter range; 0: not reported
+  std::string quantize;                  ///< the SLM model's surrogate (holocl/slm.hpp); empty: not reported
+  int slm_bits = 8;                      ///< optics.slm.bits, reported with quantize
 };
 
 /// `phase` holds K frames ([frames][channels][rows][cols]); K is its size over the optics' image.

@@ -66,6 +66,7 @@ Optimizer::Optimizer(Device& device, const Optics& optics, TargetSource& scene, 
       scene_(scene),
       settings_((settings.validate(), settings)),
       model_(device, optics, settings.precision, settings.fft, settings.frames),
+      slm_(device, optics, settings.precision, settings.frames),
       sampler_(optics, settings.sampler, settings.seed),
       phase_adam_(device, settings.precision, model_.phase_size(), settings.phase_adam),
       scale_adam_(optics.channels(), settings.scale_adam) {
@@ -128,7 +129,8 @@ std::vector<Pupil> Optimizer::next_pupils() {
 
 std::size_t Optimizer::device_bytes() const {
   return model_.device_bytes() + scene_.device_bytes() + phase_adam_.device_bytes() + phase_.size() + grad_.size() +
-         probe_image_.size() + probe_target_.size();
+         probe_image_.size() + probe_target_.size() + slm_.device_bytes() +
+         (shown_.get() ? shown_.size() + grad_shown_.size() : 0);
 }
 
 void Optimizer::fill_target(std::size_t, const Pupil& p, bc::buffer& t) {
@@ -150,7 +152,7 @@ void Optimizer::fill_target(std::size_t, const Pupil& p, bc::buffer& t) {
 
 double Optimizer::probe_psnr() {
   if (probe_.empty()) return NAN;
-  model_.set_phase(phase_);
+  model_.set_phase(slm_.identity(settings_.quantize) ? phase_ : shown_phase());  // what the display shows
   const std::size_t n = model_.image_size(), C = optics_.channels(), N = n / C;
   std::vector<double> img(n), tgt(n);
   std::vector<float> f(settings_.precision == Precision::f32 ? n : 0);
@@ -201,7 +203,8 @@ std::size_t Optimizer::run(const ProgressFn& progress, const std::atomic<bool>* 
     }
     const double t0 = now_s();
     const std::vector<Pupil> pupils = next_pupils();
-    LossResult r = model_.loss_and_gradient(phase_, scale_, pupils, targets, grad_);
+    LossResult r = slm_.identity(settings_.quantize) ? model_.loss_and_gradient(phase_, scale_, pupils, targets, grad_)
+                                                     : slm_loss_and_gradient(pupils, targets);
     phase_adam_.step(phase_, grad_, "∂L/∂φ at iteration " + std::to_string(iteration_ + 1));
     const std::vector<double> before = scale_;
     scale_adam_.step(scale_, r.grad_scale);
@@ -272,6 +275,7 @@ std::string Optimizer::fingerprint() const {
     << ";prune=" << settings_.prune << ";J=" << settings_.focal_planes << ";stft=" << settings_.stft_filter_frac << ";scene=" << scene_.name()
     << ";optics=" << optics_.to_json();
   if (settings_.frames > 1) s << ";K=" << settings_.frames;  // absent for one frame: older checkpoints still match
+  if (settings_.quantize != Quantize::none) s << ";quantize=" << to_string(settings_.quantize);
   return s.str();
 }
 

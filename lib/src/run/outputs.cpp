@@ -136,13 +136,11 @@ void write_slm_pngs(const std::string& dir, const Optics& optics, const std::vec
   for (std::size_t k = 0; k < K; ++k)
     for (std::size_t c = 0; c < optics.channels(); ++c) {
       std::vector<std::uint8_t> px(N);
-      const double range = optics.phase_range_pi[c] * M_PI;
       const float* frame = phase.data() + k * image;
-      for (std::size_t i = 0; i < N; ++i) {
-        double p = std::fmod(double(frame[c * N + i]), 2 * M_PI);
-        if (p < 0) p += 2 * M_PI;
-        px[i] = std::uint8_t(std::lround(std::min(255.0, 255.0 * p / range)));
-      }
+      // The drive code (slm_response.hpp) scaled to the PNG's 8 bits.
+      const SlmCoder coder(optics);
+      const unsigned shift = unsigned(8 - optics.slm.bits);
+      for (std::size_t i = 0; i < N; ++i) px[i] = std::uint8_t(coder.code(c, double(frame[c * N + i])) << shift);
       // One frame: slm_<ch>.png as always; K frames: slm_<ch>_<k>.png, in display order.
       const std::string name = optics.channel_name(c) + (K > 1 ? "_" + std::to_string(k) : "");
       write_png(dir + "/slm_" + name + ".png", px, optics.rows, optics.cols, 1);
@@ -200,6 +198,7 @@ std::string metrics_json(const RunFacts& f, const std::vector<double>& scale, co
   if (!f.spectrum.fwhm_nm.empty())
     j["spectrum"] = {{"fwhm_nm", f.spectrum.fwhm_nm}, {"lines", f.spectrum.lines}};
   if (f.device_memory_bytes) j["device_memory_bytes"] = f.device_memory_bytes;
+  if (!f.quantize.empty()) j["slm"] = {{"bits", f.slm_bits}, {"quantize", f.quantize}};
   j["scale"] = scale;
   const nlohmann::json e = nlohmann::json::parse(eval_json(eval, settings));
   j["families"] = e.at("families");
