@@ -107,7 +107,7 @@ BOOST_AUTO_TEST_CASE(optics_json) {
   row("O5", parse(R"({"focal_mm": 400})"),
       "o.json: focal_mm: unknown key; expected slm, f1_mm, wavelengths_nm, phase_range_pi, padding or spectrum");
   row("O6", parse(R"({"slm": 5})"), "o.json: slm: expected an object {rows, cols, pitch_um}");
-  row("O7", parse(R"({"slm": {"row": 4}})"), "o.json: slm.row: unknown key; expected rows, cols or pitch_um");
+  row("O7", parse(R"({"slm": {"row": 4}})"), "o.json: slm.row: unknown key; expected rows, cols, pitch_um, bits, lut, lut_file or fringing");
   row("O8", parse(R"({"slm": {"rows": "48"}})"), "o.json: slm.rows: expected an integer, got \"48\"");
   row("O9", parse(R"({"slm": {"rows": 48.5}})"), "o.json: slm.rows: expected an integer, got 48.5");
   row("O10", parse(R"({"slm": {"rows": 0}})"), "o.json: slm.rows: expected an integer in [1, 32768], got 0");
@@ -157,6 +157,36 @@ BOOST_AUTO_TEST_CASE(optics_json) {
     nan.spectrum.lines = 3;
     row("O35", [&] { nan.validate(); }, "optics.spectrum.fwhm_nm[0]: expected a finite bandwidth ≥ 0 nm, got nan");
   }
+  // The SLM model (issue 18): "slm": {"bits", "lut" | "lut_file", "fringing": {"sigma_px" | "kernel"}}.
+  row("O36", parse(R"({"slm": {"bits": 0}})"), "o.json: slm.bits: expected an integer in [1, 8], got 0");
+  row("O37", parse(R"({"slm": {"bits": 9}})"), "o.json: slm.bits: expected an integer in [1, 8], got 9");
+  row("O38", parse(R"({"wavelengths_nm": [520], "slm": {"bits": 1, "lut": [[0, 1, 2]]}})"),
+      "o.json: optics.slm.lut[0]: expected 2^bits = 2 phases (one per drive code), got 3");
+  row("O39", parse(R"({"wavelengths_nm": [520], "slm": {"bits": 1, "lut": [[1, 1]]}})"),
+      "o.json: optics.slm.lut[0][1]: expected strictly increasing phases, got 1 after 1");
+  {
+    Optics nan;
+    nan.slm.bits = 1;
+    nan.slm.lut = {{0, std::nan("")}, {0, 1}, {0, 1}};
+    row("O40", [&] { nan.validate(); }, "optics.slm.lut[0][1]: expected a finite phase in radians, got nan");
+  }
+  row("O41", parse(R"({"slm": {"bits": 1, "lut": [[0, 1]]}})"),
+      "o.json: optics.slm.lut: expected one table per wavelength (3), got 1");
+  row("O42", parse(R"({"slm": {"fringing": {"sigma_px": -1}}})"),
+      "o.json: optics.slm.fringing.sigma_px: expected σ in pixels with 0 ≤ σ ≤ 4, got -1");
+  row("O43", parse(R"({"slm": {"fringing": {"sigma_px": 5}}})"),
+      "o.json: optics.slm.fringing.sigma_px: expected σ in pixels with 0 ≤ σ ≤ 4, got 5");
+  row("O44", parse(R"({"slm": {"fringing": {"kernel": [[0, 0, 0], [0, 2, 0], [0, 0, 0]]}}})"),
+      "o.json: optics.slm.fringing.kernel: expected a normalized kernel (entries summing to 1), got a sum of 2");
+  row("O45", parse(R"({"slm": {"fringing": {"kernel": [[0.5, 0, 0], [0, 0.5, 0], [0, 0, 0]]}}})"),
+      "o.json: optics.slm.fringing.kernel[0][0]: expected a symmetric kernel (k[i][j] = k[n−1−i][n−1−j]), got 0.5 "
+      "against 0");
+  row("O46", parse(R"({"slm": {"fringing": {"kernel": [[0.5, 0], [0, 0.5]]}}})"),
+      "o.json: optics.slm.fringing.kernel: expected a square kernel of odd size 3 to 7");
+  row("O47", parse(R"({"slm": {"lut_file": "/nonexistent/lut.csv"}})"), "/nonexistent/lut.csv: cannot open the LUT file");
+  row("O48", parse(R"({"slm": {"lut": [], "lut_file": "lut.csv"}})"), "o.json: slm: give lut or lut_file, not both");
+  row("O49", parse(R"({"slm": {"fringing": {"sigma": 1}}})"),
+      "o.json: slm.fringing.sigma: unknown key; expected sigma_px or kernel");
   // Every accepted optics round-trips (the fuzz target checks this on random inputs).
   const Optics o = Optics::from_json(R"({"slm": {"rows": 48, "cols": 64}, "padding": 2})");
   BOOST_TEST(Optics::from_json(o.to_json()).to_json() == o.to_json());

@@ -139,6 +139,13 @@ echo '{"spectrum": {"fwhm_nm": [-2, 2, 2], "lines": 3}}' >spectrum.json
 row F7 "holocl optimize: error: spectrum.json: optics.spectrum.fwhm_nm[0]: expected a finite bandwidth ≥ 0 nm, got -2" \
   run "$holocl" optimize --builtin layers --size 32x48 --optics spectrum.json --out run
 
+# Q: the SLM model (issue 18)
+row Q1 "holocl optimize: error: --quantize: expected none, ste or gumbel, got 'round'" run \
+  "$holocl" optimize --builtin layers --size 32x48 --quantize round --out run
+echo '{"slm": {"bits": 4, "fringing": {"sigma_px": 4.5}}}' >fringing.json
+row Q2 "holocl optimize: error: fringing.json: optics.slm.fringing.sigma_px: expected σ in pixels with 0 ≤ σ ≤ 4, got 4.5" \
+  run "$holocl" optimize --builtin layers --size 32x48 --optics fringing.json --out run
+
 # V: environment variables, read when the device and its kernels are set up
 row V1 "holocl view: error: HOLOCL_DEVICE=$nodev: no OpenCL device's platform or device name contains this text; devices that exist:" \
   o.exr "$holocl" view --phase phase.exr --pupil d=2 --out o.exr

@@ -1,0 +1,362 @@
+// The SLM model (docs/conventions.md, "The SLM model"): drive codes through a LUT, fringing as a phase-domain
+// convolution and its exact adjoint, the quantization surrogates, and the outputs on the code grid.
+#define BOOST_TEST_MODULE slm
+#include <unistd.h>
+
+#include <boost/test/unit_test.hpp>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "holocl/outputs.hpp"
+#include "holocl/png.hpp"
+#include "support/support.hpp"
+
+namespace bc = boost::compute;
+namespace fs = std::filesystem;
+using namespace holocl;
+using holocl::test::device;
+
+namespace {
+
+Optics make_optics(std::size_t rows, std::size_t cols, std::size_t channels, int padding, double sigma = 0,
+                   int bits = 8) {
+  Optics o;
+  o.rows = rows;
+  o.cols = cols;
+  o.wavelengths_nm = channels == 1 ? std::vector<double>{520} : std::vector<double>{660, 520, 440};
+  o.phase_range_pi.assign(channels, 2.0);
+  o.padding = padding;
+  o.slm.sigma_px = sigma;
+  o.slm.bits = bits;
+  o.validate();
+  return o;
+}
+
+std::vector<double> random_values(std::size_t n, unsigned seed, double a, double b) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(a, b);
+  std::vector<double> v(n);
+  for (auto& x : v) x = u(rng);
+  return v;
+}
+
+double dot(const std::vector<double>& a, const std::vector<double>& b) {
+  double s = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) s += a[i] * b[i];
+  return s;
+}
+
+// The fringing forward pass by its definition, on the host: out = Σ_{s,t} k[s][t]·in[edge(y + s)][edge(x + t)].
+std::vector<double> host_fringe(const Optics& o, std::size_t images, const std::vector<double>& in) {
+  const SlmResponse& r = o.slm;
+  int R = 0;
+  std::vector<double> k;
+  if (r.kernel.empty()) {
+    const auto g = r.gaussian_taps();
+    R = r.gaussian_radius();
+    const std::size_t n = g.size();
+    k.resize(n * n);
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t j = 0; j < n; ++j) k[i * n + j] = g[i] * g[j];
+  } else {
+    k = r.kernel;
+    R = int(r.kernel_size / 2);
+  }
+  const int rows = int(o.rows), cols = int(o.cols), n = 2 * R + 1;
+  auto edge = [&](int v, int len) {
+    if (o.padding == 1) return ((v % len) + len) % len;
+    return std::clamp(v, 0, len - 1);
+  };
+  std::vector<double> out(in.size());
+  for (std::size_t im = 0; im < images; ++im)
+    for (int y = 0; y < rows; ++y)
+      for (int x = 0; x < cols; ++x) {
+        double acc = 0;
+        for (int s = -R; s <= R; ++s)
+          for (int t = -R; t <= R; ++t)
+            acc += k[std::size_t((s + R) * n + t + R)] *
+                   in[im * std::size_t(rows * cols) + std::size_t(edge(y + s, rows) * cols + edge(x + t, cols))];
+        out[im * std::size_t(rows * cols) + std::size_t(y * cols + x)] = acc;
+      }
+  return out;
+}
+
+Pupil pupil(double x, double y, double z, double d, double soft = 0) {
+  Pupil p;
+  p.x = x, p.y = y, p.z = z, p.d = d, p.soft_mm = soft;
+  return p;
+}
+
+Optics with_kernel5(Optics o) {
+  // A measured-looking 5×5 kernel: centro-symmetric, not separable, sum 1.
+  std::vector<double> k(25);
+  for (int i = 0; i < 5; ++i)
+    for (int j = 0; j < 5; ++j) k[std::size_t(i * 5 + j)] = std::exp(-0.4 * ((i - 2) * (i - 2) + 0.6 * (j - 2) * (j - 2) + 0.3 * (i - 2) * (j - 2)));
+  double s = 0;
+  for (double v : k) s += v;
+  for (double& v : k) v /= s;
+  o.slm.sigma_px = 0;
+  o.slm.kernel = k;
+  o.slm.kernel_size = 5;
+  o.validate();
+  return o;
+}
+
+}  // namespace
+
+// Forward against the definition, and the adjoint by the dot-product test <F x, y> = <x, Fᵀ y>, in double, for
+// circular (padding 1) and edge-replicated (padding 2) edges, Gaussians wider than the image and a 5×5 kernel.
+BOOST_AUTO_TEST_CASE(fringing_forward_and_adjoint) {
+  for (int padding : {1, 2})
+    for (double sigma : {0.5, 1.0, 2.5, 0.0}) {
+      Optics o = make_optics(7, 11, 3, padding, sigma);
+      if (sigma == 0) o = with_kernel5(o);
+      BOOST_TEST_CONTEXT("padding " << padding << " sigma " << sigma) {
+        const std::size_t frames = 2;
+        SlmModel slm(device(), o, Precision::f64, frames);
+        const std::size_t n = slm.size();
+        const auto x = random_values(n, 3, -1, 1), y = random_values(n, 4, -1, 1);
+        bc::buffer bx = test::upload_real(x, Precision::f64), by = test::upload_real(y, Precision::f64);
+        bc::buffer fx = test::upload_real(x, Precision::f64), fty = test::upload_real(y, Precision::f64);
+        slm.fringe_forward(bx, fx);
+        slm.fringe_adjoint(by, fty);
+        const auto Fx = test::download_real(fx, n, Precision::f64), Fty = test::download_real(fty, n, Precision::f64);
+        BOOST_TEST(test::rel_l2(Fx, host_fringe(o, frames * 3, x)) <= 1e-14);
+        const double lhs = dot(Fx, y), rhs = dot(x, Fty);
+        BOOST_TEST(std::fabs(lhs - rhs) <= 1e-13 * std::fabs(lhs), "lhs " << lhs << " rhs " << rhs);
+        // Edge replication's adjoint is not the forward convolution again (the folded taps): a model that took
+        // it to be would fail the dot test; circular edges with a symmetric kernel are self-adjoint.
+        bc::buffer fy = test::upload_real(y, Precision::f64);
+        slm.fringe_forward(by, fy);
+        const double self = test::rel_l2(test::download_real(fy, n, Precision::f64), Fty);
+        if (padding == 1)
+          BOOST_TEST(self <= 1e-14);
+        else
+          BOOST_TEST(self >= 1e-5);  // 2.9e-4 at σ = 0.5, whose outermost tap is 3e-4
+      }
+    }
+}
+
+// ∂L/∂φ through the SLM model (continuous drive, fringing) and CoherentModel against central differences.
+BOOST_AUTO_TEST_CASE(gradient_through_fringing_against_finite_differences) {
+  for (int padding : {1, 2}) {
+    const Optics o = make_optics(16, 20, 3, padding, 1.0);
+    CoherentModel m(device(), o, Precision::f64, FftBackend::automatic, 2);
+    SlmModel slm(device(), o, Precision::f64, 2);
+    const std::vector<Pupil> pupils = {pupil(2, -1, 7, 7, 0.5), pupil(-3, 2, -4, 5, 1.0)};
+    std::vector<bc::buffer> targets;
+    for (unsigned j = 0; j < 2; ++j)
+      targets.push_back(test::upload_real(random_values(m.image_size(), 10 + j, 0, 0.5), Precision::f64));
+    const std::vector<double> scale(3, 0.9);
+    auto loss = [&](const std::vector<double>& phi, std::vector<double>* grad) {
+      bc::buffer ph = test::upload_real(phi, Precision::f64), shown = m.make_phase(), gs = m.make_phase(),
+                 g = m.make_phase();
+      slm.forward(ph, shown, Quantize::none);
+      const double L = m.loss_and_gradient(shown, scale, pupils, targets, gs).loss;
+      if (grad) {
+        slm.adjoint(gs, g);
+        *grad = test::download_real(g, m.phase_size(), Precision::f64);
+      }
+      return L;
+    };
+    const auto phi = random_values(m.phase_size(), 7, -3, 3);
+    std::vector<double> grad;
+    loss(phi, &grad);
+    const double eps = 1e-5;
+    const std::size_t n = m.phase_size();
+    for (std::size_t i : {std::size_t(0), std::size_t(21), n / 2 + 3, n - 1}) {
+      auto p = phi;
+      p[i] += eps;
+      const double lp = loss(p, nullptr);
+      p[i] -= 2 * eps;
+      const double lm = loss(p, nullptr);
+      const double fd = (lp - lm) / (2 * eps);
+      BOOST_TEST_MESSAGE("padding " << padding << " pixel " << i << ": analytic " << grad[i] << " fd " << fd);
+      BOOST_TEST(std::fabs(grad[i] - fd) <= 1e-6 * std::fabs(fd) + 1e-12);
+    }
+  }
+}
+
+// STE by its definition: forward = LUT[nearest code] (the host coder's choice), backward = identity (then Fᵀ).
+BOOST_AUTO_TEST_CASE(ste_is_its_definition) {
+  for (int bits : {1, 3, 8}) {
+    Optics o = make_optics(9, 13, 3, 1, 0, bits);
+    if (bits == 3) {  // a nonlinear LUT, one range per colour
+      o.slm.lut.clear();
+      for (std::size_t c = 0; c < 3; ++c) {
+        std::vector<double> l;
+        for (int k = 0; k < 8; ++k) l.push_back(0.1 * double(c) + 2 * M_PI * std::pow((k + 0.5) / 8.0, 1.8));
+        o.slm.lut.push_back(l);
+      }
+      o.validate();
+    }
+    BOOST_TEST_CONTEXT("bits " << bits) {
+      SlmModel slm(device(), o, Precision::f64, 1);
+      const SlmCoder coder(o);
+      const std::size_t n = slm.size(), N = o.rows * o.cols;
+      const auto phi = random_values(n, 5, -10, 10);
+      bc::buffer ph = test::upload_real(phi, Precision::f64), shown = test::upload_real(phi, Precision::f64);
+      slm.forward(ph, shown, Quantize::ste);
+      const auto s = test::download_real(shown, n, Precision::f64);
+      std::size_t mismatched = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        const std::size_t c = i / N, k = coder.code(c, phi[i]);
+        if (s[i] != coder.value(c, k)) ++mismatched;
+        // The nearest: no code of one period is closer modulo 2π.
+        for (std::size_t j = 0; j < coder.levels(); ++j)
+          if (coder.value(c, j) < coder.value(c, 0) + 2 * M_PI)
+            BOOST_TEST(std::fabs(std::remainder(phi[i] - coder.value(c, k), 2 * M_PI)) <=
+                       std::fabs(std::remainder(phi[i] - coder.value(c, j), 2 * M_PI)) + 1e-12);
+      }
+      BOOST_TEST(mismatched == 0u);
+      const auto g = random_values(n, 6, -1, 1);
+      bc::buffer bg = test::upload_real(g, Precision::f64), out = test::upload_real(std::vector<double>(n), Precision::f64);
+      slm.adjoint(bg, out);
+      BOOST_TEST(test::download_real(out, n, Precision::f64) == g, boost::test_tools::per_element());
+    }
+  }
+}
+
+// Gumbel: the forward pass shows a drive code; as τ → 0 the sample is the nearest code; the backward pass's
+// derivative is that of the soft expectation, which at large τ flattens (the soft value is the candidates' mean).
+BOOST_AUTO_TEST_CASE(gumbel_samples_codes_and_anneals_to_nearest) {
+  const Optics o = make_optics(12, 16, 1, 1, 0, 2);
+  SlmModel slm(device(), o, Precision::f64, 1);
+  const SlmCoder coder(o);
+  const std::size_t n = slm.size();
+  const auto phi = random_values(n, 8, -7, 7);
+  bc::buffer ph = test::upload_real(phi, Precision::f64), shown = test::upload_real(phi, Precision::f64);
+  slm.set_schedule({1e-4, 1e-4});
+  slm.forward(ph, shown, Quantize::gumbel, 0, 10, 3);
+  auto s = test::download_real(shown, n, Precision::f64);
+  std::size_t off_nearest = 0;
+  for (std::size_t i = 0; i < n; ++i) off_nearest += s[i] != coder.value(0, coder.code(0, phi[i]));
+  BOOST_TEST(off_nearest <= 2u);  // only pixels within ~τ of a decision boundary may differ
+  slm.set_schedule({1.0, 1.0});
+  slm.forward(ph, shown, Quantize::gumbel, 0, 10, 3);
+  s = test::download_real(shown, n, Precision::f64);
+  std::size_t on_grid = 0, other = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    bool found = false;
+    for (std::size_t k = 0; k < coder.levels(); ++k) found = found || s[i] == coder.value(0, k);
+    on_grid += found;
+    other += s[i] != coder.value(0, coder.code(0, phi[i]));
+  }
+  BOOST_TEST(on_grid == n);
+  BOOST_TEST(other > n / 20);  // at τ = 1 the sample explores the neighbours
+  // The backward pass scales the incoming gradient by the soft derivative, positive on average (E follows φ).
+  bc::buffer g = test::upload_real(std::vector<double>(n, 1.0), Precision::f64),
+             out = test::upload_real(std::vector<double>(n), Precision::f64);
+  slm.adjoint(g, out);
+  const auto j = test::download_real(out, n, Precision::f64);
+  double mean = 0;
+  for (double v : j) mean += v / double(n);
+  BOOST_TEST(mean > 0.2);
+  BOOST_TEST(mean < 2.0);
+}
+
+// phase.exr holds LUT values only (the code grid), slm_<ch>.png the codes times 2^(8−b).
+BOOST_AUTO_TEST_CASE(outputs_on_the_code_grid) {
+  const fs::path dir = fs::temp_directory_path() / ("holocl_test_slm_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  Optics o = make_optics(6, 10, 3, 1, 0, 3);
+  o.phase_range_pi = {2.0, 4.9, 6.1};
+  o.validate();
+  const SlmCoder coder(o);
+  const auto phi = random_values(2 * 3 * 60, 9, -M_PI, M_PI);
+  const std::vector<float> phase(phi.begin(), phi.end());
+  const auto driven = coder.driven(phase);
+  RunFacts f;
+  write_phase_exr((dir / "phase.exr").string(), o, driven, {1, 1, 1}, f);
+  write_slm_pngs(dir.string(), o, phase);
+  const PhaseFile pf = read_phase_exr((dir / "phase.exr").string());
+  BOOST_TEST(pf.frames == 2u);
+  BOOST_TEST(pf.optics.slm.bits == 3);
+  for (std::size_t i = 0; i < pf.phase.size(); ++i) {
+    const std::size_t c = (i % 180) / 60, k = coder.code(c, phi[i]);
+    BOOST_TEST(pf.phase[i] == float(coder.value(c, k)));
+    // Codes of one period only, so the G and B ranges (4.9π, 6.1π) use the codes below 2π.
+    BOOST_TEST(coder.value(c, k) < 2 * M_PI);
+  }
+  for (std::size_t k = 0; k < 2; ++k)
+    for (std::size_t c = 0; c < 3; ++c) {
+      const auto png = read_png_samples((dir / ("slm_" + o.channel_name(c) + "_" + std::to_string(k) + ".png")).string());
+      for (std::size_t i = 0; i < 60; ++i)
+        BOOST_TEST(png.samples[i] == coder.code(c, phi[k * 180 + c * 60 + i]) * 32u);
+    }
+  // The driven phase is a fixed point: its codes are its own.
+  BOOST_TEST(coder.driven(driven) == driven, boost::test_tools::per_element());
+  fs::remove_all(dir);
+}
+
+// LUT and fringing keys: JSON round trip (phase.exr carries them), the CSV file, the Gaussian's taps.
+BOOST_AUTO_TEST_CASE(lut_and_fringing_parsing) {
+  const fs::path dir = fs::temp_directory_path() / ("holocl_test_slm_lut_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  {
+    std::ofstream csv(dir / "lut.csv");
+    csv << "# code, R, G, B\n0, 0.1, 0.2\n1.5, 1.6, 1.7 # comment\n3, 3.1, 3.2\n4.5, 4.6, 4.7\n";
+  }
+  {
+    std::ofstream j(dir / "o.json");
+    j << R"({"wavelengths_nm": [660, 520, 440], "slm": {"rows": 8, "cols": 8, "bits": 2, "lut_file": "lut.csv",
+             "fringing": {"sigma_px": 1.5}}})";
+  }
+  const Optics o = Optics::load((dir / "o.json").string());
+  BOOST_TEST(o.slm.bits == 2);
+  BOOST_TEST(o.slm.lut.size() == 3u);
+  BOOST_TEST(o.slm.lut[1] == (std::vector<double>{0.1, 1.6, 3.1, 4.6}), boost::test_tools::per_element());
+  BOOST_TEST(o.slm.sigma_px == 1.5);
+  const Optics back = Optics::from_json(o.to_json());
+  BOOST_TEST(back.to_json() == o.to_json());
+  BOOST_TEST(back.slm.lut[2] == o.slm.lut[2], boost::test_tools::per_element());
+  // The default SLM writes the JSON it always wrote: no new keys.
+  BOOST_TEST(Optics().to_json().find("bits") == std::string::npos);
+  const auto taps = o.slm.gaussian_taps();
+  BOOST_TEST(o.slm.gaussian_radius() == 5);  // ⌈3·1.5⌉ = 5 (4.5 → 5)
+  BOOST_TEST(taps.size() == 11u);
+  double sum = 0;
+  for (double t : taps) sum += t;
+  BOOST_TEST(sum == 1.0, boost::test_tools::tolerance(1e-15));
+  BOOST_TEST(taps[5] / taps[6] == std::exp(0.5 / 2.25), boost::test_tools::tolerance(1e-12));
+  SlmResponse r;
+  r.sigma_px = 1.0;
+  BOOST_TEST(r.gaussian_radius() == 3);
+  fs::remove_all(dir);
+}
+
+// Float against double: the drive (codes away from decision boundaries) and the fringing passes.
+BOOST_AUTO_TEST_CASE(float_against_double) {
+  for (int padding : {1, 2}) {
+    const Optics o = make_optics(10, 14, 3, padding, 1.5, 4);
+    SlmModel s32(device(), o, Precision::f32, 2), s64(device(), o, Precision::f64, 2);
+    const std::size_t n = s32.size();
+    const auto phi = random_values(n, 11, -5, 5);
+    auto run = [&](SlmModel& s, Precision p, Quantize q) {
+      bc::buffer ph = test::upload_real(phi, p), out = test::upload_real(phi, p), g = test::upload_real(phi, p),
+                 ga = test::upload_real(phi, p);
+      s.forward(ph, out, q);
+      s.adjoint(g, ga);
+      auto a = test::download_real(out, n, p), b = test::download_real(ga, n, p);
+      a.insert(a.end(), b.begin(), b.end());
+      return a;
+    };
+    for (Quantize q : {Quantize::none, Quantize::ste}) {
+      const double e = test::rel_l2(run(s32, Precision::f32, q), run(s64, Precision::f64, q));
+      BOOST_TEST_MESSAGE("padding " << padding << " " << to_string(q) << ": rel l2 " << e);
+      BOOST_TEST(e <= 1e-6);
+    }
+  }
+}
+
+// Default optics: the model is the identity for `none`, so the optimizer skips it (bit for bit today's runs).
+BOOST_AUTO_TEST_CASE(default_is_identity) {
+  const Optics o = make_optics(8, 8, 3, 1);
+  SlmModel slm(device(), o, Precision::f32, 1);
+  BOOST_TEST(slm.identity(Quantize::none));
+  BOOST_TEST(!slm.identity(Quantize::ste));
+  BOOST_TEST(o.slm.is_default());
+  BOOST_TEST(!make_optics(8, 8, 3, 1, 0.5).slm.is_default());
+}
