@@ -179,14 +179,15 @@ int optimize(int argc, char** argv) {
   a.flag("no-eval", "skip the final evaluation (metrics.json then has no families)");
   a.option("prune", "on: each pupil's work on a grid just large enough for its band (same gradients, less work); off",
            "on");
+  // Default none: bench/slm measured it best or within 0.05 dB of the best at every b (docs/optimization.md).
   a.option("quantize", "SLM drive quantization in the optimization: none (quantize the output only), ste "
-                       "(straight-through) or gumbel (Gumbel-softmax); auto: none at 8 bits, ste below",
-           "auto");
+                       "(straight-through) or gumbel (Gumbel-softmax, straight-through)",
+           "none");
   if (!a.parse(argc, argv)) return 0;
 
   // Every argument is checked before a scene is rendered or a device touched.
   OptimizeSettings s;
-  if (a.get("quantize") != "auto") s.quantize = parse_quantize(a.get("quantize"));
+  s.quantize = parse_quantize(a.get("quantize"));
   s.method = parse_method(a.get("method"));
   s.iterations = std::size_t(a.get_int("iterations", 1, 100000000));
   s.pupils = std::size_t(a.get_int("pupils", 1, 64));
@@ -226,7 +227,6 @@ int optimize(int argc, char** argv) {
   }
   s.validate();
   es.validate();
-  if (a.get("quantize") == "auto") s.quantize = scene.optics.slm.bits < 8 ? Quantize::ste : Quantize::none;
   std::fprintf(stderr, "optimize: SLM %d bit(s), %s LUT, fringing %s, --quantize %s\n", scene.optics.slm.bits,
                scene.optics.slm.linear() ? "linear" : "given", scene.optics.slm.fringing() ? "on" : "off",
                to_string(s.quantize));
