@@ -360,3 +360,56 @@ BOOST_AUTO_TEST_CASE(default_is_identity) {
   BOOST_TEST(o.slm.is_default());
   BOOST_TEST(!make_optics(8, 8, 3, 1, 0.5).slm.is_default());
 }
+
+// Gumbel's backward pass against central differences of its soft expectation, re-derived on the host with the
+// kernel's noise stream (splitmix64 of (seed, pixel·16 + candidate)), and its forward sample against the host argmax.
+BOOST_AUTO_TEST_CASE(gumbel_gradient_is_the_soft_expectations) {
+  const Optics o = make_optics(6, 8, 1, 1, 0, 3);
+  SlmModel slm(device(), o, Precision::f64, 1);
+  const SlmCoder coder(o);
+  const std::size_t n = slm.size();
+  const double tau = 0.7;
+  slm.set_schedule({tau, tau});
+  const std::uint64_t seed = 5, it = 2;
+  const std::uint64_t kseed = seed * 0x9E3779B97F4A7C15ull + it;
+  auto uniform = [&](std::uint64_t index) {
+    std::uint64_t z = kseed + (index + 1) * 0x9E3779B97F4A7C15ull;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    z = z ^ (z >> 31);
+    return (double(z >> 41) + 0.5) / 8388608.0;
+  };
+  const auto& w = coder.wrapped(0);
+  const double step = 2 * M_PI / double(w.size());
+  auto soft = [&](std::size_t i, double phi, std::size_t* pick) {
+    double p = phi - 2 * M_PI * std::floor(phi / (2 * M_PI));
+    std::vector<double> z(w.size()), v(w.size());
+    double zmax = -INFINITY;
+    for (std::size_t k = 0; k < w.size(); ++k) {
+      double d = p - w[k];
+      d -= 2 * M_PI * std::rint(d / (2 * M_PI));
+      z[k] = -d * d / (step * step) / tau - std::log(-std::log(uniform(i * 16 + k)));
+      v[k] = phi - d;
+      if (z[k] > zmax) zmax = z[k], *pick = k;
+    }
+    double sy = 0, syv = 0;
+    for (std::size_t k = 0; k < w.size(); ++k) sy += std::exp(z[k] - zmax), syv += std::exp(z[k] - zmax) * v[k];
+    return syv / sy;
+  };
+  const auto phi = random_values(n, 12, -6, 6);
+  bc::buffer ph = test::upload_real(phi, Precision::f64), shown = test::upload_real(phi, Precision::f64);
+  slm.forward(ph, shown, Quantize::gumbel, it, 10, seed);
+  const auto s = test::download_real(shown, n, Precision::f64);
+  bc::buffer g = test::upload_real(std::vector<double>(n, 1.0), Precision::f64),
+             out = test::upload_real(std::vector<double>(n), Precision::f64);
+  slm.adjoint(g, out);
+  const auto jac = test::download_real(out, n, Precision::f64);
+  const double eps = 1e-6;
+  for (std::size_t i = 0; i < n; ++i) {
+    std::size_t pick = 0, dummy = 0;
+    soft(i, phi[i], &pick);
+    BOOST_TEST(s[i] == coder.value(0, std::size_t(coder.wrapped_codes(0)[pick])));
+    const double fd = (soft(i, phi[i] + eps, &dummy) - soft(i, phi[i] - eps, &dummy)) / (2 * eps);
+    BOOST_TEST(std::fabs(jac[i] - fd) <= 1e-6 * std::fabs(fd) + 1e-8, "pixel " << i << ": " << jac[i] << " fd " << fd);
+  }
+}
