@@ -49,6 +49,18 @@ __kernel void slm_drive(const int n, const int plane, const int channels, const 
   out[i] = lut[c * levels + wcode[woff[c] + t]];
 }
 
+// The reflect surrogate: tri(φ) = φ mod 4π folded into [0, 2π] (φ on [0, 2π), 4π − φ on [2π, 4π)), a driven phase
+// that is continuous in φ, so that fringing never sees a jump the gradient cannot; jac = ±1, its derivative.
+__kernel void slm_reflect(const int n, __global const real* phase, __global real* out, __global real* jac) {
+  const int i = get_global_id(0);
+  if (i >= n) return;
+  const real four_pi = REAL_C(2.0) * SLM_TWO_PI;
+  const real m = phase[i] - four_pi * floor(phase[i] * (REAL_C(1.0) / four_pi));
+  const int up = m < SLM_TWO_PI;
+  out[i] = up ? m : four_pi - m;
+  if (jac) jac[i] = up ? REAL_C(1.0) : REAL_C(-1.0);
+}
+
 // Counter-based uniform in (0, 1) from (seed, index): splitmix64's finalizer.
 inline real slm_uniform(ulong seed, ulong index) {
   ulong z = seed + (index + 1) * 0x9E3779B97F4A7C15UL;

@@ -141,6 +141,7 @@ BOOST_AUTO_TEST_CASE(fringing_forward_and_adjoint) {
 
 // ∂L/∂φ through the SLM model (continuous drive, fringing) and CoherentModel against central differences.
 BOOST_AUTO_TEST_CASE(gradient_through_fringing_against_finite_differences) {
+  for (Quantize q : {Quantize::none, Quantize::reflect})
   for (int padding : {1, 2}) {
     const Optics o = make_optics(16, 20, 3, padding, 1.0);
     CoherentModel m(device(), o, Precision::f64, FftBackend::automatic, 2);
@@ -153,7 +154,7 @@ BOOST_AUTO_TEST_CASE(gradient_through_fringing_against_finite_differences) {
     auto loss = [&](const std::vector<double>& phi, std::vector<double>* grad) {
       bc::buffer ph = test::upload_real(phi, Precision::f64), shown = m.make_phase(), gs = m.make_phase(),
                  g = m.make_phase();
-      slm.forward(ph, shown, Quantize::none);
+      slm.forward(ph, shown, q);
       const double L = m.loss_and_gradient(shown, scale, pupils, targets, gs).loss;
       if (grad) {
         slm.adjoint(gs, g);
@@ -161,7 +162,7 @@ BOOST_AUTO_TEST_CASE(gradient_through_fringing_against_finite_differences) {
       }
       return L;
     };
-    const auto phi = random_values(m.phase_size(), 7, -3, 3);
+    const auto phi = random_values(m.phase_size(), 7, -9, 9);  // reflect's both branches
     std::vector<double> grad;
     loss(phi, &grad);
     const double eps = 1e-5;
@@ -173,7 +174,7 @@ BOOST_AUTO_TEST_CASE(gradient_through_fringing_against_finite_differences) {
       p[i] -= 2 * eps;
       const double lm = loss(p, nullptr);
       const double fd = (lp - lm) / (2 * eps);
-      BOOST_TEST_MESSAGE("padding " << padding << " pixel " << i << ": analytic " << grad[i] << " fd " << fd);
+      BOOST_TEST_MESSAGE(to_string(q) << " padding " << padding << " pixel " << i << ": analytic " << grad[i] << " fd " << fd);
       BOOST_TEST(std::fabs(grad[i] - fd) <= 1e-6 * std::fabs(fd) + 1e-12);
     }
   }
@@ -411,5 +412,23 @@ BOOST_AUTO_TEST_CASE(gumbel_gradient_is_the_soft_expectations) {
     BOOST_TEST(s[i] == coder.value(0, std::size_t(coder.wrapped_codes(0)[pick])));
     const double fd = (soft(i, phi[i] + eps, &dummy) - soft(i, phi[i] - eps, &dummy)) / (2 * eps);
     BOOST_TEST(std::fabs(jac[i] - fd) <= 1e-6 * std::fabs(fd) + 1e-8, "pixel " << i << ": " << jac[i] << " fd " << fd);
+  }
+}
+
+// reflect: the display is driven from tri(φ) ∈ [0, 2π], continuous in φ; the host's drive_input is the kernel's map.
+BOOST_AUTO_TEST_CASE(reflect_folds_without_jumps) {
+  const Optics o = make_optics(4, 8, 1, 1);
+  SlmModel slm(device(), o, Precision::f64, 1);
+  std::vector<double> phi(slm.size());
+  for (std::size_t i = 0; i < phi.size(); ++i) phi[i] = -13.0 + 26.0 * double(i) / double(phi.size() - 1);
+  bc::buffer ph = test::upload_real(phi, Precision::f64), shown = test::upload_real(phi, Precision::f64);
+  slm.forward(ph, shown, Quantize::reflect);
+  const auto s = test::download_real(shown, phi.size(), Precision::f64);
+  const auto host = SlmModel::drive_input(phi, Quantize::reflect);
+  for (std::size_t i = 0; i < phi.size(); ++i) {
+    BOOST_TEST(s[i] >= 0.0);
+    BOOST_TEST(s[i] <= 2 * M_PI);
+    BOOST_TEST(std::fabs(std::remainder(s[i] - double(host[i]), 2 * M_PI)) <= 1e-6);
+    if (i) BOOST_TEST(std::fabs(s[i] - s[i - 1]) <= 26.0 / double(phi.size() - 1) + 1e-12);  // no jumps
   }
 }

@@ -181,7 +181,8 @@ int optimize(int argc, char** argv) {
            "on");
   // Default none: bench/slm measured it best or within 0.05 dB of the best at every b (docs/optimization.md).
   a.option("quantize", "SLM drive quantization in the optimization: none (quantize the output only), ste "
-                       "(straight-through) or gumbel (Gumbel-softmax, straight-through)",
+                       "(straight-through), gumbel (Gumbel-softmax, straight-through) or reflect (continuous, folded "
+                       "into [0, 2π] without wraps: for fringing)",
            "none");
   if (!a.parse(argc, argv)) return 0;
 
@@ -314,7 +315,7 @@ int optimize(int argc, char** argv) {
     if (ec || !fs::is_directory(out)) throw Error("--out", "cannot create the output folder '" + out + "'");
   }
   // phase.exr: the driven phase (each pixel's drive code through the LUT); the continuous one beside it.
-  const auto phase = opt.phase();
+  const auto phase = opt.continuous_phase();
   const auto driven = opt.driven_phase();
   write_phase_exr(out + "/phase.exr", scene.optics, driven, opt.scale(), f);
   write_phase_exr(out + "/phase_continuous.exr", scene.optics, phase, opt.scale(), f);

@@ -106,6 +106,8 @@ class Optimizer {
   SlmModel& slm() noexcept { return slm_; }
   /// The driven phase, LUT_c[code(φ)] per pixel, [frames][channels][rows][cols] (what phase.exr holds).
   std::vector<float> driven_phase() const;
+  /// The continuous phase the display is driven from (phase_continuous.exr): phase(), or tri(φ) for reflect.
+  std::vector<float> continuous_phase() const;
   /// What the display shows for the current phase, F ∗ LUT[code(φ)], on the device (for views and evaluation).
   const boost::compute::buffer& shown_phase();
   /// Bytes of the device buffers held now: model, targets' source, phase Adam, phase, gradient and probe images.

@@ -10,6 +10,8 @@
 //   ste     forward LUT[code(φ)] (what the display shows), backward identity (straight-through)
 //   gumbel  forward LUT[a Gumbel-softmax hard sample over the codes] (straight-through), backward the derivative
 //           of the soft expectation, temperature τ_t = τ0·(τ1/τ0)^{t/(T−1)} over the run's T iterations
+//   reflect forward tri(φ), φ mod 4π folded into [0, 2π] (continuous in φ: no 2π jumps for fringing to spread),
+//           backward ±1; the outputs drive the codes of tri(φ) (drive_input())
 // The optimizer calls forward(φ → φ_shown), CoherentModel::loss_and_gradient(φ_shown → ∂L/∂φ_shown), then
 // adjoint(∂L/∂φ_shown → ∂L/∂φ). With `none` and no fringing the model is the identity and the optimizer skips it,
 // so such runs are bit for bit those without an SLM model.
@@ -17,6 +19,7 @@
 #include <boost/compute/kernel.hpp>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "holocl/device.hpp"
 #include "holocl/optics.hpp"
@@ -24,7 +27,7 @@
 
 namespace holocl {
 
-enum class Quantize { none, ste, gumbel };
+enum class Quantize { none, ste, gumbel, reflect };
 const char* to_string(Quantize q);
 Quantize parse_quantize(const std::string& text, const std::string& what = "--quantize");
 
@@ -50,7 +53,9 @@ class SlmModel {
   /// ∂L/∂φ_shown → ∂L/∂φ for the last forward(); `grad_shown` is used as scratch.
   void adjoint(boost::compute::buffer& grad_shown, boost::compute::buffer& grad_phase);
   /// What the display shows for φ: F ∗ LUT[code(φ)] (the deterministic nearest code; no surrogate).
-  void display(const boost::compute::buffer& phase, boost::compute::buffer& shown);
+  void display(const boost::compute::buffer& phase, boost::compute::buffer& shown, Quantize q = Quantize::none);
+  /// What the codes are taken of for surrogate q: φ itself, or tri(φ) for reflect (host side, any values).
+  static std::vector<float> drive_input(const std::vector<double>& phase, Quantize q);
   /// F ∗ φ (a copy without fringing): what the display shows for an already driven phase (phase.exr).
   void fringe(const boost::compute::buffer& driven, boost::compute::buffer& shown);
   /// The fringing convolution alone and its exact adjoint, in place of `out` (tests: the dot-product test).
@@ -64,6 +69,7 @@ class SlmModel {
  private:
   void drive(const boost::compute::buffer& phase, boost::compute::buffer& out, int mode);
   void convolve(const boost::compute::buffer& in, boost::compute::buffer& out, bool adjoint);
+  void reflect(const boost::compute::buffer& phase, boost::compute::buffer& out, boost::compute::buffer* jac);
 
   Device& device_;
   Optics optics_;
@@ -71,7 +77,8 @@ class SlmModel {
   std::size_t frames_, n_;
   int levels_ = 256;
   boost::compute::buffer wrapped_, wcode_, woff_, wlen_, lut_, taps_, tmp_, driven_, jac_;
-  boost::compute::kernel k_drive_, k_gumbel_, k_scale_, k_fringe1_, k_fringe2_;
+  boost::compute::kernel k_drive_, k_gumbel_, k_scale_, k_fringe1_, k_fringe2_, k_reflect_;
+  boost::compute::buffer folded_;  ///< reflect: tri(φ) before the codes (display)
   int radius_ = 0;
   bool jac_valid_ = false;
   GumbelSchedule schedule_;

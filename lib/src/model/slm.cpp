@@ -16,6 +16,7 @@ const char* to_string(Quantize q) {
     case Quantize::none: return "none";
     case Quantize::ste: return "ste";
     case Quantize::gumbel: return "gumbel";
+    case Quantize::reflect: return "reflect";
   }
   return "?";
 }
@@ -24,7 +25,8 @@ Quantize parse_quantize(const std::string& t, const std::string& what) {
   if (t == "none") return Quantize::none;
   if (t == "ste") return Quantize::ste;
   if (t == "gumbel") return Quantize::gumbel;
-  throw Error(what, "expected none, ste or gumbel, got '" + t + "'");
+  if (t == "reflect") return Quantize::reflect;
+  throw Error(what, "expected none, ste, gumbel or reflect, got '" + t + "'");
 }
 
 SlmModel::SlmModel(Device& device, const Optics& optics, Precision precision, std::size_t frames)
@@ -72,11 +74,12 @@ SlmModel::SlmModel(Device& device, const Optics& optics, Precision precision, st
   k_scale_ = p.kernel("slm.cl", "slm_scale", precision_);
   k_fringe1_ = p.kernel("slm.cl", "slm_fringe_1d", precision_);
   k_fringe2_ = p.kernel("slm.cl", "slm_fringe_2d", precision_);
+  k_reflect_ = p.kernel("slm.cl", "slm_reflect", precision_);
 }
 
 std::size_t SlmModel::device_bytes() const {
   std::size_t b = 0;
-  for (const bc::buffer* x : {&wrapped_, &wcode_, &woff_, &wlen_, &lut_, &taps_, &tmp_, &driven_, &jac_})
+  for (const bc::buffer* x : {&wrapped_, &wcode_, &woff_, &wlen_, &lut_, &taps_, &tmp_, &driven_, &jac_, &folded_})
     if (x->get()) b += x->size();
   return b;
 }
@@ -173,10 +176,39 @@ void SlmModel::forward(const bc::buffer& phase, bc::buffer& shown, Quantize q, s
     k.set_arg(13, jac_);
     launch_1d(device_.queue(), k, n_);
     jac_valid_ = true;
+  } else if (q == Quantize::reflect) {
+    if (!jac_.get()) jac_ = bc::buffer(device_.context(), n_ * real_size(precision_));
+    reflect(phase, driven, &jac_);
+    jac_valid_ = true;
   } else {
     drive(phase, driven, q == Quantize::none ? 0 : 1);
   }
   if (fringing()) convolve(driven, shown, false);
+}
+
+void SlmModel::reflect(const bc::buffer& phase, bc::buffer& out, bc::buffer* jac) {
+  bc::kernel& k = k_reflect_;
+  k.set_arg(0, int(n_));
+  k.set_arg(1, phase);
+  k.set_arg(2, out);
+  if (jac)
+    k.set_arg(3, *jac);
+  else
+    k.set_arg(3, sizeof(cl_mem), nullptr);
+  launch_1d(device_.queue(), k, n_);
+}
+
+std::vector<float> SlmModel::drive_input(const std::vector<double>& phase, Quantize q) {
+  std::vector<float> out(phase.size());
+  for (std::size_t i = 0; i < phase.size(); ++i) {
+    double v = phase[i];
+    if (q == Quantize::reflect) {
+      const double m = v - 4 * M_PI * std::floor(v / (4 * M_PI));
+      v = m < 2 * M_PI ? m : 4 * M_PI - m;
+    }
+    out[i] = float(std::remainder(v, 2 * M_PI));
+  }
+  return out;
 }
 
 void SlmModel::adjoint(bc::buffer& grad_shown, bc::buffer& grad_phase) {
@@ -193,9 +225,15 @@ void SlmModel::adjoint(bc::buffer& grad_shown, bc::buffer& grad_phase) {
   }
 }
 
-void SlmModel::display(const bc::buffer& phase, bc::buffer& shown) {
+void SlmModel::display(const bc::buffer& phase, bc::buffer& shown, Quantize q) {
   bc::buffer& driven = fringing() ? driven_ : shown;
-  drive(phase, driven, 1);
+  if (q == Quantize::reflect) {
+    if (!folded_.get()) folded_ = bc::buffer(device_.context(), n_ * real_size(precision_));
+    reflect(phase, folded_, nullptr);
+    drive(folded_, driven, 1);
+  } else {
+    drive(phase, driven, 1);
+  }
   if (fringing()) convolve(driven, shown, false);
 }
 

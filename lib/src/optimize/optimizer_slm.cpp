@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "holocl/optimizer.hpp"
+#include "holocl/detail/launch.hpp"
 
 namespace bc = boost::compute;
 
@@ -25,10 +26,21 @@ LossResult Optimizer::slm_loss_and_gradient(const std::vector<Pupil>& pupils, co
 
 const bc::buffer& Optimizer::shown_phase() {
   ensure(shown_, model_);
-  slm_.display(phase_, shown_);
+  slm_.display(phase_, shown_, settings_.quantize);
   return shown_;
 }
 
-std::vector<float> Optimizer::driven_phase() const { return SlmCoder(optics_).driven(phase()); }
+std::vector<float> Optimizer::driven_phase() const {
+  if (settings_.quantize != Quantize::reflect) return SlmCoder(optics_).driven(phase());
+  // reflect: the codes of tri(φ), from the unwrapped variable (phase() has lost φ mod 4π).
+  const auto raw = read_reals(device_.queue(), phase_, model_.phase_size(), settings_.precision);
+  return SlmCoder(optics_).driven(SlmModel::drive_input(raw, Quantize::reflect));
+}
+
+std::vector<float> Optimizer::continuous_phase() const {
+  if (settings_.quantize != Quantize::reflect) return phase();
+  return SlmModel::drive_input(read_reals(device_.queue(), phase_, model_.phase_size(), settings_.precision),
+                               Quantize::reflect);
+}
 
 }  // namespace holocl
