@@ -184,6 +184,7 @@ int optimize(int argc, char** argv) {
                        "(straight-through), gumbel (Gumbel-softmax, straight-through) or reflect (continuous, folded "
                        "into [0, 2π] without wraps: for fringing)",
            "none");
+  a.option("init-phase", "start from this phase EXR (e.g. a run's phase_continuous.exr) instead of N(0, σ)");
   if (!a.parse(argc, argv)) return 0;
 
   // Every argument is checked before a scene is rendered or a device touched.
@@ -237,10 +238,18 @@ int optimize(int argc, char** argv) {
   const double Eb = scene.optics.eyebox_min_mm();
   std::fprintf(stderr, "optimize: K = %zu frame(s), M = %zu spectral line(s) per channel, pupil diameters %.3g..%.3g mm\n",
                s.frames, scene.optics.lines(), s.sampler.d_min_frac * Eb, s.sampler.d_max_frac * Eb);
+  std::optional<PhaseFile> init;
+  if (a.has("init-phase")) {
+    init = read_phase_exr(a.get("init-phase"), &scene.optics);
+    if (init->frames != s.frames)
+      throw Error("--init-phase", a.get("init-phase") + " holds " + std::to_string(init->frames) + " frame(s), --frames is " +
+                                      std::to_string(s.frames));
+  }
   Device dev = Device::select(a.get("device"));
   LightFieldTargets targets(dev, scene.lf, scene.optics, s.precision, scene.name);
   scene.lf = LightField();
   Optimizer opt(dev, scene.optics, targets, s);
+  if (init) opt.set_phase(init->phase);
   if (a.has("resume")) {
     opt.resume(a.get("resume"));
     std::fprintf(stderr, "optimize: resumed at iteration %zu from %s\n", opt.iteration(), a.get("resume").c_str());

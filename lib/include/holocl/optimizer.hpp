@@ -106,6 +106,9 @@ class Optimizer {
   SlmModel& slm() noexcept { return slm_; }
   /// The driven phase, LUT_c[code(φ)] per pixel, [frames][channels][rows][cols] (what phase.exr holds).
   std::vector<float> driven_phase() const;
+  /// Replaces φ (phase_size() radians, [frames][channels][rows][cols], e.g. a run's phase_continuous.exr) before
+  /// run(): a warm start, for example a quantization- or fringing-aware run continuing an unaware one.
+  void set_phase(const std::vector<float>& radians);
   /// The continuous phase the display is driven from (phase_continuous.exr): phase(), or tri(φ) for reflect.
   std::vector<float> continuous_phase() const;
   /// What the display shows for the current phase, F ∗ LUT[code(φ)], on the device (for views and evaluation).

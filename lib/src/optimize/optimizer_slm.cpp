@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "holocl/optimizer.hpp"
+#include "holocl/error.hpp"
 #include "holocl/detail/launch.hpp"
 
 namespace bc = boost::compute;
@@ -35,6 +36,14 @@ std::vector<float> Optimizer::driven_phase() const {
   // reflect: the codes of tri(φ), from the unwrapped variable (phase() has lost φ mod 4π).
   const auto raw = read_reals(device_.queue(), phase_, model_.phase_size(), settings_.precision);
   return SlmCoder(optics_).driven(SlmModel::drive_input(raw, Quantize::reflect));
+}
+
+void Optimizer::set_phase(const std::vector<float>& radians) {
+  if (radians.size() != model_.phase_size())
+    throw Error("Optimizer::set_phase", "expected " + std::to_string(model_.phase_size()) + " values (" +
+                                            std::to_string(settings_.frames) + " frame(s) of the optics), got " +
+                                            std::to_string(radians.size()));
+  write_reals(device_.queue(), phase_, std::vector<double>(radians.begin(), radians.end()), settings_.precision);
 }
 
 std::vector<float> Optimizer::continuous_phase() const {
