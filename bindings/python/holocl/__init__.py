@@ -39,6 +39,7 @@ from ._holocl import (  # noqa: F401  (re-exported API)
     PhaseFile,
     Pupil,
     PupilResult,
+    PupilSampler,
     SamplerSettings,
     Scene,
     SpectralLine,
@@ -248,6 +249,26 @@ def loss_and_gradient(phase, scale, pupils, targets, optics: Optional[Optics] = 
     return r
 
 
+def view_vjp(phase, pupils, grad_images, optics: Optional[Optics] = None, *, fft: str = "auto", device=None):
+    """∂L/∂φ = Σ_j (∂I_j/∂φ)ᵀ·∂L/∂I_j: the vector-Jacobian product of view() for any loss L of its images.
+
+    phase: as view() ([C, H, W] or [K, C, H, W], float32 or float64); pupils: one Pupil (grad_images [C, H, W]) or
+    a list of B (grad_images [B, C, H, W] or a sequence of B [C, H, W]), of the phase's dtype, finite. Returns
+    ∂L/∂φ of the phase's shape and dtype (numpy; a torch tensor when phase is one). 2B + 2 FFTs per channel and
+    mode. holocl.torch.view uses it as its backward.
+    """
+    o = _optics(optics)
+    ps, single = _pupils(pupils, "pupils")
+    if single and not isinstance(grad_images, (list, tuple)):
+        grad_images = [grad_images]
+    if isinstance(grad_images, (list, tuple)):
+        grad_images = [_array(g, f"grad_images[{j}]") for j, g in enumerate(grad_images)]
+    else:
+        grad_images = _array(grad_images, "grad_images")
+    out = _holocl._view_vjp(_device(device), _array(phase, "phase"), ps, grad_images, o, fft)
+    return _like(out, phase)
+
+
 @_dataclasses.dataclass
 class _TorchLossResult:
     loss: float
@@ -270,6 +291,14 @@ class Model(_holocl.Model):
 
     def view(self, pupil, frame: Optional[int] = None):
         return super().view(pupil, _frame(frame))
+
+    def view_vjp(self, phase, pupils, grad_images):
+        """∂L/∂φ given ∂L/∂I_j per pupil image (see holocl.view_vjp); keeps the phase for view(), as set_phase."""
+        ps, single = _pupils(pupils, "pupils")
+        if single and not isinstance(grad_images, (list, tuple)):
+            grad_images = [grad_images]
+        out = super().view_vjp(_array(phase, "phase"), ps, grad_images)
+        return _like(out, phase)
 
 
 # --- light fields -----------------------------------------------------------------------------------------------

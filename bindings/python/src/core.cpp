@@ -37,23 +37,41 @@ std::vector<double> check_scale(const std::vector<double>& scale, const Optics& 
 }
 
 /// Targets: one array [B, C, H, W] or a sequence of B arrays [C, H, W], all of the phase's dtype.
-std::vector<RealArray> target_arrays(nb::handle targets, std::size_t B, const Optics& optics, Precision p) {
+/// `name`/`noun`: the argument as error messages name it ("targets", "target image(s)").
+std::vector<RealArray> target_arrays(nb::handle targets, std::size_t B, const Optics& optics, Precision p,
+                                     const std::string& name = "targets", const std::string& noun = "target image(s)") {
   std::vector<RealArray> out;
   const auto shape = image_shape(optics);
   if (nb::isinstance<nb::list>(targets) || nb::isinstance<nb::tuple>(targets)) {
     const std::size_t n = nb::len(targets);
     if (n != B)
-      value_error("targets: expected " + std::to_string(B) + " target image(s), one per pupil, got " + std::to_string(n));
+      value_error(name + ": expected " + std::to_string(B) + " " + noun + ", one per pupil, got " + std::to_string(n));
     for (std::size_t j = 0; j < n; ++j) {
-      const std::string name = "targets[" + std::to_string(j) + "]";
-      out.push_back(real_array(targets[j], name.c_str(), shape, p, image_hint(optics)));
+      const std::string item = name + "[" + std::to_string(j) + "]";
+      out.push_back(real_array(targets[j], item.c_str(), shape, p, image_hint(optics)));
     }
     return out;
   }
   std::vector<long> full = {long(B)};
   full.insert(full.end(), shape.begin(), shape.end());
-  out.push_back(real_array(targets, "targets", full, p,
+  out.push_back(real_array(targets, name.c_str(), full, p,
                            "(pupils, channels, rows, cols) for " + std::to_string(B) + " pupil(s) and the optics"));
+  return out;
+}
+
+/// One device buffer per pupil from target_arrays' result: B arrays, or one [B, C, H, W] array sliced.
+std::vector<bc::buffer> upload_images(Device& dev, const std::vector<RealArray>& arrays, std::size_t B,
+                                      std::size_t bytes_each) {
+  std::vector<bc::buffer> out;
+  if (arrays.size() == B && (B != 1 || arrays[0].bytes() == bytes_each)) {
+    for (const auto& t : arrays) out.push_back(upload(dev, t));
+    return out;
+  }
+  const auto* base = static_cast<const unsigned char*>(arrays[0].data());
+  for (std::size_t j = 0; j < B; ++j) {
+    out.emplace_back(dev.context(), bytes_each);
+    dev.queue().enqueue_write_buffer(out.back(), 0, bytes_each, base + j * bytes_each);
+  }
   return out;
 }
 
@@ -78,16 +96,7 @@ PyLossResult loss_and_gradient_impl(DeviceHandle& d, const ModelFn& get_model, c
     CoherentModel& model = get_model();
     Device& dev = d.device;
     bc::buffer phase_buf = upload(dev, phase.array);
-    std::vector<bc::buffer> tb;
-    if (targets.size() == pupils.size()) {
-      for (const auto& t : targets) tb.push_back(upload(dev, t));
-    } else {  // one [B, C, H, W] array: upload each pupil's slice
-      const auto* base = static_cast<const unsigned char*>(targets[0].data());
-      for (std::size_t j = 0; j < pupils.size(); ++j) {
-        tb.emplace_back(dev.context(), n * rs);
-        dev.queue().enqueue_write_buffer(tb.back(), 0, n * rs, base + j * n * rs);
-      }
-    }
+    std::vector<bc::buffer> tb = upload_images(dev, targets, pupils.size(), n * rs);
     bc::buffer grad = model.make_phase();  // K images, like the phase
     LossResult res = model.loss_and_gradient(phase_buf, scale, pupils, tb, grad);
     read_buffer(dev, grad, np * rs, p == Precision::f64 ? static_cast<void*>(gd.data()) : gf.data());
@@ -101,6 +110,27 @@ PyLossResult loss_and_gradient_impl(DeviceHandle& d, const ModelFn& get_model, c
   const auto dims = phase.dims(o);
   out.grad_phase = p == Precision::f64 ? to_numpy(std::move(gd), dims) : to_numpy(std::move(gf), dims);
   return out;
+}
+
+/// ∂L/∂φ (the phase's shape and dtype) given ∂L/∂I_j for the views of a validated phase through `pupils`
+/// (CoherentModel::view_vjp). Called with the GIL held; inputs are checked by the caller before any device work.
+nb::object view_vjp_impl(DeviceHandle& d, const ModelFn& get_model, const Optics& o, Precision p,
+                         const PhaseArray& phase, const std::vector<Pupil>& pupils,
+                         const std::vector<RealArray>& grads) {
+  const std::size_t n = o.channels() * o.rows * o.cols, rs = real_size(p), np = n * phase.frames;
+  std::vector<float> gf(p == Precision::f32 ? np : 0);
+  std::vector<double> gd(p == Precision::f64 ? np : 0);
+  on_device(d, [&] {
+    CoherentModel& model = get_model();
+    Device& dev = d.device;
+    bc::buffer phase_buf = upload(dev, phase.array);
+    std::vector<bc::buffer> gb = upload_images(dev, grads, pupils.size(), n * rs);
+    bc::buffer grad = model.make_phase();
+    model.view_vjp(phase_buf, pupils, gb, grad);
+    read_buffer(dev, grad, np * rs, p == Precision::f64 ? static_cast<void*>(gd.data()) : gf.data());
+  });
+  const auto dims = phase.dims(o);
+  return p == Precision::f64 ? to_numpy(std::move(gd), dims) : to_numpy(std::move(gf), dims);
 }
 
 /// Views of a validated phase through every pupil, [B, C, H, W] (or [C, H, W] when `single`): the mean intensity
@@ -428,6 +458,27 @@ void bind_core(nb::module_& m) {
       nb::arg("device"), nb::arg("phase"), nb::arg("scale"), nb::arg("pupils"), nb::arg("targets"),
       nb::arg("optics"), nb::arg("fft"));
 
+  m.def(
+      "_view_vjp",
+      [](DevicePtr d, nb::handle phase, const std::vector<Pupil>& pupils, nb::handle grad_images,
+         const Optics& optics, const std::string& fft) {
+        check_args([&] { optics.validate(); });
+        PhaseArray ph = phase_array(phase, "phase", optics, std::nullopt, image_hint(optics));
+        validate_pupils(pupils, optics, "pupils");
+        auto gs = target_arrays(grad_images, pupils.size(), optics, ph.array.precision, "grad_images",
+                                "image(s) ∂L/∂I");
+        if (!d->device.supports(ph.array.precision))
+          value_error("phase: float64 needs double precision, which device '" + d->device.info().name + "' lacks");
+        const FftBackend b = parse_fft(fft);
+        DeviceHandle* dh = d.get();
+        const Precision p = ph.array.precision;
+        const std::size_t K = ph.frames;
+        return view_vjp_impl(*d, [&]() -> CoherentModel& { return dh->model(optics, p, b, K); }, optics, p, ph,
+                             pupils, gs);
+      },
+      nb::arg("device"), nb::arg("phase"), nb::arg("pupils"), nb::arg("grad_images"), nb::arg("optics"),
+      nb::arg("fft"));
+
   nb::class_<PyModel>(m, "Model",
                       "The coherent model (C++ CoherentModel) on one device, for repeated use: set_phase() once, then "
                       "view() through many pupils.")
@@ -500,6 +551,21 @@ void bind_core(nb::module_& m) {
             return loss_and_gradient_impl(*s.device, s.get(), o, ph.array.precision, ph, scale, pupils, ts);
           },
           nb::arg("phase"), nb::arg("scale"), nb::arg("pupils"), nb::arg("targets"))
+      .def(
+          "view_vjp",
+          [](PyModel& s, nb::handle phase, const std::vector<Pupil>& pupils, nb::handle grad_images) {
+            const Optics& o = s.model->optics();
+            PhaseArray ph = phase_array(phase, "phase", o, s.model->precision(), image_hint(o), s.model->frames());
+            validate_pupils(pupils, o, "pupils");
+            auto gs = target_arrays(grad_images, pupils.size(), o, ph.array.precision, "grad_images",
+                                    "image(s) ∂L/∂I");
+            s.have_phase = true;  // view_vjp keeps this phase's spectrum, as set_phase
+            return view_vjp_impl(*s.device, s.get(), o, ph.array.precision, ph, pupils, gs);
+          },
+          nb::arg("phase"), nb::arg("pupils"), nb::arg("grad_images"),
+          "∂L/∂φ = Σ_j (∂I_j/∂φ)ᵀ·∂L/∂I_j for any loss L of the views I_j of `phase` through `pupils`: "
+          "grad_images [B, channels, rows, cols] or a sequence of B [channels, rows, cols], the phase's dtype; "
+          "returns the phase's shape and dtype. Keeps the phase for view(), as set_phase.")
       .def(
           "pupil_gain",
           [](PyModel& s, const Pupil& pupil) {

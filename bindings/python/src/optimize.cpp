@@ -225,6 +225,22 @@ void bind_optimize(nb::module_& m) {
           "Sets d_min_frac and d_max_frac from diameters in mm: 0 < lo_mm ≤ hi_mm ≤ E_b (the optics' blue eyebox)")
       .def("__copy__", [](const SamplerSettings& s) { return s; });
 
+  nb::class_<PupilSampler>(m, "PupilSampler",
+                           "SLFH's training pupils (C++ PupilSampler): d ~ U[d_min_frac, d_max_frac]·E_b, centre "
+                           "inside the blue eyebox, z ~ U[z_min_mm, z_max_mm]; deterministic for a seed")
+      .def(
+          "__init__",
+          [](PupilSampler* s, const Optics& optics, const SamplerSettings& settings, std::uint64_t seed) {
+            check_args([&] {
+              optics.validate();
+              new (s) PupilSampler(optics, settings, seed);
+            });
+          },
+          nb::arg("optics"), nb::arg("settings") = SamplerSettings{}, nb::arg("seed") = 1)
+      .def("next", &PupilSampler::next, "The next pupil")
+      .def("sample", &PupilSampler::sample, nb::arg("count"), "The next `count` pupils")
+      .def_prop_ro("settings", &PupilSampler::settings);
+
   nb::class_<OptimizeSettings>(m, "OptimizeSettings", "Settings of holocl.optimize (C++ OptimizeSettings)")
       .def(nb::init<>())
       .def_prop_rw(
