@@ -154,13 +154,22 @@ POINTWISE = ("phase_to_field", "apply_pupil (P·H·U)", "residual_adjoint", "acc
 def goals(benches):
     """The issues' goals, each stated as met or missed from this folder's measurements."""
     out = []
+    for r in benches.get("torch_view", {}).get("json", {}).get("rows", []):
+        if r.get("pupils") == 4 and r.get("ratio_to_torch") is not None:
+            size = f"{r.get('rows')}×{r.get('cols')}"
+            ok = r["ratio_to_torch"] <= 0.25
+            out.append(f"- Goal, a torch user's step with holocl.torch.view ≤ 0.25× pure torch (B = 4, {size}): "
+                       f"{r['ratio_to_torch']:.2f}× — " + ("**met**." if ok else "**missed**.")
+                       + ("" if (r.get("rows"), r.get("cols")) == (1080, 1920) else " (stated at 1080×1920)"))
     peers = benches.get("peers", {}).get("json", {})
     for r in peers.get("rows", []):
         if (r.get("rows"), r.get("cols")) != (1080, 1920):  # the goals are stated at 1080×1920×3
             if r.get("pupils") == 4:
+                def x(v):  # None where bench_iteration (or the FFT floor) was not run in this folder
+                    return "–" if v is None else f"{v:.2f}×"
                 out.append(f"- Goals on time per iteration are stated at 1080×1920×3; this run measured "
-                           f"{r.get('rows')}×{r.get('cols')} (holocl / PyTorch {r.get('ratio_holocl_to_torch', 0):.2f}×, "
-                           f"/ FFT floor {r.get('ratio_holocl_to_floor', 0):.2f}×): see a full bench/run.")
+                           f"{r.get('rows')}×{r.get('cols')} (holocl / PyTorch {x(r.get('ratio_holocl_to_torch'))}, "
+                           f"/ FFT floor {x(r.get('ratio_holocl_to_floor'))}): see a full bench/run.")
             continue
         if r.get("pupils") == 4 and r.get("ratio_holocl_to_torch"):
             ok = r["ratio_holocl_to_torch"] <= 1 / 3
