@@ -19,7 +19,11 @@ import pathlib
 import sys
 
 import numpy as np
-import torch
+
+# torch's OpenMP threads spin after each op and take the cores holocl's PoCL device needs next: both loops run with
+# PASSIVE (read when torch loads), recorded in the meta; set OMP_WAIT_POLICY yourself to time another policy.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+import torch  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 import benchlib as bl  # noqa: E402
