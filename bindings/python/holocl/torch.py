@@ -62,6 +62,22 @@ def _frames_of(phase: torch.Tensor, frames: Any) -> None:
                          f"{' or (channels, rows, cols)' if k == 1 else ''}, got {tuple(phase.shape)}")
 
 
+def _pack(pupils, optics, device):
+    """Plain Python data for the autograd graph: a graph still alive when the interpreter exits (a loss kept in a
+    global) would otherwise hold holocl objects past the extension's teardown, and nanobind reports them leaked."""
+    ps = [(p.x, p.y, p.z, p.d, p.kind, p.soft_mm, p.filter_radius_mm) for p in pupils]
+    sp = optics.spectrum
+    o = dict(rows=optics.rows, cols=optics.cols, pitch_um=optics.pitch_um, f1_mm=optics.f1_mm,
+             wavelengths_nm=list(optics.wavelengths_nm), phase_range_pi=list(optics.phase_range_pi),
+             padding=optics.padding, spectrum=None if sp.coherent else {"fwhm_nm": list(sp.fwhm_nm), "lines": sp.lines})
+    return ps, o, (None if device is _hc.default_device() else device)
+
+
+def _unpack(ps, o, device):
+    pupils = [_hc.Pupil(x=x, y=y, z=z, d=d, kind=k, soft_mm=s, filter_radius_mm=f) for x, y, z, d, k, s, f in ps]
+    return pupils, _hc.Optics(**o), _hc._device(device)
+
+
 class _View(torch.autograd.Function):
     """I_j = view(φ, pupil_j) for B pupils; backward ∂L/∂φ = Σ_j (∂I_j/∂φ)ᵀ·∂L/∂I_j (CoherentModel::view_vjp)."""
 
@@ -70,15 +86,15 @@ class _View(torch.autograd.Function):
         p = phase.detach()
         out = _holocl._view(device, p, pupils, False, optics, fft, None)
         ctx.save_for_backward(phase)
-        ctx.holocl = (pupils, optics, fft, device)
+        ctx.holocl = (_pack(pupils, optics, device), fft)
         return torch.from_numpy(out)
 
     @staticmethod
     @torch.autograd.function.once_differentiable
     def backward(ctx, grad_images):
         (phase,) = ctx.saved_tensors
-        pupils, optics, fft, device = ctx.holocl
-        ctx.holocl = None  # the graph may outlive the interpreter's teardown of holocl's types
+        packed, fft = ctx.holocl
+        pupils, optics, device = _unpack(*packed)
         g = grad_images.detach()
         if not g.is_contiguous():  # autograd's own tensor (e.g. expanded by sum()): a copy is unavoidable here
             g = g.contiguous()

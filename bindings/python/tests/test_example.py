@@ -19,3 +19,12 @@ def test_optimize_scene_example_writes_a_png(workdir):
     assert r.returncode == 0, r.stderr
     assert "stopped after 3 iterations" in r.stdout
     assert out.stat().st_size > 1000 and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_torch_perceptual_example_runs():
+    pytest.importorskip("torch")
+    example = EXAMPLE.parent / "torch_perceptual.py"
+    r = subprocess.run([sys.executable, str(example), "--size", "48x64", "--iterations", "3"], capture_output=True,
+                       encoding="utf-8", errors="replace", timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert "3 steps of B = 4 at 48×64×3" in r.stdout and "held-out pupils: PSNR" in r.stdout
