@@ -65,7 +65,7 @@ def main():
     torch.manual_seed(a.seed)
     phase = (torch.rand(optics.channels, rows, cols) * 2 * torch.pi - torch.pi).requires_grad_(True)
     scale = torch.ones(optics.channels, requires_grad=True)
-    opt = torch.optim.Adam([{"params": [phase], "lr": a.lr}, {"params": [scale], "lr": 0.05}])
+    opt = torch.optim.Adam([{"params": [phase], "lr": a.lr}, {"params": [scale], "lr": 1.0}])
 
     def quality(pupils):
         with torch.no_grad():
