@@ -164,10 +164,17 @@ void optimize_options(Args& a) {
   a.flag("no-eval", "skip the final evaluation (metrics.json then has no families)");
   a.option("prune", "on: each pupil's work on a grid just large enough for its band (same gradients, less work); off",
            d.prune ? "on" : "off");
+  // Default none: bench/slm measured it best or within 0.05 dB of the best at every b (docs/optimization.md).
+  a.option("quantize", "SLM drive quantization in the optimization: none (quantize the output only), ste "
+                       "(straight-through), gumbel (Gumbel-softmax, straight-through) or reflect (continuous, folded "
+                       "into [0, 2π] without wraps: for fringing)",
+           "none");
+  a.option("init-phase", "start from this phase EXR (e.g. a run's phase_continuous.exr) instead of N(0, σ)");
 }
 
 OptimizeSettings optimize_settings(const Args& a) {
   OptimizeSettings s;
+  s.quantize = parse_quantize(a.get("quantize"));
   s.method = parse_method(a.get("method"));
   s.iterations = std::size_t(a.get_int("iterations", 1, 100000000));
   s.pupils = std::size_t(a.get_int("pupils", 1, 64));
@@ -246,21 +253,27 @@ void write_run(const Args& a, Optimizer& opt, LightFieldTargets& targets, const 
     fs::create_directories(out, ec);
     if (ec || !fs::is_directory(out)) throw Error("--out", "cannot create the output folder '" + out + "'");
   }
-  const auto phase = opt.phase();
-  write_phase_exr(out + "/phase.exr", scene.optics, phase, opt.scale(), f);
+  // phase.exr: the driven phase (each pixel's drive code through the LUT); the continuous one beside it.
+  const auto phase = opt.continuous_phase();
+  const auto driven = opt.driven_phase();
+  write_phase_exr(out + "/phase.exr", scene.optics, driven, opt.scale(), f);
+  write_phase_exr(out + "/phase_continuous.exr", scene.optics, phase, opt.scale(), f);
   write_slm_pngs(out, scene.optics, phase);
   write_convergence(out, opt.history());
   EvalResult ev;
   if (!a.is_set("no-eval")) {
     const double te = now_s();
-    ev = evaluate(opt.model(), opt.phase_buffer(), opt.scale(), targets.target_fn(), es);
+    // Scored as `holocl evaluate phase.exr` scores it: the driven phase through the optics' fringing.
+    bc::buffer drv = opt.model().make_phase(driven), shown = opt.model().make_phase();
+    opt.slm().fringe(drv, shown);
+    ev = evaluate(opt.model(), shown, opt.scale(), targets.target_fn(), es);
     std::fprintf(stderr, "evaluate: %zu pupils in %.1f s\n", ev.pupils.size(), now_s() - te);
-    write_views_png(out + "/views.png", opt.model(), opt.phase_buffer(), opt.scale(), targets, ev);
+    write_views_png(out + "/views.png", opt.model(), shown, opt.scale(), targets, ev);
   }
   write_metrics_json(out + "/metrics.json", f, opt.scale(), ev, es);
   print_families(ev);
-  std::printf("wrote %s/{phase.exr, slm_*.png, metrics.json, convergence.csv, convergence.png%s}\n", out.c_str(),
-              a.is_set("no-eval") ? "" : ", views.png");
+  std::printf("wrote %s/{phase.exr, phase_continuous.exr, slm_*.png, metrics.json, convergence.csv, "
+              "convergence.png%s}\n", out.c_str(), a.is_set("no-eval") ? "" : ", views.png");
 }
 
 int optimize(int argc, char** argv) {
@@ -291,16 +304,27 @@ int optimize(int argc, char** argv) {
   }
   s.validate();
   es.validate();
+  std::fprintf(stderr, "optimize: SLM %d bit(s), %s LUT, fringing %s, --quantize %s\n", scene.optics.slm.bits,
+               scene.optics.slm.linear() ? "linear" : "given", scene.optics.slm.fringing() ? "on" : "off",
+               to_string(s.quantize));
   std::fprintf(stderr, "optimize: %s on scene '%s' (%zux%zu views of %zux%zu, %zu channel(s)), B = %zu, focus %g..%g mm (%s)\n",
                to_string(s.method), scene.name.c_str(), scene.lf.view_rows(), scene.lf.view_cols(), scene.lf.rows(),
                scene.lf.cols(), scene.optics.channels(), s.pupils, s.sampler.z_min_mm, s.sampler.z_max_mm, range_source);
   const double Eb = scene.optics.eyebox_min_mm();
   std::fprintf(stderr, "optimize: K = %zu frame(s), M = %zu spectral line(s) per channel, pupil diameters %.3g..%.3g mm\n",
                s.frames, scene.optics.lines(), s.sampler.d_min_frac * Eb, s.sampler.d_max_frac * Eb);
+  std::optional<PhaseFile> init;
+  if (a.has("init-phase")) {
+    init = read_phase_exr(a.get("init-phase"), &scene.optics);
+    if (init->frames != s.frames)
+      throw Error("--init-phase", a.get("init-phase") + " holds " + std::to_string(init->frames) + " frame(s), --frames is " +
+                                      std::to_string(s.frames));
+  }
   Device dev = Device::select(a.get("device"));
   LightFieldTargets targets(dev, scene.lf, scene.optics, s.precision, scene.name);
   scene.lf = LightField();
   Optimizer opt(dev, scene.optics, targets, s);
+  if (init) opt.set_phase(init->phase);
   if (a.has("resume")) {
     opt.resume(a.get("resume"));
     std::fprintf(stderr, "optimize: resumed at iteration %zu from %s\n", opt.iteration(), a.get("resume").c_str());
@@ -353,6 +377,13 @@ int evaluate_verb(int argc, char** argv) {
   if (scene.optics.lines() > 1)
     std::fprintf(stderr, "evaluate: %zu spectral lines per channel (the phase's spectrum)\n", scene.optics.lines());
   bc::buffer phase = model.make_phase(pf.phase);
+  if (scene.optics.slm.fringing()) {  // the display's fringing, applied to the driven phase the file holds
+    SlmModel slm(dev, scene.optics, prec, pf.frames);
+    bc::buffer driven = phase;
+    phase = model.make_phase();
+    slm.fringe(driven, phase);
+    std::fprintf(stderr, "evaluate: the optics' fringing applied to the phase\n");
+  }
   if (pf.frames > 1) std::fprintf(stderr, "evaluate: %zu frames, scored by their mean intensity\n", pf.frames);
   const double t0 = now_s();
   EvalResult ev = evaluate(model, phase, pf.scale, targets.target_fn(), es);
