@@ -188,9 +188,7 @@ nb::object download(DeviceHandle& d, const bc::buffer& buffer, Precision precisi
 }
 
 Precision parse_precision(const std::string& t, const char* what) {
-  if (t == "float" || t == "float32" || t == "f32" || t == "single") return Precision::f32;
-  if (t == "double" || t == "float64" || t == "f64") return Precision::f64;
-  value_error(std::string(what) + ": expected 'float' or 'double', got '" + t + "'");
+  return check_args([&] { return holocl::parse_precision(t, what); });
 }
 
 FftBackend parse_fft(const std::string& t) {
