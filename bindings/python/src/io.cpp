@@ -60,20 +60,8 @@ std::vector<std::string> default_channel_names(std::size_t n) {
 }
 
 Optics optics_for_lightfield(const PyLightField& p) {
-  // As `holocl refocus` without --optics: the optics stored by `holocl scene`, else the light field's own grid, f1
-  // and pitch with the prototype's wavelengths (one wavelength for a grey light field).
-  const LightField& lf = p.lf;
-  auto it = p.attributes.strings.find("holocl.optics");
-  if (it != p.attributes.strings.end())
-    return check_args([&] { return Optics::from_json(it->second, "light field (holocl.optics)"); });
-  Optics o;
-  o.rows = lf.rows();
-  o.cols = lf.cols();
-  o.pitch_um = lf.geometry().pitch_um;
-  o.f1_mm = lf.geometry().f1_mm;
-  if (lf.channel_count() == 1) o.wavelengths_nm = {520.0}, o.phase_range_pi = {2.0};
-  check_args([&] { o.validate(); });
-  return o;
+  // As `holocl refocus` without --optics (holocl::optics_for_lightfield, the CLI's owner of this rule).
+  return check_args([&] { return holocl::optics_for_lightfield(p.lf, p.attributes, "light field"); });
 }
 
 namespace {
