@@ -5,9 +5,21 @@
 
 #include "common.hpp"
 #include "pytypes.hpp"
-#include "refocus_source.hpp"
 
 namespace holocl::py {
+
+/// A Refocuser owned by Python (holocl.Refocuser).
+struct PyRefocuser {
+  PyRefocuser(DevicePtr d, const PyLightField& lf, const std::optional<Optics>& optics, Precision p, Border border,
+              std::size_t channels);
+  /// ValueError naming `what` when the pupil is not a binary disk or touches no view (before device work).
+  void check_pupil(const Pupil& pupil, const std::string& what) const;
+  nb::object refocus(const std::vector<Pupil>& pupils, bool single);
+  nb::object view(std::size_t i, std::size_t j);
+
+  DevicePtr device;  // declared first: destroyed after the Refocuser that refers to it
+  std::unique_ptr<Refocuser> refocuser;
+};
 
 PyRefocuser::PyRefocuser(DevicePtr d, const PyLightField& lf, const std::optional<Optics>& optics, Precision p,
                          Border border, std::size_t channels)
@@ -159,6 +171,8 @@ void bind_lightfield(nb::module_& m) {
       .def_prop_ro("geometry", [](PyRefocuser& r) { return r.refocuser->geometry(); })
       .def_prop_ro("precision", [](PyRefocuser& r) { return to_string(r.refocuser->precision()); })
       .def_prop_ro("border", [](PyRefocuser& r) { return to_string(r.refocuser->border()); })
+      .def_prop_ro("device_bytes", [](PyRefocuser& r) { return r.refocuser->device_bytes(); },
+                   "Bytes of device buffers held (the light field and its tap tables)")
       .def_prop_ro("device", [](PyRefocuser& r) { return r.device; });
 
   m.def(

@@ -7,11 +7,27 @@
 #include "common.hpp"
 #include "holocl/outputs.hpp"
 #include "pytypes.hpp"
-#include "refocus_source.hpp"
+#include "holocl/targets.hpp"
 
 namespace holocl::py {
 
 namespace {
+
+/// The light field fitted to the optics (conform) as the library's TargetSource: what `holocl optimize` and
+/// `holocl evaluate` refocus their targets from.
+std::unique_ptr<LightFieldTargets> light_field_targets(DeviceHandle& d, const PyLightField& lf, const Optics& optics,
+                                                       Precision p, Border border) {
+  if (!d.device.supports(p))
+    value_error("precision: double requested but device '" + d.device.info().name + "' has no cl_khr_fp64");
+  LightField fitted;
+  {
+    nb::gil_scoped_release r;
+    fitted = conform(lf.lf, optics, "lightfield");
+  }
+  RefocusOptions ro;
+  ro.border = border;
+  return on_device(d, [&] { return std::make_unique<LightFieldTargets>(d.device, fitted, optics, p, lf.name, ro); });
+}
 
 struct PyOptimizer {
   PyOptimizer(DevicePtr d, const PyLightField& lf, const std::optional<Optics>& optics_in, OptimizeSettings s,
@@ -24,22 +40,8 @@ struct PyOptimizer {
       if (diameters) s.sampler.set_diameters_mm(optics, diameters->first, diameters->second, "pupil_diameters");
       s.validate();
     });
-    if (!device->device.supports(s.precision))
-      value_error("precision: double requested but device '" + device->device.info().name + "' has no cl_khr_fp64");
-    LightField fitted;
-    {
-      nb::gil_scoped_release r;
-      fitted = conform(lf.lf, optics, "lightfield");
-    }
-    RefocusOptions ro;
-    ro.border = border;
-    ro.channels = optics.channels();
-    on_device(*device, [&] {
-      // The fitted copy is ours: the Refocuser takes it (on PoCL its device buffer wraps this storage).
-      refocuser = std::make_unique<Refocuser>(device->device, std::move(fitted), s.precision, ro);
-      source = std::make_unique<RefocusSource>(*refocuser, lf.name);
-      optimizer = std::make_unique<Optimizer>(device->device, optics, *source, s);
-    });
+    targets = light_field_targets(*device, lf, optics, s.precision, border);
+    on_device(*device, [&] { optimizer = std::make_unique<Optimizer>(device->device, optics, *targets, s); });
   }
 
   /// Runs with the GIL released. The progress function takes the GIL back once per iteration to deliver Ctrl-C
@@ -115,41 +117,22 @@ struct PyOptimizer {
 
   nb::object target(const Pupil& pupil) {
     check_args([&] { pupil.validate(optics, "pupil"); });
-    const auto w = check_args([&] { return refocuser->weights(pupil); });
+    Refocuser& refocuser = targets->refocuser();
+    const auto w = check_args([&] { return refocuser.weights(pupil); });
     if (w.empty()) value_error("pupil: " + pupil.to_string() + " touches no view of the light field");
     const Precision p = optimizer->settings().precision;
     bc::buffer t;
     on_device(*device, [&] {
-      t = bc::buffer(device->device.context(), refocuser->target_elements() * real_size(p));
-      refocuser->refocus(pupil, t);
+      t = bc::buffer(device->device.context(), refocuser.target_elements() * real_size(p));
+      refocuser.refocus(pupil, t);
     });
     return download(*device, t, p, {optics.channels(), optics.rows, optics.cols});
   }
 
   /// phase.exr as `holocl optimize` writes it (readable by `holocl view` and `holocl evaluate`).
   void write_phase(const std::string& path) {
-    const OptimizeSettings& s = optimizer->settings();
-    RunFacts f;
-    f.method = to_string(s.method);
-    f.scene = source->name();
-    f.device = device->device.info().platform + " / " + device->device.info().name;
-    f.stop_reason = optimizer->stop_reason();
-    f.fft_backend = to_string(optimizer->model().fft_backend());
-    f.precision = to_string(s.precision);
-    f.iterations = optimizer->iteration();
-    f.pupils = s.pupils;
-    f.seed = s.seed;
-    f.wall_s = optimizer->history().empty() ? 0.0 : optimizer->history().back().wall_s;
-    f.z_min_mm = s.sampler.z_min_mm;
-    f.z_max_mm = s.sampler.z_max_mm;
-    f.frames = s.frames;
-    f.spectrum = optics.spectrum;
-    const double Eb = optics.eyebox_min_mm();
-    f.pupil_d_min_mm = s.sampler.d_min_frac * Eb;
-    f.pupil_d_max_mm = s.sampler.d_max_frac * Eb;
     on_device(*device, [&] {
-      f.device_memory_bytes = optimizer->device_bytes();
-      write_phase_exr(path, optics, optimizer->phase(), optimizer->scale(), f);
+      write_phase_exr(path, optics, optimizer->phase(), optimizer->scale(), run_facts(*optimizer, targets->name()));
     });
   }
 
@@ -163,8 +146,7 @@ struct PyOptimizer {
   DevicePtr device;  // first: destroyed last
   std::optional<std::pair<double, double>> pupil_diameters;  ///< as given (mm), None when the fractions were used
   Optics optics;
-  std::unique_ptr<Refocuser> refocuser;
-  std::unique_ptr<RefocusSource> source;
+  std::unique_ptr<LightFieldTargets> targets;  ///< the optimizer's scene: counted in Optimizer::device_bytes
   std::unique_ptr<Optimizer> optimizer;
 };
 
@@ -424,12 +406,12 @@ void bind_optimize(nb::module_& m) {
                       std::to_string(scale.size()));
         const FftBackend b = parse_fft(fft);
         const Border bd = check_args([&] { return parse_border(border, "border"); });
-        PyRefocuser r(d, lf, optics, ph.precision, bd, 0);
+        const auto lft = light_field_targets(*d, lf, optics, ph.precision, bd);
         PyEvalResult out;
         out.settings = settings;
         out.frames = K;
         out.spectrum = optics.spectrum;
-        const TargetFn targets = [&](std::size_t, const Pupil& p, bc::buffer& t) { r.refocuser->refocus(p, t); };
+        const TargetFn targets = lft->target_fn();
         out.result = on_device(*d, [&] {
           CoherentModel& model = d->model(optics, ph.precision, b, K);
           bc::buffer pb = upload(d->device, ph);

@@ -208,3 +208,15 @@ def test_device_bytes_grow_with_a_pruned_pupil_only(lf, optics):
     assert off > 0 and on > off, (off, on)
     # the same run gives the same figure (what metrics.json records as device_memory_bytes)
     assert holocl.optimize(lf, optics, prune=True, **small).optimizer.device_bytes == on
+
+
+def test_device_bytes_count_the_light_field(optics):
+    # The optimizer's targets (the library's LightFieldTargets) report their buffers: more views, more bytes, by
+    # at least the extra views' pixels, and the light field's Refocuser alone is part of the total.
+    small = dict(iterations=1, pupils=1, probe_every=0)
+    few, many = (holocl.scene("layers", n, optics=optics, seed=3) for n in (3, 5))
+    b_few = holocl.Optimizer(few, optics, **small).device_bytes
+    b_many = holocl.Optimizer(many, optics, **small).device_bytes
+    extra_views = (5 * 5 - 3 * 3) * optics.channels * optics.rows * optics.cols * 4
+    assert b_many - b_few >= extra_views, (b_few, b_many)
+    assert b_many > holocl.Refocuser(many, optics).device_bytes > 0
