@@ -21,6 +21,7 @@ from typing import Any, Callable, List, Optional, Sequence, Union
 
 from . import _holocl
 from ._holocl import (  # noqa: F401  (re-exported API)
+    DEFAULT_FOCUS_RANGE_MM,
     AdamSettings,
     ArgumentError,
     Device,
@@ -397,7 +398,8 @@ def _settings(settings, kwargs: dict, cls, name: str):
 
 def _focus_range(lf: LightField, settings, kwargs: dict) -> dict:
     """As `holocl optimize`: a focus range given (z_min_mm/z_max_mm, or a settings object) wins, else the light
-    field's depth_range_mm (lightfield.depth_range_mm of an imported file), else the settings' 0..20 mm."""
+    field's depth_range_mm (lightfield.depth_range_mm of an imported file), else the settings' default
+    (DEFAULT_FOCUS_RANGE_MM, the library's kDefaultFocusMinMm..kDefaultFocusMaxMm)."""
     if settings is None and "z_min_mm" not in kwargs and "z_max_mm" not in kwargs and lf.depth_range_mm is not None:
         z_min, z_max = lf.depth_range_mm
         return {**kwargs, "z_min_mm": z_min, "z_max_mm": z_max}

@@ -267,9 +267,7 @@ Pupil make_pupil(double x, double y, double z, double d, const std::string& kind
   return p;
 }
 
-}  // namespace
-
-void bind_core(nb::module_& m) {
+void bind_spectrum(nb::module_& m) {
   nb::class_<Spectrum>(m, "Spectrum",
                        "Partial temporal coherence (optics JSON key \"spectrum\"): each channel's source is `lines` "
                        "wavelengths equally spaced over [λ − FWHM, λ + FWHM] with Gaussian weights that sum to 1. "
@@ -293,7 +291,9 @@ void bind_core(nb::module_& m) {
         return "holocl.SpectralLine(wavelength_nm=" + std::to_string(l.wavelength_nm) +
                ", weight=" + std::to_string(l.weight) + ")";
       });
+}
 
+void bind_optics(nb::module_& m) {
   const Optics def;
   nb::class_<Optics>(m, "Optics",
                      "The display's optics. Units: SLM pitch in µm, f1 in mm, wavelengths in nm, phase range per "
@@ -366,7 +366,9 @@ void bind_core(nb::module_& m) {
         s << ")";
         return s.str();
       });
+}
 
+void bind_pupil(nb::module_& m) {
   nb::class_<Pupil>(m, "Pupil",
                     "An eye pupil in the Fourier plane, mm: centre (x, y) from the optical axis (x along image "
                     "columns, y along rows), focus z of SLM-space propagation (z > 0 toward the viewer), diameter d.")
@@ -406,7 +408,9 @@ void bind_core(nb::module_& m) {
       "parse_pupil",
       [](const std::string& text, const std::string& what) { return check_args([&] { return parse_pupil(text, what); }); },
       nb::arg("text"), nb::arg("what") = "pupil");
+}
 
+void bind_loss_functions(nb::module_& m) {
   nb::class_<PyLossResult>(m, "LossResult",
                            "L = (1/B)·Σ_j mean_{c,x} (s_c·I_j − T_j)², its gradients and each pupil's share of L")
       .def_ro("loss", &PyLossResult::loss)
@@ -478,8 +482,12 @@ void bind_core(nb::module_& m) {
       },
       nb::arg("device"), nb::arg("phase"), nb::arg("pupils"), nb::arg("grad_images"), nb::arg("optics"),
       nb::arg("fft"));
+}
 
-  nb::class_<PyModel>(m, "Model",
+void bind_model_gradients(nb::class_<PyModel>& c);
+
+void bind_model(nb::module_& m) {
+  auto c = nb::class_<PyModel>(m, "Model",
                       "The coherent model (C++ CoherentModel) on one device, for repeated use: set_phase() once, then "
                       "view() through many pupils.")
       .def(
@@ -536,7 +544,12 @@ void bind_core(nb::module_& m) {
           },
           nb::arg("pupil"), nb::arg("frame") = nb::none(),
           "I = |IFFT(P·H·U)|², [channels, rows, cols], for the phase last given to set_phase: the mean intensity of "
-          "its frames and spectral lines, or frame `frame` alone")
+          "its frames and spectral lines, or frame `frame` alone");
+  bind_model_gradients(c);
+}
+
+void bind_model_gradients(nb::class_<PyModel>& c) {
+  c
       .def(
           "loss_and_gradient",
           [](PyModel& s, nb::handle phase, const std::vector<double>& scale, const std::vector<Pupil>& pupils,
@@ -591,7 +604,9 @@ void bind_core(nb::module_& m) {
             return to_numpy(std::move(v), shape);
           },
           nb::arg("pupil"), "P·H on the computational grid, [channels, grid_rows, grid_cols] complex (fftfreq order)");
+}
 
+void bind_metrics(nb::module_& m) {
   // --- metrics ---------------------------------------------------------------------------------------------------
   nb::class_<ImageMetrics>(m, "ImageMetrics", "PSNR/SSIM of s·I against T, both divided by T's peak and clipped")
       .def_ro("psnr", &ImageMetrics::psnr)
@@ -638,6 +653,17 @@ void bind_core(nb::module_& m) {
         });
       },
       nb::arg("device"), nb::arg("intensity"), nb::arg("target"));
+}
+
+}  // namespace
+
+void bind_core(nb::module_& m) {
+  bind_spectrum(m);
+  bind_optics(m);
+  bind_pupil(m);
+  bind_loss_functions(m);
+  bind_model(m);
+  bind_metrics(m);
 }
 
 }  // namespace holocl::py

@@ -148,9 +148,7 @@ PyLightField make_lightfield(nb::handle data, const std::optional<LightFieldGeom
   return out;
 }
 
-}  // namespace
-
-void bind_io(nb::module_& m) {
+void bind_image(nb::module_& m) {
   nb::class_<PyImage>(m, "Image",
                       "A float32 planar image [channels, rows, cols] with channel names, as EXR files hold them.")
       .def(nb::new_(&make_image), nb::arg("data"), nb::arg("channels") = nb::none(), nb::arg("attributes") = nb::none(),
@@ -194,7 +192,9 @@ void bind_io(nb::module_& m) {
         write_exr(path, image.image, image.attributes);
       },
       nb::arg("path"), nb::arg("image"));
+}
 
+void bind_phase_file(nb::module_& m) {
   nb::class_<PhaseFile>(m, "PhaseFile", "A phase as `holocl optimize` writes it (phase.exr): phase, scale, optics")
       .def_prop_ro("phase",
                    [](const PhaseFile& f) {
@@ -235,7 +235,9 @@ void bind_io(nb::module_& m) {
       nb::arg("path"), nb::arg("optics"), nb::arg("phase"), nb::arg("scale"),
       "Writes a phase.exr that `holocl view` and `holocl evaluate` read (holocl.optics and holocl.scale attributes); "
       "a [frames, channels, rows, cols] phase of K > 1 frames as one part per frame, frame0 … frame<K−1>");
+}
 
+void bind_geometry(nb::module_& m) {
   nb::class_<LightFieldGeometry>(m, "LightFieldGeometry",
                                  "R×C views; view (i, j) sits at x = (j − (C−1)/2)·b, y = (i − (R−1)/2)·b mm in the "
                                  "Fourier plane. baseline b in mm, LF pixel pitch in µm, f1 in mm.")
@@ -269,8 +271,12 @@ void bind_io(nb::module_& m) {
         return s.str();
       });
   m.def("view_name", &view_name, nb::arg("i"), nb::arg("j"));
+}
 
-  nb::class_<PyLightField>(m, "LightField",
+void bind_lightfield_methods(nb::class_<PyLightField>& c);
+
+void bind_lightfield_class(nb::module_& m) {
+  auto c = nb::class_<PyLightField>(m, "LightField",
                            "R×C views of H×W pixels, 1 or 3 channels of float32 linear intensity, in the coherent "
                            "model's geometry. data: [view_rows, view_cols, channels, rows, cols].")
       .def(nb::new_(&make_lightfield), nb::arg("data"), nb::arg("geometry") = nb::none(),
@@ -327,7 +333,12 @@ void bind_io(nb::module_& m) {
             const std::size_t shape[5] = {lf.view_rows(), lf.view_cols(), lf.channel_count(), lf.rows(), lf.cols()};
             return nb::ndarray<nb::numpy, float>(p.lf.data().data(), 5, shape, self);
           },
-          "[view_rows, view_cols, channels, rows, cols] float32: a view into the light field (no copy)")
+          "[view_rows, view_cols, channels, rows, cols] float32: a view into the light field (no copy)");
+  bind_lightfield_methods(c);
+}
+
+void bind_lightfield_methods(nb::class_<PyLightField>& c) {
+  c
       .def(
           "view",
           [](nb::handle self, std::size_t i, std::size_t j) {
@@ -369,7 +380,9 @@ void bind_io(nb::module_& m) {
           << lf.geometry().baseline_mm << " mm)";
         return s.str();
       });
+}
 
+void bind_lightfield_files(nb::module_& m) {
   m.def(
       "read_lightfield",
       [](const std::string& path, const std::optional<Optics>& defaults) { return read_lf(path, defaults); },
@@ -421,6 +434,16 @@ void bind_io(nb::module_& m) {
       },
       nb::arg("lightfield"), nb::arg("optics"), nb::arg("where") = "light field",
       "The light field fitted to the optics' SLM grid (same f1; resampled when its size differs)");
+}
+
+}  // namespace
+
+void bind_io(nb::module_& m) {
+  bind_image(m);
+  bind_phase_file(m);
+  bind_geometry(m);
+  bind_lightfield_class(m);
+  bind_lightfield_files(m);
 }
 
 }  // namespace holocl::py

@@ -126,9 +126,7 @@ PyLightField builtin_scene(const std::string& name, std::size_t view_rows, std::
   return out;
 }
 
-}  // namespace
-
-void bind_lightfield(nb::module_& m) {
+void bind_refocuser(nb::module_& m) {
   nb::class_<ViewWeight>(m, "ViewWeight", "A view a pupil touches: its weight and the shift it is read at (pixels)")
       .def_ro("row", &ViewWeight::row)
       .def_ro("col", &ViewWeight::col)
@@ -188,7 +186,9 @@ void bind_lightfield(nb::module_& m) {
       },
       nb::arg("device"), nb::arg("lightfield"), nb::arg("pupils"), nb::arg("single"), nb::arg("optics"),
       nb::arg("border"), nb::arg("precision"));
+}
 
+void bind_scenes(nb::module_& m) {
   // --- scenes ----------------------------------------------------------------------------------------------------
   m.def("builtin_scenes", &builtin_scenes, "Names of the built-in procedural scenes");
   m.def("scene", &builtin_scene, nb::arg("builtin"), nb::arg("view_rows"), nb::arg("view_cols"),
@@ -237,6 +237,13 @@ void bind_lightfield(nb::module_& m) {
         return out;
       },
       nb::arg("scene"), nb::arg("geometry"));
+}
+
+}  // namespace
+
+void bind_lightfield(nb::module_& m) {
+  bind_refocuser(m);
+  bind_scenes(m);
 }
 
 }  // namespace holocl::py

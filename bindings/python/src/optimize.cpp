@@ -165,9 +165,7 @@ std::vector<std::string> family_names(const std::vector<Family>& f) {
 
 Family family_arg(const std::string& s) { return check_args([&] { return parse_family(s, "family"); }); }
 
-}  // namespace
-
-void bind_optimize(nb::module_& m) {
+void bind_settings(nb::module_& m) {
   nb::class_<AdamSettings>(m, "AdamSettings", "Adam with PyTorch semantics")
       .def(
           "__init__",
@@ -185,6 +183,7 @@ void bind_optimize(nb::module_& m) {
                ", beta2=" + std::to_string(a.beta2) + ", eps=" + std::to_string(a.eps) + ")";
       });
 
+  m.attr("DEFAULT_FOCUS_RANGE_MM") = nb::make_tuple(kDefaultFocusMinMm, kDefaultFocusMaxMm);
   const SamplerSettings sd;
   nb::class_<SamplerSettings>(m, "SamplerSettings",
                               "SLFH training pupils: d ~ U[d_min_frac, d_max_frac]·E_b, centre inside the blue "
@@ -255,7 +254,9 @@ void bind_optimize(nb::module_& m) {
       .def_rw("prune", &OptimizeSettings::prune, "pupil-band-limited evaluation: same gradients, less work")
       .def("validate", [](const OptimizeSettings& s) { check_args([&] { s.validate(); }); })
       .def("__copy__", [](const OptimizeSettings& s) { return s; });
+}
 
+void bind_optimizer(nb::module_& m) {
   nb::class_<IterationRecord>(m, "IterationRecord")
       .def_ro("iteration", &IterationRecord::iteration)
       .def_ro("wall_s", &IterationRecord::wall_s, "optimization time so far (probes excluded)")
@@ -318,7 +319,9 @@ void bind_optimize(nb::module_& m) {
       .def(
           "resume", [](PyOptimizer& o, const std::string& path) { on_device(*o.device, [&] { o.optimizer->resume(path); }); },
           nb::arg("path"));
+}
 
+void bind_eval_settings(nb::module_& m) {
   // --- evaluation ------------------------------------------------------------------------------------------------
   const EvalSettings ed;
   nb::class_<EvalSettings>(m, "EvalSettings", "Pupil families of the evaluation; diameters are fractions of E_b")
@@ -353,7 +356,9 @@ void bind_optimize(nb::module_& m) {
         return check_args([&] { return family_pupils(f, optics, s); });
       },
       nb::arg("family"), nb::arg("optics"), nb::arg("settings"));
+}
 
+void bind_eval_results(nb::module_& m) {
   nb::class_<Stat>(m, "Stat").def_ro("mean", &Stat::mean).def_ro("min", &Stat::min).def_ro("max", &Stat::max)
       .def("__repr__", [](const Stat& s) {
         return "holocl.Stat(mean=" + std::to_string(s.mean) + ", min=" + std::to_string(s.min) +
@@ -421,6 +426,15 @@ void bind_optimize(nb::module_& m) {
       },
       nb::arg("device"), nb::arg("phase"), nb::arg("scale"), nb::arg("lightfield"), nb::arg("optics"),
       nb::arg("settings"), nb::arg("border"), nb::arg("fft"));
+}
+
+}  // namespace
+
+void bind_optimize(nb::module_& m) {
+  bind_settings(m);
+  bind_optimizer(m);
+  bind_eval_settings(m);
+  bind_eval_results(m);
 }
 
 }  // namespace holocl::py

@@ -192,7 +192,9 @@ def test_focus_range_comes_from_the_lightfield(lf, optics):
     opt = holocl.Optimizer(deep, optics, iterations=1)
     assert (opt.settings.sampler.z_min_mm, opt.settings.sampler.z_max_mm) == (2.0, 7.5)
     opt = holocl.Optimizer(deep, optics, iterations=1, z_max_mm=5.0)  # given: it wins, as --z-range does
-    assert (opt.settings.sampler.z_min_mm, opt.settings.sampler.z_max_mm) == (0.0, 5.0)
+    assert (opt.settings.sampler.z_min_mm, opt.settings.sampler.z_max_mm) == (holocl.DEFAULT_FOCUS_RANGE_MM[0], 5.0)
+    plain = holocl.Optimizer(holocl.conform(lf, optics), optics, iterations=1).settings.sampler
+    assert (plain.z_min_mm, plain.z_max_mm) == holocl.DEFAULT_FOCUS_RANGE_MM == (0.0, 20.0)
     ev = holocl.evaluate(np.zeros((3, 48, 64), np.float32), [1, 1, 1], deep, optics, count=2, light_field_grid=2,
                          families=["focal_stack"])
     zs = [p.pupil.z for p in ev.pupils]
