@@ -7,7 +7,7 @@ override, final, mutable, a trailing return type, a constructor's initializer li
 ends at its matching `}`. Lambdas count as part of the function that holds them, and a long lambda passed at
 namespace scope (a table) counts on its own. Class, namespace, enum and initializer braces are not functions.
 
-  scripts/check-function-length.py [--max N] [DIR ...]   (default: lib/src bindings/cli)
+  scripts/check-function-length.py [--max N] [DIR ...]   (default: lib/src bindings/cli bindings/python/src)
 
 Prints every function over the limit as `path:line: NAME is L lines (limit N)` and exits 1 when there is one;
 otherwise prints the longest function found. No dependencies beyond python3.
@@ -17,7 +17,7 @@ import re
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-DEFAULT_DIRS = ["lib/src", "bindings/cli"]
+DEFAULT_DIRS = ["lib/src", "bindings/cli", "bindings/python/src"]
 EXTENSIONS = (".cpp", ".hpp", ".h", ".cc")
 
 MEMBER_INIT = object()
