@@ -5,9 +5,21 @@
 
 #include "common.hpp"
 #include "pytypes.hpp"
-#include "refocus_source.hpp"
 
 namespace holocl::py {
+
+/// A Refocuser owned by Python (holocl.Refocuser).
+struct PyRefocuser {
+  PyRefocuser(DevicePtr d, const PyLightField& lf, const std::optional<Optics>& optics, Precision p, Border border,
+              std::size_t channels);
+  /// ValueError naming `what` when the pupil is not a binary disk or touches no view (before device work).
+  void check_pupil(const Pupil& pupil, const std::string& what) const;
+  nb::object refocus(const std::vector<Pupil>& pupils, bool single);
+  nb::object view(std::size_t i, std::size_t j);
+
+  DevicePtr device;  // declared first: destroyed after the Refocuser that refers to it
+  std::unique_ptr<Refocuser> refocuser;
+};
 
 PyRefocuser::PyRefocuser(DevicePtr d, const PyLightField& lf, const std::optional<Optics>& optics, Precision p,
                          Border border, std::size_t channels)
@@ -114,9 +126,7 @@ PyLightField builtin_scene(const std::string& name, std::size_t view_rows, std::
   return out;
 }
 
-}  // namespace
-
-void bind_lightfield(nb::module_& m) {
+void bind_refocuser(nb::module_& m) {
   nb::class_<ViewWeight>(m, "ViewWeight", "A view a pupil touches: its weight and the shift it is read at (pixels)")
       .def_ro("row", &ViewWeight::row)
       .def_ro("col", &ViewWeight::col)
@@ -159,6 +169,8 @@ void bind_lightfield(nb::module_& m) {
       .def_prop_ro("geometry", [](PyRefocuser& r) { return r.refocuser->geometry(); })
       .def_prop_ro("precision", [](PyRefocuser& r) { return to_string(r.refocuser->precision()); })
       .def_prop_ro("border", [](PyRefocuser& r) { return to_string(r.refocuser->border()); })
+      .def_prop_ro("device_bytes", [](PyRefocuser& r) { return r.refocuser->device_bytes(); },
+                   "Bytes of device buffers held (the light field and its tap tables)")
       .def_prop_ro("device", [](PyRefocuser& r) { return r.device; });
 
   m.def(
@@ -174,7 +186,9 @@ void bind_lightfield(nb::module_& m) {
       },
       nb::arg("device"), nb::arg("lightfield"), nb::arg("pupils"), nb::arg("single"), nb::arg("optics"),
       nb::arg("border"), nb::arg("precision"));
+}
 
+void bind_scenes(nb::module_& m) {
   // --- scenes ----------------------------------------------------------------------------------------------------
   m.def("builtin_scenes", &builtin_scenes, "Names of the built-in procedural scenes");
   m.def("scene", &builtin_scene, nb::arg("builtin"), nb::arg("view_rows"), nb::arg("view_cols"),
@@ -223,6 +237,13 @@ void bind_lightfield(nb::module_& m) {
         return out;
       },
       nb::arg("scene"), nb::arg("geometry"));
+}
+
+}  // namespace
+
+void bind_lightfield(nb::module_& m) {
+  bind_refocuser(m);
+  bind_scenes(m);
 }
 
 }  // namespace holocl::py

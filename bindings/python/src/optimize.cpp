@@ -7,11 +7,27 @@
 #include "common.hpp"
 #include "holocl/outputs.hpp"
 #include "pytypes.hpp"
-#include "refocus_source.hpp"
+#include "holocl/targets.hpp"
 
 namespace holocl::py {
 
 namespace {
+
+/// The light field fitted to the optics (conform) as the library's TargetSource: what `holocl optimize` and
+/// `holocl evaluate` refocus their targets from.
+std::unique_ptr<LightFieldTargets> light_field_targets(DeviceHandle& d, const PyLightField& lf, const Optics& optics,
+                                                       Precision p, Border border) {
+  if (!d.device.supports(p))
+    value_error("precision: double requested but device '" + d.device.info().name + "' has no cl_khr_fp64");
+  LightField fitted;
+  {
+    nb::gil_scoped_release r;
+    fitted = conform(lf.lf, optics, "lightfield");
+  }
+  RefocusOptions ro;
+  ro.border = border;
+  return on_device(d, [&] { return std::make_unique<LightFieldTargets>(d.device, fitted, optics, p, lf.name, ro); });
+}
 
 struct PyOptimizer {
   PyOptimizer(DevicePtr d, const PyLightField& lf, const std::optional<Optics>& optics_in, OptimizeSettings s,
@@ -24,22 +40,8 @@ struct PyOptimizer {
       if (diameters) s.sampler.set_diameters_mm(optics, diameters->first, diameters->second, "pupil_diameters");
       s.validate();
     });
-    if (!device->device.supports(s.precision))
-      value_error("precision: double requested but device '" + device->device.info().name + "' has no cl_khr_fp64");
-    LightField fitted;
-    {
-      nb::gil_scoped_release r;
-      fitted = conform(lf.lf, optics, "lightfield");
-    }
-    RefocusOptions ro;
-    ro.border = border;
-    ro.channels = optics.channels();
-    on_device(*device, [&] {
-      // The fitted copy is ours: the Refocuser takes it (on PoCL its device buffer wraps this storage).
-      refocuser = std::make_unique<Refocuser>(device->device, std::move(fitted), s.precision, ro);
-      source = std::make_unique<RefocusSource>(*refocuser, lf.name);
-      optimizer = std::make_unique<Optimizer>(device->device, optics, *source, s);
-    });
+    targets = light_field_targets(*device, lf, optics, s.precision, border);
+    on_device(*device, [&] { optimizer = std::make_unique<Optimizer>(device->device, optics, *targets, s); });
   }
 
   /// Runs with the GIL released. The progress function takes the GIL back once per iteration to deliver Ctrl-C
@@ -115,41 +117,22 @@ struct PyOptimizer {
 
   nb::object target(const Pupil& pupil) {
     check_args([&] { pupil.validate(optics, "pupil"); });
-    const auto w = check_args([&] { return refocuser->weights(pupil); });
+    Refocuser& refocuser = targets->refocuser();
+    const auto w = check_args([&] { return refocuser.weights(pupil); });
     if (w.empty()) value_error("pupil: " + pupil.to_string() + " touches no view of the light field");
     const Precision p = optimizer->settings().precision;
     bc::buffer t;
     on_device(*device, [&] {
-      t = bc::buffer(device->device.context(), refocuser->target_elements() * real_size(p));
-      refocuser->refocus(pupil, t);
+      t = bc::buffer(device->device.context(), refocuser.target_elements() * real_size(p));
+      refocuser.refocus(pupil, t);
     });
     return download(*device, t, p, {optics.channels(), optics.rows, optics.cols});
   }
 
   /// phase.exr as `holocl optimize` writes it (readable by `holocl view` and `holocl evaluate`).
   void write_phase(const std::string& path) {
-    const OptimizeSettings& s = optimizer->settings();
-    RunFacts f;
-    f.method = to_string(s.method);
-    f.scene = source->name();
-    f.device = device->device.info().platform + " / " + device->device.info().name;
-    f.stop_reason = optimizer->stop_reason();
-    f.fft_backend = to_string(optimizer->model().fft_backend());
-    f.precision = to_string(s.precision);
-    f.iterations = optimizer->iteration();
-    f.pupils = s.pupils;
-    f.seed = s.seed;
-    f.wall_s = optimizer->history().empty() ? 0.0 : optimizer->history().back().wall_s;
-    f.z_min_mm = s.sampler.z_min_mm;
-    f.z_max_mm = s.sampler.z_max_mm;
-    f.frames = s.frames;
-    f.spectrum = optics.spectrum;
-    const double Eb = optics.eyebox_min_mm();
-    f.pupil_d_min_mm = s.sampler.d_min_frac * Eb;
-    f.pupil_d_max_mm = s.sampler.d_max_frac * Eb;
     on_device(*device, [&] {
-      f.device_memory_bytes = optimizer->device_bytes();
-      write_phase_exr(path, optics, optimizer->phase(), optimizer->scale(), f);
+      write_phase_exr(path, optics, optimizer->phase(), optimizer->scale(), run_facts(*optimizer, targets->name()));
     });
   }
 
@@ -163,8 +146,7 @@ struct PyOptimizer {
   DevicePtr device;  // first: destroyed last
   std::optional<std::pair<double, double>> pupil_diameters;  ///< as given (mm), None when the fractions were used
   Optics optics;
-  std::unique_ptr<Refocuser> refocuser;
-  std::unique_ptr<RefocusSource> source;
+  std::unique_ptr<LightFieldTargets> targets;  ///< the optimizer's scene: counted in Optimizer::device_bytes
   std::unique_ptr<Optimizer> optimizer;
 };
 
@@ -183,9 +165,7 @@ std::vector<std::string> family_names(const std::vector<Family>& f) {
 
 Family family_arg(const std::string& s) { return check_args([&] { return parse_family(s, "family"); }); }
 
-}  // namespace
-
-void bind_optimize(nb::module_& m) {
+void bind_settings(nb::module_& m) {
   nb::class_<AdamSettings>(m, "AdamSettings", "Adam with PyTorch semantics")
       .def(
           "__init__",
@@ -203,6 +183,7 @@ void bind_optimize(nb::module_& m) {
                ", beta2=" + std::to_string(a.beta2) + ", eps=" + std::to_string(a.eps) + ")";
       });
 
+  m.attr("DEFAULT_FOCUS_RANGE_MM") = nb::make_tuple(kDefaultFocusMinMm, kDefaultFocusMaxMm);
   const SamplerSettings sd;
   nb::class_<SamplerSettings>(m, "SamplerSettings",
                               "SLFH training pupils: d ~ U[d_min_frac, d_max_frac]·E_b, centre inside the blue "
@@ -273,7 +254,9 @@ void bind_optimize(nb::module_& m) {
       .def_rw("prune", &OptimizeSettings::prune, "pupil-band-limited evaluation: same gradients, less work")
       .def("validate", [](const OptimizeSettings& s) { check_args([&] { s.validate(); }); })
       .def("__copy__", [](const OptimizeSettings& s) { return s; });
+}
 
+void bind_optimizer(nb::module_& m) {
   nb::class_<IterationRecord>(m, "IterationRecord")
       .def_ro("iteration", &IterationRecord::iteration)
       .def_ro("wall_s", &IterationRecord::wall_s, "optimization time so far (probes excluded)")
@@ -336,7 +319,9 @@ void bind_optimize(nb::module_& m) {
       .def(
           "resume", [](PyOptimizer& o, const std::string& path) { on_device(*o.device, [&] { o.optimizer->resume(path); }); },
           nb::arg("path"));
+}
 
+void bind_eval_settings(nb::module_& m) {
   // --- evaluation ------------------------------------------------------------------------------------------------
   const EvalSettings ed;
   nb::class_<EvalSettings>(m, "EvalSettings", "Pupil families of the evaluation; diameters are fractions of E_b")
@@ -371,7 +356,9 @@ void bind_optimize(nb::module_& m) {
         return check_args([&] { return family_pupils(f, optics, s); });
       },
       nb::arg("family"), nb::arg("optics"), nb::arg("settings"));
+}
 
+void bind_eval_results(nb::module_& m) {
   nb::class_<Stat>(m, "Stat").def_ro("mean", &Stat::mean).def_ro("min", &Stat::min).def_ro("max", &Stat::max)
       .def("__repr__", [](const Stat& s) {
         return "holocl.Stat(mean=" + std::to_string(s.mean) + ", min=" + std::to_string(s.min) +
@@ -424,12 +411,12 @@ void bind_optimize(nb::module_& m) {
                       std::to_string(scale.size()));
         const FftBackend b = parse_fft(fft);
         const Border bd = check_args([&] { return parse_border(border, "border"); });
-        PyRefocuser r(d, lf, optics, ph.precision, bd, 0);
+        const auto lft = light_field_targets(*d, lf, optics, ph.precision, bd);
         PyEvalResult out;
         out.settings = settings;
         out.frames = K;
         out.spectrum = optics.spectrum;
-        const TargetFn targets = [&](std::size_t, const Pupil& p, bc::buffer& t) { r.refocuser->refocus(p, t); };
+        const TargetFn targets = lft->target_fn();
         out.result = on_device(*d, [&] {
           CoherentModel& model = d->model(optics, ph.precision, b, K);
           bc::buffer pb = upload(d->device, ph);
@@ -439,6 +426,15 @@ void bind_optimize(nb::module_& m) {
       },
       nb::arg("device"), nb::arg("phase"), nb::arg("scale"), nb::arg("lightfield"), nb::arg("optics"),
       nb::arg("settings"), nb::arg("border"), nb::arg("fft"));
+}
+
+}  // namespace
+
+void bind_optimize(nb::module_& m) {
+  bind_settings(m);
+  bind_optimizer(m);
+  bind_eval_settings(m);
+  bind_eval_results(m);
 }
 
 }  // namespace holocl::py

@@ -192,7 +192,9 @@ def test_focus_range_comes_from_the_lightfield(lf, optics):
     opt = holocl.Optimizer(deep, optics, iterations=1)
     assert (opt.settings.sampler.z_min_mm, opt.settings.sampler.z_max_mm) == (2.0, 7.5)
     opt = holocl.Optimizer(deep, optics, iterations=1, z_max_mm=5.0)  # given: it wins, as --z-range does
-    assert (opt.settings.sampler.z_min_mm, opt.settings.sampler.z_max_mm) == (0.0, 5.0)
+    assert (opt.settings.sampler.z_min_mm, opt.settings.sampler.z_max_mm) == (holocl.DEFAULT_FOCUS_RANGE_MM[0], 5.0)
+    plain = holocl.Optimizer(holocl.conform(lf, optics), optics, iterations=1).settings.sampler
+    assert (plain.z_min_mm, plain.z_max_mm) == holocl.DEFAULT_FOCUS_RANGE_MM == (0.0, 20.0)
     ev = holocl.evaluate(np.zeros((3, 48, 64), np.float32), [1, 1, 1], deep, optics, count=2, light_field_grid=2,
                          families=["focal_stack"])
     zs = [p.pupil.z for p in ev.pupils]
@@ -208,3 +210,15 @@ def test_device_bytes_grow_with_a_pruned_pupil_only(lf, optics):
     assert off > 0 and on > off, (off, on)
     # the same run gives the same figure (what metrics.json records as device_memory_bytes)
     assert holocl.optimize(lf, optics, prune=True, **small).optimizer.device_bytes == on
+
+
+def test_device_bytes_count_the_light_field(optics):
+    # The optimizer's targets (the library's LightFieldTargets) report their buffers: more views, more bytes, by
+    # at least the extra views' pixels, and the light field's Refocuser alone is part of the total.
+    small = dict(iterations=1, pupils=1, probe_every=0)
+    few, many = (holocl.scene("layers", n, optics=optics, seed=3) for n in (3, 5))
+    b_few = holocl.Optimizer(few, optics, **small).device_bytes
+    b_many = holocl.Optimizer(many, optics, **small).device_bytes
+    extra_views = (5 * 5 - 3 * 3) * optics.channels * optics.rows * optics.cols * 4
+    assert b_many - b_few >= extra_views, (b_few, b_many)
+    assert b_many > holocl.Refocuser(many, optics).device_bytes > 0
