@@ -346,13 +346,7 @@ void write_line_plot(const std::string& path, const LinePlot& plot) { write_png(
 
 void write_line_plot(const std::string& path, const std::string& title, const std::string& x_label,
                      const std::vector<Series>& left, const std::vector<Series>& right, bool log_left) {
-  LinePlot p;
-  p.title = title;
-  p.x_label = x_label;
-  p.left = left;
-  p.right = right;
-  p.log_left = log_left;
-  write_line_plot(path, p);
+  write_line_plot(path, LinePlot{title, x_label, "", "", left, right, log_left});
 }
 
 // --- tile grids ----------------------------------------------------------------------------------------------
