@@ -1,8 +1,7 @@
 // Elementwise helpers on complex and real arrays (the building blocks of tests and the bench triad).
 
 // y[i] = a·x[i] + y[i] on n reals: the STREAM-like triad the bench uses to measure device bandwidth.
-__kernel void triad(const int n, const real a, __global const real* x, __global const real* y,
-                    __global real* z) {
+__kernel void triad(const int n, const real a, __global const real* x, __global const real* y, __global real* z) {
   const int i = get_global_id(0);
   if (i >= n) return;
   z[i] = y[i] + a * x[i];

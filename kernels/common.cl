@@ -8,7 +8,7 @@
 typedef double real;
 typedef double2 real2;
 typedef double4 real4;
-typedef long intR;  // the integer type of a comparison between real vectors
+typedef long intR;          // the integer type of a comparison between real vectors
 #define HOLOCL_REAL double  // macros, not typedefs, so that vector type names can be pasted together
 #define HOLOCL_INT long
 #define REAL_C(x) (x)
@@ -91,8 +91,8 @@ inline realV sincos_v(const realV x, realV* cosine) {
   r = r - k * 7.54978995489188216e-8f;
   const realV z = r * r;
   const realV s = ((-1.9515295891e-4f * z + 8.3321608736e-3f) * z - 1.6666654611e-1f) * z * r + r;
-  const realV c = ((2.443315711809948e-5f * z - 1.388731625493765e-3f) * z + 4.166664568298827e-2f) * z * z -
-                  0.5f * z + 1.0f;
+  const realV c =
+      ((2.443315711809948e-5f * z - 1.388731625493765e-3f) * z + 4.166664568298827e-2f) * z * z - 0.5f * z + 1.0f;
   const intV q = convert_intV(k) & 3;
   const intV swap = (q & 1) != 0;
   const realV sn = SELECT(s, c, swap), cs = SELECT(c, s, swap);
@@ -103,11 +103,11 @@ inline realV sincos_v(const realV x, realV* cosine) {
 
 // Complex vectors are held split: re and im realV of HOLOCL_VEC neighbouring elements.
 #if HOLOCL_VEC == 1
-#define CLOAD(i, p, re, im) \
-  do {                      \
+#define CLOAD(i, p, re, im)  \
+  do {                       \
     const real2 _v = (p)[i]; \
-    re = _v.x;              \
-    im = _v.y;              \
+    re = _v.x;               \
+    im = _v.y;               \
   } while (0)
 #define CSTORE(re, im, i, p) ((p)[i] = (real2)((re), (im)))
 #else
@@ -122,15 +122,15 @@ inline realV sincos_v(const realV x, realV* cosine) {
 #else
 #define CVLOAD vload16
 #define CVSTORE vstore16
-#define CINTERLEAVE(a, b)                                                                                       \
-  ((HOLOCL_CAT(HOLOCL_REAL, 16))((a).s0, (b).s0, (a).s1, (b).s1, (a).s2, (b).s2, (a).s3, (b).s3, (a).s4, (b).s4, (a).s5, \
-                         (b).s5, (a).s6, (b).s6, (a).s7, (b).s7))
+#define CINTERLEAVE(a, b)                                                                                        \
+  ((HOLOCL_CAT(HOLOCL_REAL, 16))((a).s0, (b).s0, (a).s1, (b).s1, (a).s2, (b).s2, (a).s3, (b).s3, (a).s4, (b).s4, \
+                                 (a).s5, (b).s5, (a).s6, (b).s6, (a).s7, (b).s7))
 #endif
-#define CLOAD(i, p, re, im)                                                               \
-  do {                                                                                    \
-    const __global real* _q = (const __global real*)(p);                                  \
-    re = (CVLOAD((i) / HOLOCL_VEC, _q)).even;                                             \
-    im = (CVLOAD((i) / HOLOCL_VEC, _q)).odd;                                              \
+#define CLOAD(i, p, re, im)                              \
+  do {                                                   \
+    const __global real* _q = (const __global real*)(p); \
+    re = (CVLOAD((i) / HOLOCL_VEC, _q)).even;            \
+    im = (CVLOAD((i) / HOLOCL_VEC, _q)).odd;             \
   } while (0)
 #define CSTORE(re, im, i, p) CVSTORE(CINTERLEAVE(re, im), (i) / HOLOCL_VEC, (__global real*)(p))
 #endif

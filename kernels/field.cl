@@ -62,9 +62,8 @@ __kernel void phase_to_field_mode(const int rows, const int cols, const int mrow
 // everywhere), written into frame k's slice of the gradient, or added to it when `accumulate` (the frame's
 // further spectral lines).
 __kernel void phase_gradient_mode(const int rows, const int cols, const int mrows, const int mcols, const int channels,
-                                  const ulong offset, __global const real* alpha, const int wrap,
-                                  const int accumulate, __global const real* phase, __global const real2* adjoint,
-                                  __global real* grad) {
+                                  const ulong offset, __global const real* alpha, const int wrap, const int accumulate,
+                                  __global const real* phase, __global const real2* adjoint, __global real* grad) {
   const int x = get_global_id(0) * HOLOCL_VEC, yc = get_global_id(1);
   if (x >= cols || yc >= rows * channels) return;
   const int c = yc / rows, y = yc - c * rows;

@@ -13,12 +13,12 @@ __kernel void intensity(const int rows, const int cols, const int mrows, const i
 
 // sum += v with Kahan compensation (comp carries the lost low part), lane by lane. A macro, not a function, so
 // that `v` stays part of one expression with the subtraction, as the compiler contracted it before.
-#define KAHAN_ADD(sum, comp, v)         \
-  do {                                  \
-    const realV kahan_a = (v) - (comp);      \
-    const realV kahan_b = (sum) + kahan_a;        \
-    (comp) = (kahan_b - (sum)) - kahan_a;         \
-    (sum) = kahan_b;                         \
+#define KAHAN_ADD(sum, comp, v)            \
+  do {                                     \
+    const realV kahan_a = (v) - (comp);    \
+    const realV kahan_b = (sum) + kahan_a; \
+    (comp) = (kahan_b - (sum)) - kahan_a;  \
+    (sum) = kahan_b;                       \
   } while (0)
 
 // The sum of the lanes of v, in lane order.
@@ -71,9 +71,8 @@ __kernel void residual_adjoint(const int rows, const int cols, const int mrows, 
 
 // Incoherent modes (docs/conventions.md): the image is I = Σ_m w_m·|v_m|² over the modes (frames and spectral
 // lines), accumulated mode by mode; `first` starts the sum.
-__kernel void accumulate_intensity(const int rows, const int cols, const int mrows, const int mcols,
-                                   const int channels, const real weight, const int first, __global const real2* v,
-                                   __global real* out) {
+__kernel void accumulate_intensity(const int rows, const int cols, const int mrows, const int mcols, const int channels,
+                                   const real weight, const int first, __global const real2* v, __global real* out) {
   const int x = get_global_id(0) * HOLOCL_VEC, yc = get_global_id(1);
   if (x >= cols || yc >= rows * channels) return;
   const int c = yc / rows, y = yc - c * rows;

@@ -6,7 +6,9 @@
 // in `real`, whatever the image size.
 
 // Normalized display value: the scaled intensity divided by the target's peak, clipped to [0, 1].
-inline real metrics_normalized(real v, real s, real inv_peak) { return clamp(s * v * inv_peak, REAL_C(0.0), REAL_C(1.0)); }
+inline real metrics_normalized(real v, real s, real inv_peak) {
+  return clamp(s * v * inv_peak, REAL_C(0.0), REAL_C(1.0));
+}
 
 inline void metrics_kahan_add(real* sum, real* comp, real v) {
   const real a = v - *comp, b = *sum + a;
@@ -92,9 +94,9 @@ __kernel void row_sum_squares(const int rows, const int cols, __global const rea
 // SSIM, first (horizontal) pass of the separable Gaussian window, 'valid' part only: for output column
 // x' ∈ [0, cols − W + 1) of row y, the window covers input columns x' … x' + W − 1. Writes five planes
 // [5][channels][rows][vcols] of filtered a, b, a², b², a·b with a = normalized(s·I), b = normalized(T).
-__kernel void ssim_horizontal(const int rows, const int cols, const int channels, const int width,
-                              const real inv_peak, __global const real* scale, __global const real* window,
-                              __global const real* intensity, __global const real* target, __global real* planes) {
+__kernel void ssim_horizontal(const int rows, const int cols, const int channels, const int width, const real inv_peak,
+                              __global const real* scale, __global const real* window, __global const real* intensity,
+                              __global const real* target, __global real* planes) {
   const int xo = get_global_id(0), yc = get_global_id(1);
   const int vcols = cols - width + 1;
   if (xo >= vcols || yc >= rows * channels) return;

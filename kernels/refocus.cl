@@ -87,7 +87,8 @@ __kernel void refocus(__global const float* lf, __global const int4* taps, __glo
         acc += w.x * VLOAD_F(q) + w.y * VLOAD_F(q + 1) + w.z * VLOAD_F(q + cols) + w.w * VLOAD_F(q + cols + 1);
       } else {
         real tmp[RF_VEC];
-        for (int k = 0; k < RF_VEC; ++k) tmp[k] = k < run ? tap_scalar(p, xa + k, ya, rows, cols, border, w) : REAL_C(0.0);
+        for (int k = 0; k < RF_VEC; ++k)
+          tmp[k] = k < run ? tap_scalar(p, xa + k, ya, rows, cols, border, w) : REAL_C(0.0);
         acc += VLOAD_R(tmp);
       }
     }
@@ -140,10 +141,12 @@ __kernel void refocus_rows(__global const float* lf, __global const int4* taps, 
     for (; x + RF_VEC <= hi; x += RF_VEC) {
       __global const float* q0 = r0 + x + tap.y;
       __global const float* q1 = r1 + x + tap.y;
-      VSTORE_R(VLOAD_R(out + x) + a * VLOAD_F(q0) + b * VLOAD_F(q0 + 1) + d * VLOAD_F(q1) + e * VLOAD_F(q1 + 1), out + x);
+      VSTORE_R(VLOAD_R(out + x) + a * VLOAD_F(q0) + b * VLOAD_F(q0 + 1) + d * VLOAD_F(q1) + e * VLOAD_F(q1 + 1),
+               out + x);
     }
     for (; x < hi; ++x)
-      out[x] += a * (real)r0[x + tap.y] + b * (real)r0[x + tap.y + 1] + d * (real)r1[x + tap.y] + e * (real)r1[x + tap.y + 1];
+      out[x] +=
+          a * (real)r0[x + tap.y] + b * (real)r0[x + tap.y + 1] + d * (real)r1[x + tap.y] + e * (real)r1[x + tap.y + 1];
     for (x = max(hi, x0); x < x1; ++x) out[x] += tap_scalar(p, x + tap.y, y + tap.z, rows, cols, border, w);
   }
 }

@@ -16,8 +16,10 @@ inline int slm_below(__global const real* w, const int n, const real p) {
   int lo = 0, hi = n;  // first entry > p lies in [lo, hi]
   while (lo < hi) {
     const int mid = (lo + hi) / 2;
-    if (w[mid] <= p) lo = mid + 1;
-    else hi = mid;
+    if (w[mid] <= p)
+      lo = mid + 1;
+    else
+      hi = mid;
   }
   return lo - 1;
 }

@@ -24,8 +24,8 @@ inline realV cospi_v(const realV x) {
   return c;
 }
 
-inline realV pupil_amplitude_v(const realV X, const real Y, const real px, const real py, const real d,
-                               const real soft, const real filter_r, const int kind) {
+inline realV pupil_amplitude_v(const realV X, const real Y, const real px, const real py, const real d, const real soft,
+                               const real filter_r, const int kind) {
   const realV dx = X - px;
   const real dy = Y - py;
   realV p;
@@ -100,23 +100,23 @@ inline int pupil_transfer_v(const int k, const int l0, const int mrows, const in
                             const real d, const real soft, const real filter_r, const int kind, realV* gre,
                             realV* gim) {
   const intV l = (intV)l0 + LANE_OFFSETS;
-  return pupil_transfer_sv(fft_signed_index(k, mrows), SELECT(l, l - mcols, l >= (mcols + 1) / 2), mrows, mcols,
-                           lambda, dx_mm, f1_mm, px, py, pz, d, soft, filter_r, kind, gre, gim);
+  return pupil_transfer_sv(fft_signed_index(k, mrows), SELECT(l, l - mcols, l >= (mcols + 1) / 2), mrows, mcols, lambda,
+                           dx_mm, f1_mm, px, py, pz, d, soft, filter_r, kind, gre, gim);
 }
 
-#define PUPIL_ARGS                                                                                           \
-  const int mrows, const int mcols, const int channels, __global const real *lambda_mm, const real dx_mm,   \
-      const real f1_mm, const real px, const real py, const real pz, const real d, const real soft,          \
+#define PUPIL_ARGS                                                                                        \
+  const int mrows, const int mcols, const int channels, __global const real *lambda_mm, const real dx_mm, \
+      const real f1_mm, const real px, const real py, const real pz, const real d, const real soft,       \
       const real filter_r, const int kind
 
-#define PUPIL_INDEX                                                            \
-  const int l = get_global_id(0) * HOLOCL_VEC, kc = get_global_id(1);         \
-  if (l >= mcols || kc >= mrows * channels) return;                            \
-  const int c = kc / mrows, k = kc - c * mrows;                                \
-  const size_t i = (size_t)kc * mcols + l;                                     \
-  realV gre, gim;                                                              \
-  const int active =                                                           \
-      pupil_transfer_v(k, l, mrows, mcols, lambda_mm[c], dx_mm, f1_mm, px, py, pz, d, soft, filter_r, kind, &gre, &gim)
+#define PUPIL_INDEX                                                                                                  \
+  const int l = get_global_id(0) * HOLOCL_VEC, kc = get_global_id(1);                                                \
+  if (l >= mcols || kc >= mrows * channels) return;                                                                  \
+  const int c = kc / mrows, k = kc - c * mrows;                                                                      \
+  const size_t i = (size_t)kc * mcols + l;                                                                           \
+  realV gre, gim;                                                                                                    \
+  const int active = pupil_transfer_v(k, l, mrows, mcols, lambda_mm[c], dx_mm, f1_mm, px, py, pz, d, soft, filter_r, \
+                                      kind, &gre, &gim)
 
 // out = P·H·in for every channel (the pupil's physical position is the same, its bins differ per λ).
 __kernel void apply_pupil(__global const real2* in, __global real2* out, PUPIL_ARGS) {
@@ -181,20 +181,20 @@ inline int full_bin(const int ks, const int m) {  // signed full index → stora
 // the launch spans the pupil's box only (about a quarter of the small grid), whose other bins the pupil passes
 // nothing to. Leaves the row's full-grid storage offset, the small row and the transfer function per lane;
 // returns from the kernel where the row is off the full grid or the pupil passes nothing in this run.
-#define BOX_INDEX                                                                                              \
-  const int a0 = get_global_id(0) * HOLOCL_VEC, bc_ = get_global_id(1);                                       \
-  if (a0 >= col_n || bc_ >= row_n * channels) return;                                                          \
-  const int c = bc_ / row_n, ks = row_lo + (bc_ - c * row_n), kf = centre[2 * c] + ks;                        \
-  if (!on_grid(kf, mrows)) return;                                                                             \
-  const int lf0 = centre[2 * c + 1] + col_lo + a0;                                                            \
-  realV gre_v, gim_v;                                                                                          \
-  if (!pupil_transfer_sv(kf, (intV)lf0 + LANE_OFFSETS, mrows, mcols, lambda_mm[c], dx_mm, f1_mm, px, py, pz, d, \
-                         soft, filter_r, kind, &gre_v, &gim_v))                                                \
-    return;                                                                                                    \
-  real gre[HOLOCL_VEC], gim[HOLOCL_VEC];                                                                       \
-  VSTORE(gre_v, 0, gre);                                                                                       \
-  VSTORE(gim_v, 0, gim);                                                                                       \
-  const size_t frow = ((size_t)c * mrows + (kf < 0 ? kf + mrows : kf)) * mcols;                               \
+#define BOX_INDEX                                                                                                     \
+  const int a0 = get_global_id(0) * HOLOCL_VEC, bc_ = get_global_id(1);                                               \
+  if (a0 >= col_n || bc_ >= row_n * channels) return;                                                                 \
+  const int c = bc_ / row_n, ks = row_lo + (bc_ - c * row_n), kf = centre[2 * c] + ks;                                \
+  if (!on_grid(kf, mrows)) return;                                                                                    \
+  const int lf0 = centre[2 * c + 1] + col_lo + a0;                                                                    \
+  realV gre_v, gim_v;                                                                                                 \
+  if (!pupil_transfer_sv(kf, (intV)lf0 + LANE_OFFSETS, mrows, mcols, lambda_mm[c], dx_mm, f1_mm, px, py, pz, d, soft, \
+                         filter_r, kind, &gre_v, &gim_v))                                                             \
+    return;                                                                                                           \
+  real gre[HOLOCL_VEC], gim[HOLOCL_VEC];                                                                              \
+  VSTORE(gre_v, 0, gre);                                                                                              \
+  VSTORE(gim_v, 0, gim);                                                                                              \
+  const size_t frow = ((size_t)c * mrows + (kf < 0 ? kf + mrows : kf)) * mcols;                                       \
   const size_t srow = ((size_t)c * ms + (ks < 0 ? ks + ms : ks)) * ns
 
 // small = gain·P·H·U on the pupil's box (gain = ms·ns/(M·N) makes the small inverse FFT sample the full field);
@@ -215,7 +215,8 @@ __kernel void accumulate_box(__global const real2* w, __global real2* acc, BAND_
   for (int i = 0; i < HOLOCL_VEC; ++i) {
     const int lf = lf0 + i, ls = col_lo + a0 + i;
     if (a0 + i >= col_n || !on_grid(lf, mcols)) continue;
-    acc[frow + (lf < 0 ? lf + mcols : lf)] += gain * cmul_conj(w[srow + (ls < 0 ? ls + ns : ls)], (real2)(gre[i], gim[i]));
+    acc[frow + (lf < 0 ? lf + mcols : lf)] +=
+        gain * cmul_conj(w[srow + (ls < 0 ? ls + ns : ls)], (real2)(gre[i], gim[i]));
   }
 }
 
@@ -236,15 +237,15 @@ __kernel void accumulate_box(__global const real2* w, __global real2* acc, BAND_
 #define HOLOCL_BAND_RUN 32
 #endif
 #define BAND_RUN HOLOCL_BAND_RUN
-__kernel void band_columns(__global const real2* Z, __global real2* out, const int ns, const int mrows,
-                           const int mcols, const int channels, const int packed) {
+__kernel void band_columns(__global const real2* Z, __global real2* out, const int ns, const int mrows, const int mcols,
+                           const int channels, const int packed) {
   const int runs = (mrows + BAND_RUN - 1) / BAND_RUN;
   const int m = get_global_id(0), cr = get_global_id(1);
   if (m > ns / 2 || cr >= runs * channels) return;
   const int c = cr / runs, k0 = (cr - c * runs) * BAND_RUN;
   const int kn = min(BAND_RUN, mrows - k0);
-  __global real2* op = out + ((size_t)c * ns + m) * mrows + k0;                   // column +m
-  __global real2* on = out + ((size_t)c * ns + (ns - m) % ns) * mrows + k0;       // column −m
+  __global real2* op = out + ((size_t)c * ns + m) * mrows + k0;              // column +m
+  __global real2* on = out + ((size_t)c * ns + (ns - m) % ns) * mrows + k0;  // column −m
   const int pos = 2 * m != ns && full_bin(m, mcols) >= 0, neg = m > 0 && 2 * m != ns && full_bin(-m, mcols) >= 0;
   if (!pos && !neg) {  // the Nyquist column of an even ns, or both off the full grid: zero
     for (int a = 0; a < kn; ++a) op[a] = (real2)(0, 0);

@@ -8,7 +8,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 cf=$(command -v clang-format-14 || command -v clang-format || true)
 [ -n "$cf" ] || { echo "format: clang-format not found (scripts/setup.sh installs it)" >&2; exit 2; }
-mapfile -t files < <(git ls-files -- 'lib/*.cpp' 'lib/*.hpp' 'lib/*.hpp.in' 'kernels/*.cl' 'bindings/*.cpp' \
+mapfile -t files < <(git ls-files -- 'lib/*.cpp' 'lib/*.hpp' 'kernels/*.cl' 'bindings/*.cpp' \
   'bindings/*.hpp' 'bench/*.cpp' 'bench/*.hpp' 'test/*.cpp' 'test/*.hpp')
 if [ "${1:-}" = --check ]; then
   bad=()

@@ -59,7 +59,8 @@ std::string as_bytes(std::int32_t v) { return std::string(reinterpret_cast<const
 BOOST_AUTO_TEST_CASE(optics_json) {
   auto parse = [](const std::string& text) { return [text] { Optics::from_json(text, "o.json"); }; };
   const std::string missing = scratch().path("nothere.json");
-  row("O1", [&] { Optics::load(missing); }, missing + ": cannot open the optics file");
+  row(
+      "O1", [&] { Optics::load(missing); }, missing + ": cannot open the optics file");
   row("O2", parse(R"({"slm": {"rows": 4)"), "o.json: not valid JSON: [json.exception.parse_error.101] parse error",
       Match::prefix);
   row("O3", parse(""), "o.json: not valid JSON: [json.exception.parse_error.101] parse error", Match::prefix);
@@ -67,7 +68,8 @@ BOOST_AUTO_TEST_CASE(optics_json) {
   row("O5", parse(R"({"focal_mm": 400})"),
       "o.json: focal_mm: unknown key; expected slm, f1_mm, wavelengths_nm, phase_range_pi, padding or spectrum");
   row("O6", parse(R"({"slm": 5})"), "o.json: slm: expected an object {rows, cols, pitch_um}");
-  row("O7", parse(R"({"slm": {"row": 4}})"), "o.json: slm.row: unknown key; expected rows, cols, pitch_um, bits, lut, lut_file or fringing");
+  row("O7", parse(R"({"slm": {"row": 4}})"),
+      "o.json: slm.row: unknown key; expected rows, cols, pitch_um, bits, lut, lut_file or fringing");
   row("O8", parse(R"({"slm": {"rows": "48"}})"), "o.json: slm.rows: expected an integer, got \"48\"");
   row("O9", parse(R"({"slm": {"rows": 48.5}})"), "o.json: slm.rows: expected an integer, got 48.5");
   row("O10", parse(R"({"slm": {"rows": 0}})"), "o.json: slm.rows: expected an integer in [1, 32768], got 0");
@@ -102,12 +104,14 @@ BOOST_AUTO_TEST_CASE(optics_json) {
   const std::string grey = R"({"wavelengths_nm": [520], "spectrum": )";
   row("O28", parse(grey + R"({"fwhm_nm": [-1], "lines": 3}})"),
       "o.json: optics.spectrum.fwhm_nm[0]: expected a finite bandwidth ≥ 0 nm, got -1");
-  row("O29", parse(grey + R"({"fwhm_nm": [2], "lines": 0}})"), "o.json: spectrum.lines: expected an integer in [1, 64], got 0");
+  row("O29", parse(grey + R"({"fwhm_nm": [2], "lines": 0}})"),
+      "o.json: spectrum.lines: expected an integer in [1, 64], got 0");
   row("O30", parse(grey + R"({"fwhm_nm": [2], "lines": 65}})"),
       "o.json: spectrum.lines: expected an integer in [1, 64], got 65");
   row("O31", parse(grey + R"({"fwhm_nm": [2, 3], "lines": 3}})"),
       "o.json: optics.spectrum.fwhm_nm: expected one FWHM per wavelength (1), got 2");
-  row("O32", parse(grey + R"({"lines": 3}})"), "o.json: spectrum: lines > 1 needs fwhm_nm, one bandwidth per wavelength");
+  row("O32", parse(grey + R"({"lines": 3}})"),
+      "o.json: spectrum: lines > 1 needs fwhm_nm, one bandwidth per wavelength");
   row("O33", parse(grey + R"({"fwhm_nm": [450], "lines": 3}})"),
       "o.json: optics.spectrum.fwhm_nm[0]: expected λ ± FWHM within 100 to 20000 nm, got 520 ± 450");
   row("O34", parse(grey + R"({"fwhm": [2]}})"), "o.json: spectrum.fwhm: unknown key; expected fwhm_nm or lines");
@@ -115,7 +119,8 @@ BOOST_AUTO_TEST_CASE(optics_json) {
     Optics nan;
     nan.spectrum.fwhm_nm = {std::nan(""), 1, 1};
     nan.spectrum.lines = 3;
-    row("O35", [&] { nan.validate(); }, "optics.spectrum.fwhm_nm[0]: expected a finite bandwidth ≥ 0 nm, got nan");
+    row(
+        "O35", [&] { nan.validate(); }, "optics.spectrum.fwhm_nm[0]: expected a finite bandwidth ≥ 0 nm, got nan");
   }
   // The SLM model (issue 18): "slm": {"bits", "lut" | "lut_file", "fringing": {"sigma_px" | "kernel"}}.
   row("O36", parse(R"({"slm": {"bits": 0}})"), "o.json: slm.bits: expected an integer in [1, 8], got 0");
@@ -128,7 +133,8 @@ BOOST_AUTO_TEST_CASE(optics_json) {
     Optics nan;
     nan.slm.bits = 1;
     nan.slm.lut = {{0, std::nan("")}, {0, 1}, {0, 1}};
-    row("O40", [&] { nan.validate(); }, "optics.slm.lut[0][1]: expected a finite phase in radians, got nan");
+    row(
+        "O40", [&] { nan.validate(); }, "optics.slm.lut[0][1]: expected a finite phase in radians, got nan");
   }
   row("O41", parse(R"({"slm": {"bits": 1, "lut": [[0, 1]]}})"),
       "o.json: optics.slm.lut: expected one table per wavelength (3), got 1");
@@ -143,7 +149,8 @@ BOOST_AUTO_TEST_CASE(optics_json) {
       "against 0");
   row("O46", parse(R"({"slm": {"fringing": {"kernel": [[0.5, 0], [0, 0.5]]}}})"),
       "o.json: optics.slm.fringing.kernel: expected a square kernel of odd size 3 to 7");
-  row("O47", parse(R"({"slm": {"lut_file": "/nonexistent/lut.csv"}})"), "/nonexistent/lut.csv: cannot open the LUT file");
+  row("O47", parse(R"({"slm": {"lut_file": "/nonexistent/lut.csv"}})"),
+      "/nonexistent/lut.csv: cannot open the LUT file");
   row("O48", parse(R"({"slm": {"lut": [], "lut_file": "lut.csv"}})"), "o.json: slm: give lut or lut_file, not both");
   row("O49", parse(R"({"slm": {"fringing": {"sigma": 1}}})"),
       "o.json: slm.fringing.sigma: unknown key; expected sigma_px or kernel");
@@ -177,7 +184,9 @@ BOOST_AUTO_TEST_CASE(pupil_text) {
   row("P15", check("filter=-1,d=2"), "--pupil: filter radius must be ≥ 0 mm (0 = no filter)");
   // Regression: a z of 1e300 mm used to run and return a meaningless (finite) image.
   row("P16", check("z=1e300,d=2"), "--pupil: z must be within ±1e6 mm (1 km), got 1e+300");
-  row("P17", [] { view_weights(LightFieldGeometry::for_optics(Optics(), 3, 3), parse_pupil("kind=hann,d=2"), "--pupil"); },
+  row(
+      "P17",
+      [] { view_weights(LightFieldGeometry::for_optics(Optics(), 3, 3), parse_pupil("kind=hann,d=2"), "--pupil"); },
       "--pupil: light-field refocusing has weights for binary disk pupils only (kind=disk, no soft=, no filter=); got "
       "x=0,y=0,z=0,d=2,kind=hann");
   // Regression: a centred pupil of d = 1e-300 used to be reported as "outside every colour's eyebox".
@@ -198,75 +207,93 @@ BOOST_AUTO_TEST_CASE(phase_exr) {
   const std::string bytes = slurp(good);
 
   const std::string missing = scratch().path("nothere.exr");
-  row("E1", [&] { read_exr(missing); }, missing + ": no such file");
+  row(
+      "E1", [&] { read_exr(missing); }, missing + ": no such file");
   const std::string text = file_with("text.exr", std::string(300, 'x'));
-  row("E2", [&] { read_exr(text); }, text + ": cannot read EXR (truncated or not an EXR file?): ", Match::prefix);
+  row(
+      "E2", [&] { read_exr(text); }, text + ": cannot read EXR (truncated or not an EXR file?): ", Match::prefix);
   const std::string empty = file_with("empty.exr", "");
-  row("E3", [&] { read_exr(empty); }, empty + ": cannot read EXR (truncated or not an EXR file?): ", Match::prefix);
+  row(
+      "E3", [&] { read_exr(empty); }, empty + ": cannot read EXR (truncated or not an EXR file?): ", Match::prefix);
   const std::string trunc = file_with("trunc.exr", bytes.substr(0, bytes.size() - 20));
-  row("E4", [&] { read_exr(trunc); }, trunc + ": cannot read EXR (truncated or not an EXR file?): ", Match::prefix);
+  row(
+      "E4", [&] { read_exr(trunc); }, trunc + ": cannot read EXR (truncated or not an EXR file?): ", Match::prefix);
   const std::string cut = file_with("cut.exr", bytes.substr(0, 200));
-  row("E16", [&] { read_exr(cut); }, cut + ": damaged EXR header: ", Match::prefix);
+  row(
+      "E16", [&] { read_exr(cut); }, cut + ": damaged EXR header: ", Match::prefix);
   const std::string dir = scratch().path("a_folder.exr");
   fs::create_directories(dir);
-  row("E5", [&] { read_exr(dir); }, dir + ": cannot read EXR (truncated or not an EXR file?): ", Match::prefix);
+  row(
+      "E5", [&] { read_exr(dir); }, dir + ": cannot read EXR (truncated or not an EXR file?): ", Match::prefix);
   {
     // Non-finite pixels: write_exr stores what it is given, so the writer makes these files.
     Image bad = img;
     bad.channel(1)[1 * 4 + 2] = std::numeric_limits<float>::quiet_NaN();
     const std::string nan = scratch().path("nan.exr");
     write_exr(nan, bad, a);
-    row("E6", [&] { read_exr(nan); }, nan + ": channel G has a non-finite value (NaN or Inf) at row 1, column 2");
+    row(
+        "E6", [&] { read_exr(nan); }, nan + ": channel G has a non-finite value (NaN or Inf) at row 1, column 2");
     bad.channel(1)[1 * 4 + 2] = std::numeric_limits<float>::infinity();
     const std::string inf = scratch().path("inf.exr");
     write_exr(inf, bad, a);
-    row("E7", [&] { read_exr(inf); }, inf + ": channel G has a non-finite value (NaN or Inf) at row 1, column 2");
+    row(
+        "E7", [&] { read_exr(inf); }, inf + ": channel G has a non-finite value (NaN or Inf) at row 1, column 2");
   }
   const Optics other = tiny_rgb(4, 5);
-  row("E8", [&] { read_phase_exr(good, &other); }, good + ": is 4×4 but the optics' SLM is 4×5");
+  row(
+      "E8", [&] { read_phase_exr(good, &other); }, good + ": is 4×4 but the optics' SLM is 4×5");
   {
     Optics grey = tiny_rgb(4, 4);
     grey.wavelengths_nm = {520};
     grey.phase_range_pi = {2};
-    row("E9", [&] { read_phase_exr(good, &grey); }, good + ": has channels [ R G B ] but the optics expect [ Y ]");
+    row(
+        "E9", [&] { read_phase_exr(good, &grey); }, good + ": has channels [ R G B ] but the optics expect [ Y ]");
   }
   {
     ExrAttributes s = a;
     s.float_vectors["holocl.scale"] = {1.0f, 2.0f};
     const std::string p = scratch().path("scale2.exr");
     write_exr(p, img, s);
-    row("E10", [&] { read_phase_exr(p); }, p + ": holocl.scale has 2 entries, expected one per channel");
+    row(
+        "E10", [&] { read_phase_exr(p); }, p + ": holocl.scale has 2 entries, expected one per channel");
     s.float_vectors["holocl.scale"] = {1.0f, std::numeric_limits<float>::quiet_NaN(), 1.0f};
     const std::string q = scratch().path("scalenan.exr");
     write_exr(q, img, s);
-    row("E11", [&] { read_phase_exr(q); }, q + ": holocl.scale has a non-finite entry");
+    row(
+        "E11", [&] { read_phase_exr(q); }, q + ": holocl.scale has a non-finite entry");
   }
   {
     ExrAttributes s;
     s.strings["holocl.optics"] = R"({"slm": {"rows": 4, "cols": 4}, "padding": 7})";
     const std::string p = scratch().path("badoptics.exr");
     write_exr(p, img, s);
-    row("E12", [&] { read_phase_exr(p); }, p + " (holocl.optics): padding: expected the integer 1 or 2, got 7");
+    row(
+        "E12", [&] { read_phase_exr(p); }, p + " (holocl.optics): padding: expected the integer 1 or 2, got 7");
   }
   // Multi-frame phases (issue 17): parts frame0 … frame<K−1>, all of one size, channels and optics.
   {
     const std::string gap = scratch().path("frames_gap.exr");
     write_exr_parts(gap, {img, img}, {"frame0", "frame2"}, a);
-    row("E19", [&] { read_phase_exr(gap); },
-        gap + ": part 1 is named 'frame2'; expected 'frame1' (frames frame0 … frame1 in order; a frame is missing or out "
-              "of place)");
+    row(
+        "E19", [&] { read_phase_exr(gap); },
+        gap +
+            ": part 1 is named 'frame2'; expected 'frame1' (frames frame0 … frame1 in order; a frame is missing or out "
+            "of place)");
     const std::string small = scratch().path("frames_size.exr");
     Image other(4, 3, {"R", "G", "B"});
     write_exr_parts(small, {img, other}, {"frame0", "frame1"}, a);
-    row("E20", [&] { read_phase_exr(small); }, small + " (part frame1): is 4×3 but the optics' SLM is 4×4");
+    row(
+        "E20", [&] { read_phase_exr(small); }, small + " (part frame1): is 4×3 but the optics' SLM is 4×4");
     const std::string chans = scratch().path("frames_channels.exr");
     Image yy(4, 4, {"Y"});
     write_exr_parts(chans, {img, yy}, {"frame0", "frame1"}, a);
-    row("E21", [&] { read_phase_exr(chans); },
+    row(
+        "E21", [&] { read_phase_exr(chans); },
         chans + " (part frame1): has channels [ Y ] but the optics expect [ R G B ]");
     const std::string named = scratch().path("frames_named.exr");
     write_exr_parts(named, {img, img}, {"left", "right"}, a);
-    row("E22", [&] { read_phase_exr(named); },
+    row(
+        "E22", [&] { read_phase_exr(named); },
         named + ": is a multi-part file whose first part is 'left'; expected frame parts frame0 … frame1");
     // A good two-frame file reads back as two frames, the frames in order.
     const std::string two = scratch().path("frames_good.exr");
@@ -283,34 +310,42 @@ BOOST_AUTO_TEST_CASE(phase_exr) {
   {
     // dataWindow of 65536×65536: 48 GiB of float32 pixels from a 700-byte file.
     const std::string window = std::string("dataWindow\0box2i\0", 17) + as_bytes(std::int32_t(16));
-    const std::string p = file_with(
-        "huge_window.exr", patched(bytes, window + as_bytes(0) + as_bytes(0) + as_bytes(3) + as_bytes(3),
-                                   window + as_bytes(0) + as_bytes(0) + as_bytes(65535) + as_bytes(65535)));
-    row("E13", [&] { read_exr(p); },
-        p + ": damaged EXR header: the headers declare 4096 chunks of pixel data, which need at least 65536 bytes; "
-            "the file has " + std::to_string(bytes.size()) + " (truncated, or a damaged data window)");
+    const std::string p =
+        file_with("huge_window.exr", patched(bytes, window + as_bytes(0) + as_bytes(0) + as_bytes(3) + as_bytes(3),
+                                             window + as_bytes(0) + as_bytes(0) + as_bytes(65535) + as_bytes(65535)));
+    row(
+        "E13", [&] { read_exr(p); },
+        p +
+            ": damaged EXR header: the headers declare 4096 chunks of pixel data, which need at least 65536 bytes; "
+            "the file has " +
+            std::to_string(bytes.size()) + " (truncated, or a damaged data window)");
     // A float attribute declaring 126 bytes: OpenEXR would read 4 and parse the rest as the next attribute.
     const std::string attr = std::string("pixelAspectRatio\0float\0", 23);
-    const std::string q = file_with("attr_size.exr", patched(bytes, attr + as_bytes(std::int32_t(4)),
-                                                              attr + as_bytes(std::int32_t(126))));
-    row("E14", [&] { read_exr(q); },
+    const std::string q = file_with(
+        "attr_size.exr", patched(bytes, attr + as_bytes(std::int32_t(4)), attr + as_bytes(std::int32_t(126))));
+    row(
+        "E14", [&] { read_exr(q); },
         q + ": damaged EXR header: attribute 'pixelAspectRatio' of type float declares 126 bytes; its layout is 4");
-    const std::string r = file_with("attr_huge.exr", patched(bytes, attr + as_bytes(std::int32_t(4)),
-                                                              attr + as_bytes(std::int32_t(1600000000))));
-    row("E15", [&] { read_exr(r); },
+    const std::string r = file_with(
+        "attr_huge.exr", patched(bytes, attr + as_bytes(std::int32_t(4)), attr + as_bytes(std::int32_t(1600000000))));
+    row(
+        "E15", [&] { read_exr(r); },
         r + ": damaged EXR header: attribute 'pixelAspectRatio' (float) declares 1600000000 bytes but ", Match::prefix);
     // A 4×3 tiled image with 2×134217730 tiles: OpenEXR sizes its tile buffer by the tile (fuzzing finding).
     const std::string tile =
         (fs::path(__FILE__).parent_path() / "fuzz" / "regressions" / "exr_image" / "tile_2x134217730_on_4x3").string();
-    row("E17", [&] { read_exr(tile); },
-        tile + ": damaged EXR header: one chunk of pixel data (a tile, or a block of scanlines) would need 1024 MiB of "
-               "buffer, more than a file of 465 bytes can hold; a damaged tile size or data window");
+    row(
+        "E17", [&] { read_exr(tile); },
+        tile +
+            ": damaged EXR header: one chunk of pixel data (a tile, or a block of scanlines) would need 1024 MiB of "
+            "buffer, more than a file of 465 bytes can hold; a damaged tile size or data window");
     // Tiles of 33554432×3842 in a header whose dataWindow attribute is damaged (fuzzing finding: OpenEXR built a
     // 2 GB tile compressor with its default window).
     const std::string nowin = (fs::path(__FILE__).parent_path() / "fuzz" / "regressions" / "exr_image" /
                                "tile_33554432x3842_without_data_window")
                                   .string();
-    row("E18", [&] { read_exr(nowin); },
+    row(
+        "E18", [&] { read_exr(nowin); },
         nowin + ": damaged EXR header: one chunk of pixel data (a tile, or a block of scanlines) would need ",
         Match::prefix);
   }
@@ -335,63 +370,78 @@ BOOST_AUTO_TEST_CASE(lightfield_exr) {
   BOOST_REQUIRE_NO_THROW(read_lightfield(good));
   const std::string bytes = slurp(good);
   const std::string missing = scratch().path("nothere_lf.exr");
-  row("L1", [&] { read_lightfield(missing); }, missing + ": no such file");
+  row(
+      "L1", [&] { read_lightfield(missing); }, missing + ": no such file");
   const std::string text = file_with("text_lf.exr", "not an exr\n");
-  row("L2", [&] { read_lightfield(text); },
+  row(
+      "L2", [&] { read_lightfield(text); },
       text + ": cannot read the EXR headers (truncated or not an EXR file?): ", Match::prefix);
   const std::string trunc = file_with("trunc_lf.exr", bytes.substr(0, bytes.size() - 40));
-  row("L3", [&] { read_lightfield(trunc); },
+  row(
+      "L3", [&] { read_lightfield(trunc); },
       trunc + ": part 3 ('r1_c1'): cannot read the pixels (truncated or damaged file?): ", Match::prefix);
   {
-    const std::string nan = file_with("nan_lf.exr", patched(bytes, as_bytes(0.7777f),
-                                                             as_bytes(std::numeric_limits<float>::quiet_NaN()), 0));
-    row("L4", [&] { read_lightfield(nan); },
+    const std::string nan = file_with(
+        "nan_lf.exr", patched(bytes, as_bytes(0.7777f), as_bytes(std::numeric_limits<float>::quiet_NaN()), 0));
+    row(
+        "L4", [&] { read_lightfield(nan); },
         nan + ": part 1 ('r0_c1'): channel R has a non-finite value (NaN or Inf) at row 1, column 1");
   }
   const std::string pitch("lightfield.pitch_um", 19);
   const std::string p5 = file_with("nopitch_lf.exr", patched(bytes, pitch, "lightfield.pitch_uX", 1));
-  row("L5", [&] { read_lightfield(p5); }, p5 + ": part 1 ('r0_c1'): has no attribute lightfield.pitch_um");
+  row(
+      "L5", [&] { read_lightfield(p5); }, p5 + ": part 1 ('r0_c1'): has no attribute lightfield.pitch_um");
   const std::string base = std::string("lightfield.baseline_mm\0float\0", 29) + as_bytes(std::int32_t(4));
   const float b = float(lf.geometry().baseline_mm);
   const std::string p6 = file_with("baseline_lf.exr", patched(bytes, base + as_bytes(b), base + as_bytes(2.5f), 2));
-  row("L6", [&] { read_lightfield(p6); },
+  row(
+      "L6", [&] { read_lightfield(p6); },
       p6 + ": part 2 ('r1_c0'): attribute lightfield.baseline_mm is missing or differs (part 0 ('r0_c0') differs)");
   const std::string view = std::string("view\0string\0", 12) + as_bytes(std::int32_t(5));
   const std::string p7 = file_with("dup_lf.exr", patched(bytes, view + "r1_c0", view + "r0_c1"));
-  row("L7", [&] { read_lightfield(p7); }, p7 + ": part 2 ('r1_c0'): view r0_c1 appears twice (also in part 1 ('r0_c1'))");
+  row(
+      "L7", [&] { read_lightfield(p7); },
+      p7 + ": part 2 ('r1_c0'): view r0_c1 appears twice (also in part 1 ('r0_c1'))");
   const std::string p8 = file_with("outside_lf.exr", patched(bytes, view + "r1_c0", view + "r5_c0"));
-  row("L8", [&] { read_lightfield(p8); }, p8 + ": part 2 ('r1_c0'): view r5_c0 is outside the 2×2 grid");
+  row(
+      "L8", [&] { read_lightfield(p8); }, p8 + ": part 2 ('r1_c0'): view r5_c0 is outside the 2×2 grid");
   const std::string views = std::string("lightfield.views\0v2i\0", 21) + as_bytes(std::int32_t(8));
   std::string grid = bytes;
   for (std::size_t k = 0; k < 4; ++k)
     grid = patched(grid, views + as_bytes(std::int32_t(2)) + as_bytes(std::int32_t(2)),
                    views + as_bytes(std::int32_t(2)) + as_bytes(std::int32_t(3)));
   const std::string p9 = file_with("grid_lf.exr", grid);
-  row("L9", [&] { read_lightfield(p9); }, p9 + ": has 4 parts but lightfield.views says 2×3 = 6 views");
+  row(
+      "L9", [&] { read_lightfield(p9); }, p9 + ": has 4 parts but lightfield.views says 2×3 = 6 views");
   const std::string p10 = file_with("neg_lf.exr", patched(bytes, base + as_bytes(b), base + as_bytes(-1.0f), 0));
-  row("L10", [&] { read_lightfield(p10); },
+  row(
+      "L10", [&] { read_lightfield(p10); },
       p10 + ": part 0 ('r0_c0'): attribute lightfield.baseline_mm must be positive and finite, got -1.000000");
   const std::string p11 = file_with(
       "nanb_lf.exr", patched(bytes, base + as_bytes(b), base + as_bytes(std::numeric_limits<float>::quiet_NaN()), 0));
-  row("L11", [&] { read_lightfield(p11); },
+  row(
+      "L11", [&] { read_lightfield(p11); },
       p11 + ": part 0 ('r0_c0'): attribute lightfield.baseline_mm must be positive and finite, got nan");
   std::string one = bytes;
   for (std::size_t k = 0; k < 4; ++k)
     one = patched(one, views + as_bytes(std::int32_t(2)) + as_bytes(std::int32_t(2)),
                   views + as_bytes(std::int32_t(1)) + as_bytes(std::int32_t(2)));
   const std::string p12 = file_with("one_lf.exr", one);
-  row("L12", [&] { read_lightfield(p12); },
+  row(
+      "L12", [&] { read_lightfield(p12); },
       p12 + ": part 0 ('r0_c0'): attribute lightfield.views is (1, 2), expected 2 to 1024 views per axis");
   // A damaged chunk count (fuzzing: test/fuzz/regressions/exr_lightfield) is refused before OpenEXR sizes its table.
   const std::string cc = std::string("chunkCount\0int\0", 15) + as_bytes(std::int32_t(4));
-  const std::string p13 = file_with("chunks_lf.exr", patched(bytes, cc + as_bytes(std::int32_t(4)),
-                                                              cc + as_bytes(std::int32_t(-7)), 1));
-  row("L13", [&] { read_lightfield(p13); }, p13 + ": damaged EXR header: chunkCount is -7");
+  const std::string p13 =
+      file_with("chunks_lf.exr", patched(bytes, cc + as_bytes(std::int32_t(4)), cc + as_bytes(std::int32_t(-7)), 1));
+  row(
+      "L13", [&] { read_lightfield(p13); }, p13 + ": damaged EXR header: chunkCount is -7");
 
   // Folders of per-view files.
   const fs::path empty_dir = scratch().dir / "empty_views";
   fs::create_directories(empty_dir);
-  row("L14", [&] { read_lightfield(empty_dir.string()); },
+  row(
+      "L14", [&] { read_lightfield(empty_dir.string()); },
       empty_dir.string() + ": the folder has no per-view files named r<i>_c<j>.exr");
   const fs::path dir = scratch().dir / "views";
   fs::create_directories(dir);
@@ -399,35 +449,44 @@ BOOST_AUTO_TEST_CASE(lightfield_exr) {
     for (std::size_t j = 0; j < 2; ++j) write_exr((dir / (view_name(i, j) + ".exr")).string(), lf.view_image(i, j));
   const Optics o = tiny_rgb(4, 4);
   BOOST_REQUIRE_NO_THROW(read_lightfield(dir.string(), &o));
-  row("L15", [&] { read_lightfield(dir.string()); },
-      dir.string() + ": the per-view files carry no lightfield.baseline_mm/lightfield.pitch_um/lightfield.f1_mm "
-                     "attributes and no optics were given for the default geometry");
+  row(
+      "L15", [&] { read_lightfield(dir.string()); },
+      dir.string() +
+          ": the per-view files carry no lightfield.baseline_mm/lightfield.pitch_um/lightfield.f1_mm "
+          "attributes and no optics were given for the default geometry");
   write_exr((dir / "r2_c1.exr").string(), lf.view_image(0, 0));
-  row("L16", [&] { read_lightfield(dir.string(), &o); },
+  row(
+      "L16", [&] { read_lightfield(dir.string(), &o); },
       dir.string() + ": view r2_c0.exr is missing from the 3×2 grid the files span");
   fs::remove(dir / "r2_c1.exr");
   write_exr((dir / "r1_c1.exr").string(), Image(4, 5, {"R", "G", "B"}));
-  row("L17", [&] { read_lightfield(dir.string(), &o); },
+  row(
+      "L17", [&] { read_lightfield(dir.string(), &o); },
       (dir / "r1_c1.exr").string() + ": view r1_c1: data window 4×5 at (0, 0) (view r0_c0 differs)");
   const fs::path row_dir = scratch().dir / "one_row";
   fs::create_directories(row_dir);
   for (std::size_t j = 0; j < 3; ++j) write_exr((row_dir / (view_name(0, j) + ".exr")).string(), lf.view_image(0, 0));
-  row("L18", [&] { read_lightfield(row_dir.string(), &o); },
+  row(
+      "L18", [&] { read_lightfield(row_dir.string(), &o); },
       row_dir.string() + ": the files span 1×3 views; a light field needs at least 2 per axis");
   // The light field against the optics it is used with.
   Optics f1 = o;
   f1.f1_mm = 200;
-  row("L19", [&] { conform(lf, f1, "lf.exr"); }, "lf.exr: was made for f1 = 400 mm but the optics have f1 = 200 mm", Match::prefix);
+  row(
+      "L19", [&] { conform(lf, f1, "lf.exr"); }, "lf.exr: was made for f1 = 400 mm but the optics have f1 = 200 mm",
+      Match::prefix);
   Optics four = o;
   four.wavelengths_nm = {400, 500, 600, 700};
   four.phase_range_pi = {2, 2, 2, 2};
-  row("L20", [&] { conform(lf, four, "lf.exr"); }, "lf.exr: has 3 channels but the optics have 4", Match::prefix);
+  row(
+      "L20", [&] { conform(lf, four, "lf.exr"); }, "lf.exr: has 3 channels but the optics have 4", Match::prefix);
   // Fuzzing finding: a header OpenEXR 3.1's C++ reader parses differently from the format (an attribute of 1.7 GB
   // appears); the walk in exr_guard agrees with the format, so OpenEXR's core reader is asked as well.
   const std::string shifted = (fs::path(__FILE__).parent_path() / "fuzz" / "regressions" / "exr_lightfield" /
                                "idmanifest_then_shifted_parse_1.7GB")
                                   .string();
-  row("L21", [&] { read_lightfield(shifted); },
+  row(
+      "L21", [&] { read_lightfield(shifted); },
       shifted + ": damaged EXR header: 'channels' attribute not found (OpenEXR core)");
 }
 
@@ -439,17 +498,22 @@ BOOST_AUTO_TEST_CASE(png_file) {
   BOOST_REQUIRE_NO_THROW(read_png(good));
   const std::string bytes = slurp(good);
   const std::string missing = scratch().path("nothere.png");
-  row("G1", [&] { read_png(missing); }, missing + ": no such file");
+  row(
+      "G1", [&] { read_png(missing); }, missing + ": no such file");
   const std::string text = file_with("text.png", "GIF89a not a png");
-  row("G2", [&] { read_png(text); }, text + ": not a PNG file (bad signature)");
+  row(
+      "G2", [&] { read_png(text); }, text + ": not a PNG file (bad signature)");
   const std::string empty = file_with("empty.png", "");
-  row("G3", [&] { read_png(empty); }, empty + ": not a PNG file (bad signature)");
+  row(
+      "G3", [&] { read_png(empty); }, empty + ": not a PNG file (bad signature)");
   const std::string trunc = file_with("trunc.png", bytes.substr(0, bytes.size() - 20));
-  row("G4", [&] { read_png(trunc); }, trunc + ": cannot read PNG: ", Match::prefix);
+  row(
+      "G4", [&] { read_png(trunc); }, trunc + ": cannot read PNG: ", Match::prefix);
   std::string crc = bytes;
   crc[29] = char(crc[29] ^ 0x55);  // the IHDR CRC
   const std::string p5 = file_with("crc.png", crc);
-  row("G5", [&] { read_png(p5); }, p5 + ": cannot read PNG: IHDR: CRC error");
+  row(
+      "G5", [&] { read_png(p5); }, p5 + ": cannot read PNG: IHDR: CRC error");
   // 60000×60000 RGB declared in 80 bytes (CRC fixed up): refused before the 10 GiB buffer is allocated.
   std::string huge = bytes;
   const std::uint32_t side = 60000;
@@ -466,7 +530,8 @@ BOOST_AUTO_TEST_CASE(png_file) {
     for (int b = 0; b < 4; ++b) huge[std::size_t(29 + b)] = char((c >> (24 - 8 * b)) & 0xff);
   }
   const std::string p6 = file_with("huge.png", huge);
-  row("G6", [&] { read_png(p6); },
+  row(
+      "G6", [&] { read_png(p6); },
       p6 + ": the header declares 60000×60000 pixels, more than a file of " + std::to_string(huge.size()) +
           " bytes can hold; the file is damaged");
 }
@@ -480,19 +545,21 @@ BOOST_AUTO_TEST_CASE(import_readers) {
   BOOST_REQUIRE(sof != std::string::npos);
   for (std::size_t k = 0; k < 4; ++k) jpeg[sof + 5 + k] = char(k % 2 == 0 ? 0xff : 0xdc);
   const std::string p1 = file_with("huge.jpg", jpeg);
-  row("I1", [&] { read_view_image(p1); },
+  row(
+      "I1", [&] { read_view_image(p1); },
       p1 + ": the header declares 65500×65500 pixels, more than a file of " + std::to_string(jpeg.size()) +
           " bytes can hold; the file is damaged");
   const std::string p2 = file_with("huge.pfm", "Pf\n60000 60000\n-1\n" + std::string(16, '\0'));
-  row("I2", [&] { read_pfm(p2); },
+  row(
+      "I2", [&] { read_pfm(p2); },
       p2 + ": truncated: the header declares 60000×60000 floats (14400000000 bytes), the file holds 16 bytes after it");
-  row("I3", [] { ViewPattern::parse("v{index:019}.png", "--pattern"); },
+  row(
+      "I3", [] { ViewPattern::parse("v{index:019}.png", "--pattern"); },
       "--pattern: 'v{index:019}.png': bad width '019' in {index:019}; expected 0 and a width of 1 to 18, e.g. "
       "{index:03}");
 }
 
 // --- K: checkpoints (--resume) ---------------------------------------------------------------------------------------
-
 
 BOOST_AUTO_TEST_CASE(checkpoint_file) {
   const Optics o = make_optics(8, 8);
@@ -514,7 +581,8 @@ BOOST_AUTO_TEST_CASE(checkpoint_file) {
   row("K3", resume(trunc), trunc + ": checkpoint is truncated");
   OptimizeSettings other = s;
   other.seed = 7;
-  row("K4", [&] { Optimizer(test::device(), o, scene, other).resume(ck); },
+  row(
+      "K4", [&] { Optimizer(test::device(), o, scene, other).resume(ck); },
       ck + ": checkpoint was made with other settings, optics or scene; expected", Match::prefix);
   // Layout (optimizer.cpp): magic, fingerprint record, iteration, cursor, elapsed, 3 scale records, 2 step counts,
   // Adam record, phase record, RNG state, history record (each record: 8-byte length, bytes).
@@ -548,24 +616,37 @@ BOOST_AUTO_TEST_CASE(settings) {
       s.validate();
     };
   };
-  row("S1", with([](OptimizeSettings& s) { s.pupils = 0; }), "OptimizeSettings.pupils: expected 1 to 64 pupils per iteration, got 0");
+  row("S1", with([](OptimizeSettings& s) { s.pupils = 0; }),
+      "OptimizeSettings.pupils: expected 1 to 64 pupils per iteration, got 0");
   row("S2", with([](OptimizeSettings& s) { s.iterations = 0; }), "OptimizeSettings.iterations: must be ≥ 1");
-  row("S3", with([](OptimizeSettings& s) { s.phase_adam.lr = NAN; }), "OptimizeSettings.phase_adam.lr: learning rate must be a positive finite number");
-  row("S4", with([](OptimizeSettings& s) { s.phase_adam.beta1 = 1; }), "OptimizeSettings.phase_adam.beta1: beta1 must be in [0, 1)");
-  row("S5", with([](OptimizeSettings& s) { s.scale_adam.eps = 0; }), "OptimizeSettings.scale_adam.eps: eps must be a positive finite number");
-  row("S6", with([](OptimizeSettings& s) { s.init_sigma = INFINITY; }), "OptimizeSettings.init_sigma: must be a finite number ≥ 0");
+  row("S3", with([](OptimizeSettings& s) { s.phase_adam.lr = NAN; }),
+      "OptimizeSettings.phase_adam.lr: learning rate must be a positive finite number");
+  row("S4", with([](OptimizeSettings& s) { s.phase_adam.beta1 = 1; }),
+      "OptimizeSettings.phase_adam.beta1: beta1 must be in [0, 1)");
+  row("S5", with([](OptimizeSettings& s) { s.scale_adam.eps = 0; }),
+      "OptimizeSettings.scale_adam.eps: eps must be a positive finite number");
+  row("S6", with([](OptimizeSettings& s) { s.init_sigma = INFINITY; }),
+      "OptimizeSettings.init_sigma: must be a finite number ≥ 0");
   row("S7", with([](OptimizeSettings& s) { s.sampler.z_min_mm = 5, s.sampler.z_max_mm = 1; }),
       "OptimizeSettings.sampler: focus range must be finite with z_min ≤ z_max");
   row("S8", with([](OptimizeSettings& s) { s.sampler.d_min_frac = 0; }),
       "OptimizeSettings.sampler: pupil diameters must satisfy 0 < d_min ≤ d_max ≤ E_b");
   row("S9", with([](OptimizeSettings& s) { s.focal_planes = 0; }), "OptimizeSettings.focal_planes: must be ≥ 1");
-  row("S10", with([](OptimizeSettings& s) { s.stft_filter_frac = 3; }), "OptimizeSettings.stft_filter_frac: must be in (0, 2]");
+  row("S10", with([](OptimizeSettings& s) { s.stft_filter_frac = 3; }),
+      "OptimizeSettings.stft_filter_frac: must be in (0, 2]");
   row("S11", with([](OptimizeSettings& s) { s.time_budget_s = -1; }),
       "OptimizeSettings.time_budget_s: must be a finite number of seconds ≥ 0 (0 = no budget)");
-  row("S12", [] { parse_method("sgd"); }, "OptimizeSettings.method: unknown method 'sgd'; expected slfh, focal-stack or stft");
-  row("S13", [] { parse_fft_backend("cufft", "--fft"); }, "--fft: unknown FFT backend 'cufft'; expected auto, clfft, vkfft or fftw");
-  row("S14", [] { parse_border("mirror", "--border"); }, "--border: expected clamp, zero or wrap, got 'mirror'");
-  row("S15", [] { parse_compression("lzma", "--compression"); }, "--compression: expected none, zip or piz, got 'lzma'");
+  row(
+      "S12", [] { parse_method("sgd"); },
+      "OptimizeSettings.method: unknown method 'sgd'; expected slfh, focal-stack or stft");
+  row(
+      "S13", [] { parse_fft_backend("cufft", "--fft"); },
+      "--fft: unknown FFT backend 'cufft'; expected auto, clfft, vkfft or fftw");
+  row(
+      "S14", [] { parse_border("mirror", "--border"); }, "--border: expected clamp, zero or wrap, got 'mirror'");
+  row(
+      "S15", [] { parse_compression("lzma", "--compression"); },
+      "--compression: expected none, zip or piz, got 'lzma'");
 }
 
 // --- The catalogue and the tests list the same rows -----------------------------------------------------------------
@@ -583,7 +664,8 @@ BOOST_AUTO_TEST_CASE(catalogue_rows_all_have_tests) {
   // `VAR=value device_row <id> ...` or `fault <id> ...`.
   const std::regex cpp_row(R"re((?:row\(|BOOST_TEST_CONTEXT\()"(?:catalogue row )?([A-Z]+[0-9]+)")re"),
       sh_row(R"re(\n(?:[A-Z_]+=[^ ]* )*(?:row|device_row|fault) ([A-Z]+[0-9]+) )re");
-  for (const char* f : {"test/test_bad_inputs.cpp", "test/test_faults.cpp", "bindings/python/tests/test_bad_inputs.py"}) {
+  for (const char* f :
+       {"test/test_bad_inputs.cpp", "test/test_faults.cpp", "bindings/python/tests/test_bad_inputs.py"}) {
     const std::string src = slurp((root / f).string());
     for (auto it = std::sregex_iterator(src.begin(), src.end(), cpp_row); it != std::sregex_iterator(); ++it)
       tested.insert((*it)[1].str());

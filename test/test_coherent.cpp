@@ -67,7 +67,8 @@ BOOST_DATA_TEST_CASE(whole_eyebox_at_focus_zero_is_uniform, boost::unit_test::da
       double err = 0;
       for (double v : I) err = std::max(err, std::fabs(v - 1.0));
       // float: FFT round trip of a unit field ~1e-7·sqrt(log N); 1e-5 leaves 50× slack. double: 1e-12.
-      BOOST_TEST(err <= (p == Precision::f32 ? 1e-5 : 1e-12), "padding " << padding << " sigma " << sigma << ": " << err);
+      BOOST_TEST(err <= (p == Precision::f32 ? 1e-5 : 1e-12),
+                 "padding " << padding << " sigma " << sigma << ": " << err);
     }
   }
 }
@@ -109,7 +110,8 @@ BOOST_AUTO_TEST_CASE(pupil_at_z0_matches_host_reference_and_parseval) {
   // Without a pupil the energy is the SLM's: N unit pixels (z = 2 mm: below this 40-row grid's band-limit
   // threshold z* ≈ 4.9 mm, beyond which the outermost rows would be cut).
   const auto I_full = view(m, phase, full_eyebox(o, 2.0));
-  BOOST_TEST(std::fabs(std::accumulate(I_full.begin(), I_full.end(), 0.0) - double(o.rows * o.cols)) <= 1e-9 * o.rows * o.cols);
+  BOOST_TEST(std::fabs(std::accumulate(I_full.begin(), I_full.end(), 0.0) - double(o.rows * o.cols)) <=
+             1e-9 * o.rows * o.cols);
 }
 
 // T3: the field round trip z then −z is the identity while the band limit is inactive (a 256-row grid at 8 µm
@@ -403,7 +405,8 @@ BOOST_AUTO_TEST_CASE(scale_gradient_vanishes_at_least_squares_scale) {
     s_star[c] = it / ii;
   }
   LossResult at1 = eval(m, g, g.phase, {1.0, 1.0}, nullptr), at_star = eval(m, g, g.phase, s_star, nullptr);
-  for (std::size_t c = 0; c < 2; ++c) BOOST_TEST(std::fabs(at_star.grad_scale[c]) <= 1e-6 * std::fabs(at1.grad_scale[c]));
+  for (std::size_t c = 0; c < 2; ++c)
+    BOOST_TEST(std::fabs(at_star.grad_scale[c]) <= 1e-6 * std::fabs(at1.grad_scale[c]));
 }
 
 BOOST_AUTO_TEST_CASE(fft_count_is_2B_plus_2_per_channel) {
@@ -471,7 +474,8 @@ BOOST_AUTO_TEST_CASE(pupil_skip_equals_dense_form) {
   const std::size_t n = o.channels() * o.grid_rows() * o.grid_cols();
   std::vector<Pupil> pupils(5);
   const double e = o.eyebox_min_mm();
-  pupils[0].d = 0.3 * e, pupils[0].x = 0.2 * e, pupils[0].y = -0.25 * e, pupils[0].z = 0.5;  // small grid: the band limit leaves all bins at this z
+  pupils[0].d = 0.3 * e, pupils[0].x = 0.2 * e, pupils[0].y = -0.25 * e,
+  pupils[0].z = 0.5;  // small grid: the band limit leaves all bins at this z
   pupils[1] = pupils[0], pupils[1].soft_mm = 0.1 * e;
   pupils[2] = pupils[0], pupils[2].kind = PupilKind::hann, pupils[2].z = 0;
   pupils[3] = pupils[0], pupils[3].filter_radius_mm = 0.3 * e;
@@ -479,7 +483,8 @@ BOOST_AUTO_TEST_CASE(pupil_skip_equals_dense_form) {
   for (Precision p : {Precision::f32, Precision::f64})
     for (const char* w : {"-DHOLOCL_VEC=1", "-DHOLOCL_VEC=8"}) {
       bc::kernel skip = device().programs().kernel("spectrum.cl", "pupil_gain", p, w);
-      bc::kernel dense = device().programs().kernel("spectrum.cl", "pupil_gain", p, std::string(w) + " -DHOLOCL_PUPIL_SKIP=0");
+      bc::kernel dense =
+          device().programs().kernel("spectrum.cl", "pupil_gain", p, std::string(w) + " -DHOLOCL_PUPIL_SKIP=0");
       const std::size_t width = w[std::strlen(w) - 1] - '0';
       for (std::size_t j = 0; j < pupils.size(); ++j) {
         test::cvec out[2];

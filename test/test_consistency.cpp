@@ -71,7 +71,8 @@ std::vector<double> shift_and_add(const LightField& lf, const std::vector<ViewWe
     const double fx = std::floor(shifts[k].first), fy = std::floor(shifts[k].second);
     const double tx = shifts[k].first - fx, ty = shifts[k].second - fy;
     auto at = [&](long y, long x) {
-      return double(p[std::size_t(((y % long(N)) + long(N)) % long(N)) * N + std::size_t(((x % long(N)) + long(N)) % long(N))]);
+      return double(
+          p[std::size_t(((y % long(N)) + long(N)) % long(N)) * N + std::size_t(((x % long(N)) + long(N)) % long(N))]);
     };
     for (long y = 0; y < long(N); ++y)
       for (long x = 0; x < long(N); ++x) {
@@ -145,7 +146,7 @@ BOOST_AUTO_TEST_CASE(t13_coherent_and_light_field_agree) {
   const test::cvec back = gain(pupil(0, 0, -z0, 1.5 * o.eyebox_mm(0)));
   // In focus and defocused on axis, then off-axis pupils refocused away from z0 (where wrong geometries show).
   // Diameters ≥ 5 mm: smaller pupils pass fewer bins, and their coarser speckle would dominate the error.
-  const std::vector<Pupil> pupils = {pupil(0, 0, z0, 8),   pupil(0, 0, 0, 8),  pupil(6, 0, 10, 6),
+  const std::vector<Pupil> pupils = {pupil(0, 0, z0, 8),  pupil(0, 0, 0, 8),  pupil(6, 0, 10, 6),
                                      pupil(-5, 4, 12, 5), pupil(0, -7, 1, 6), pupil(4, 5, 15, 5)};
   std::vector<test::cvec> gains;
   std::vector<double> fraction;
@@ -199,8 +200,8 @@ BOOST_AUTO_TEST_CASE(t13_coherent_and_light_field_agree) {
     const double e_ok = rel_rmse_inner(c, blur(target, 3.0), border);
     const double e_rel = rel_rmse_inner(c, blur(wrong_rel, 3.0), border);
     const double e_flip = rel_rmse_inner(c, blur(wrong_flip, 3.0), border);
-    BOOST_TEST_MESSAGE("pupil " << p.to_string() << ": rel RMSE correct " << e_ok << ", u − p " << e_rel
-                                << ", flipped " << e_flip << " (bin fraction " << fraction[j] << ", Σw " << sw << ")");
+    BOOST_TEST_MESSAGE("pupil " << p.to_string() << ": rel RMSE correct " << e_ok << ", u − p " << e_rel << ", flipped "
+                                << e_flip << " (bin fraction " << fraction[j] << ", Σw " << sw << ")");
     // docs/physics.md §9 T13: tolerance 0.08. Measured here 0.046–0.070 with R = 48, and 0.025–0.044 with R = 192: the
     // error falls as 1/√R, i.e. it is speckle, not geometry. The wrong geometries measured 0.08–0.26.
     BOOST_TEST(e_ok <= 0.08);

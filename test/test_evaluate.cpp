@@ -191,8 +191,8 @@ BOOST_DATA_TEST_CASE(perturbed_targets_score_lower_and_stats_aggregate_the_pupil
   BOOST_TEST(r.pupils.size() == 8u);
   for (const auto& f : r.families) {
     BOOST_TEST_MESSAGE(p << " " << f.family << ": PSNR " << f.psnr.mean << " [" << f.psnr.min << ", " << f.psnr.max
-                         << "] dB, SSIM " << f.ssim.mean << " [" << f.ssim.min << ", " << f.ssim.max << "], LS: "
-                         << f.psnr_ls.mean << " dB, " << f.ssim_ls.mean);
+                         << "] dB, SSIM " << f.ssim.mean << " [" << f.ssim.min << ", " << f.ssim.max
+                         << "], LS: " << f.psnr_ls.mean << " dB, " << f.ssim_ls.mean);
     BOOST_TEST(f.count == 4u);
     BOOST_TEST(f.psnr.max < 60.0);
     BOOST_TEST(f.ssim.max < 0.999);

@@ -59,7 +59,6 @@ Image noise(std::size_t rows, std::size_t cols, unsigned seed) {
   return img;
 }
 
-
 }  // namespace
 
 BOOST_AUTO_TEST_CASE(oversize_optics_fail_before_any_allocation) {
@@ -69,15 +68,18 @@ BOOST_AUTO_TEST_CASE(oversize_optics_fail_before_any_allocation) {
   o.padding = 2;
   const DeviceInfo& info = device().info();
   const std::string limit = std::to_string((info.max_alloc_bytes + (1 << 20) - 1) >> 20) + " MiB";
-  const std::string expected = "CoherentModel(optics): one spectrum buffer for 3 channel(s) of a 65536×65536 float grid "
-                               "needs 98304 MiB, more than the device's largest allocation of " + limit +
-                               " (CL_DEVICE_MAX_MEM_ALLOC_SIZE) (CL_INVALID_BUFFER_SIZE)";
-  row("R1", [&] { CoherentModel(device(), o, Precision::f32); }, expected);
+  const std::string expected =
+      "CoherentModel(optics): one spectrum buffer for 3 channel(s) of a 65536×65536 float grid "
+      "needs 98304 MiB, more than the device's largest allocation of " +
+      limit + " (CL_DEVICE_MAX_MEM_ALLOC_SIZE) (CL_INVALID_BUFFER_SIZE)";
+  row(
+      "R1", [&] { CoherentModel(device(), o, Precision::f32); }, expected);
   // The optimizer builds its model first, so it fails the same way before its own buffers exist.
   FlatScene scene(1);
   OptimizeSettings s;
   s.probe_every = 0;
-  row("R2", [&] { Optimizer(device(), o, scene, s); }, expected);
+  row(
+      "R2", [&] { Optimizer(device(), o, scene, s); }, expected);
 }
 
 BOOST_AUTO_TEST_CASE(kernel_build_failures_name_the_file_options_and_log) {
@@ -89,15 +91,17 @@ BOOST_AUTO_TEST_CASE(kernel_build_failures_name_the_file_options_and_log) {
   Programs& p = device().programs();
   // A compile error: the last -D wins, and common.cl refuses a vector width of 3 with #error, in the build log.
   p.set_extra_options("-DHOLOCL_VEC=3");
-  const std::string got = row("R3", [&] { CoherentModel(device(), o, Precision::f32); },
-                              "clBuildProgram(field.cl, \"-cl-std=CL1.2 ", Match::prefix);
+  const std::string got = row(
+      "R3", [&] { CoherentModel(device(), o, Precision::f32); }, "clBuildProgram(field.cl, \"-cl-std=CL1.2 ",
+      Match::prefix);
   BOOST_TEST(got.find(" -DHOLOCL_VEC=3\"): kernel build failed (CL_BUILD_PROGRAM_FAILURE)\n--- build log ---\n") !=
              std::string::npos);
   BOOST_TEST(got.find("HOLOCL_VEC must be 1, 2, 4 or 8") != std::string::npos);
   // An option the compiler does not know.
   p.set_extra_options("-cl-no-such-option");
-  const std::string opt = row("R4", [&] { CoherentModel(device(), o, Precision::f32); },
-                              "clBuildProgram(field.cl, \"-cl-std=CL1.2 ", Match::prefix);
+  const std::string opt = row(
+      "R4", [&] { CoherentModel(device(), o, Precision::f32); }, "clBuildProgram(field.cl, \"-cl-std=CL1.2 ",
+      Match::prefix);
   BOOST_TEST((opt.find("(CL_INVALID_BUILD_OPTIONS)") != std::string::npos ||
               opt.find("(CL_BUILD_PROGRAM_FAILURE)") != std::string::npos));
   // The failures were not cached: with the options gone, the same model builds.
@@ -110,12 +114,14 @@ BOOST_AUTO_TEST_CASE(unwritable_outputs_keep_the_old_result) {
   const std::string file = scratch().path("file.txt");
   std::ofstream(file) << "a regular file";
   const Image img = noise(16, 16, 1);
-  row("R5", [&] { write_exr(file + "/out.exr", img); },
+  row(
+      "R5", [&] { write_exr(file + "/out.exr", img); },
       file + "/out.exr: output directory '" + file + "' does not exist");
   // A FIFO (as a device such as /dev/null would be) is refused, not replaced by a regular file.
   const std::string fifo = scratch().path("fifo.exr");
   BOOST_REQUIRE(::mkfifo(fifo.c_str(), 0600) == 0);
-  row("R6", [&] { write_exr(fifo, img); }, fifo + ": exists and is not a regular file; refusing to replace it");
+  row(
+      "R6", [&] { write_exr(fifo, img); }, fifo + ": exists and is not a regular file; refusing to replace it");
   BOOST_TEST(fs::is_fifo(fifo));
   BOOST_TEST(temporaries(scratch().dir) == 0u);
 }
@@ -150,18 +156,21 @@ BOOST_AUTO_TEST_CASE(full_disk_keeps_the_old_result) {
   later.run();
   {
     DiskFull full(512);
-    row("R7", [&] { write_exr(exr, noise(64, 64, 2)); }, exr + ": cannot write EXR: ", Match::prefix);
+    row(
+        "R7", [&] { write_exr(exr, noise(64, 64, 2)); }, exr + ": cannot write EXR: ", Match::prefix);
     std::vector<std::uint8_t> px(64 * 64 * 3);
     for (std::size_t i = 0; i < px.size(); ++i) px[i] = std::uint8_t((i * 2654435761u) >> 13);  // incompressible
-    row("R8", [&] { write_png(png, px, 64, 64, 3); },
-        png + ": cannot finish writing: File too large");
+    row(
+        "R8", [&] { write_png(png, px, 64, 64, 3); }, png + ": cannot finish writing: File too large");
     EvalSettings es;
     es.count = 1000;  // a longer settings block than the 512 bytes left
-    row("R9", [&] { write_metrics_json(json, facts, std::vector<double>(200, 0.123456789), EvalResult{}, es); },
+    row(
+        "R9", [&] { write_metrics_json(json, facts, std::vector<double>(200, 0.123456789), EvalResult{}, es); },
         json + ": cannot write (disk full or not writable?)");
     // Regression: the checkpoint's last buffer was flushed after the check, so a short file could be renamed over
     // the good one.
-    row("R10", [&] { later.save_checkpoint(ck); }, ck + ": writing the checkpoint failed (disk full?)");
+    row(
+        "R10", [&] { later.save_checkpoint(ck); }, ck + ": writing the checkpoint failed (disk full?)");
   }
   BOOST_TEST(slurp(exr) == exr_before);
   BOOST_TEST(slurp(png) == png_before);
@@ -191,14 +200,15 @@ BOOST_AUTO_TEST_CASE(kernel_cache_survives_damage_and_a_full_disk) {
   const std::string good = slurp(entry.string());
   // A damaged entry (garbage, then a truncated copy) is rebuilt from source and replaced.
   // Regression: PoCL asserted (aborting the process) on such a binary.
-  for (const std::string& damage : {std::string(4096, '\x5a'), good.substr(0, good.size() / 2)}) BOOST_TEST_CONTEXT("catalogue row R15") {
-    std::ofstream(entry, std::ios::binary | std::ios::trunc) << damage;
-    Programs p(device().context(), device().device(), cache.string());
-    BOOST_CHECK_NO_THROW(p.program("adam.cl", Precision::f32));
-    BOOST_TEST(p.stats().built_from_source == 1u);
-    BOOST_TEST(p.stats().loaded_from_disk == 0u);
-    BOOST_TEST(slurp(entry.string()).size() == good.size());
-  }
+  for (const std::string& damage : {std::string(4096, '\x5a'), good.substr(0, good.size() / 2)})
+    BOOST_TEST_CONTEXT("catalogue row R15") {
+      std::ofstream(entry, std::ios::binary | std::ios::trunc) << damage;
+      Programs p(device().context(), device().device(), cache.string());
+      BOOST_CHECK_NO_THROW(p.program("adam.cl", Precision::f32));
+      BOOST_TEST(p.stats().built_from_source == 1u);
+      BOOST_TEST(p.stats().loaded_from_disk == 0u);
+      BOOST_TEST(slurp(entry.string()).size() == good.size());
+    }
   {
     Programs p(device().context(), device().device(), cache.string());
     p.program("adam.cl", Precision::f32);
@@ -213,7 +223,8 @@ BOOST_AUTO_TEST_CASE(kernel_cache_on_a_full_disk) {
   const fs::path cache = scratch().dir / "full-cache";
   fs::create_directories(cache);
   if (::mount("tmpfs", cache.c_str(), "tmpfs", 0, "size=16k") != 0) {
-    BOOST_TEST_MESSAGE("kernel_cache_on_a_full_disk skipped: cannot mount a tmpfs here (" << std::strerror(errno) << ")");
+    BOOST_TEST_MESSAGE("kernel_cache_on_a_full_disk skipped: cannot mount a tmpfs here (" << std::strerror(errno)
+                                                                                          << ")");
     return;
   }
   BOOST_TEST_CONTEXT("catalogue row R16") {

@@ -33,8 +33,8 @@ bool backend_can(FftBackend b, const Case& c) {
 //  double: measured ~1e-15; 1e-12 keeps 1000× slack while catching any float-precision leak (≥ 1e-8).
 double tolerance(Precision p) { return p == Precision::f32 ? 1e-5 : 1e-12; }
 
-const Case shapes[] = {{1080, 1920, 1}, {1, 1, 1}, {1, 64, 1}, {48, 1, 1}, {135, 99, 1},
-                       {1031, 1021, 1}, {64, 96, 3}, {7, 13, 2}};
+const Case shapes[] = {{1080, 1920, 1}, {1, 1, 1},       {1, 64, 1},  {48, 1, 1},
+                       {135, 99, 1},    {1031, 1021, 1}, {64, 96, 3}, {7, 13, 2}};
 const FftBackend backends[] = {FftBackend::clfft, FftBackend::vkfft, FftBackend::fftw};
 const Precision precisions[] = {Precision::f32, Precision::f64};
 

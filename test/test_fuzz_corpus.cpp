@@ -77,8 +77,8 @@ BOOST_AUTO_TEST_CASE(seed_files_are_accepted) {
     const std::string s = slurp(f);
     const std::size_t nl1 = s.find('\n'), nl2 = s.find('\n', nl1 + 1);
     const ViewPattern p = ViewPattern::parse(s.substr(0, nl1));
-    BOOST_TEST(p.match(s.substr(nl1 + 1, nl2 - nl1 - 1)).has_value(),
-               f.filename().string() << ": the name does not match its pattern");
+    BOOST_TEST(p.match(s.substr(nl1 + 1, nl2 - nl1 - 1)).has_value(), f.filename().string()
+                                                                          << ": the name does not match its pattern");
   }
 }
 
@@ -126,9 +126,7 @@ BOOST_AUTO_TEST_CASE(bounded_mutation_run) {
           case 4:
             if (n) s.insert(at, s.substr(at, 1 + rng() % std::min<std::size_t>(64, n - at)));
             break;
-          case 5:
-            s.resize(n ? rng() % n : 0);
-            break;
+          case 5: s.resize(n ? rng() % n : 0); break;
           default: {
             const std::string& other = pool[rng() % pool.size()];
             if (!other.empty()) s = s.substr(0, at) + other.substr(rng() % other.size());
@@ -142,8 +140,8 @@ BOOST_AUTO_TEST_CASE(bounded_mutation_run) {
       } catch (const std::exception& e) {
         const std::string out = "fuzz-failure-" + name + "-" + std::to_string(failures++);
         std::ofstream(out, std::ios::binary) << s;
-        BOOST_ERROR(name << ": escaped the reader after " << runs << " mutated inputs: " << e.what() << " (input saved as "
-                         << out << ")");
+        BOOST_ERROR(name << ": escaped the reader after " << runs << " mutated inputs: " << e.what()
+                         << " (input saved as " << out << ")");
       }
     }
     BOOST_TEST(runs > 0, name << ": no mutated input ran");

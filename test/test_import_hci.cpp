@@ -28,13 +28,16 @@ using namespace holocl;
 namespace {
 
 // The repository root is two levels above this file; the data lives beside the repository.
-fs::path data_dir() { return fs::path(__FILE__).parent_path().parent_path() / ".." / "shared" / "lightfields" / "hci_antinous"; }
+fs::path data_dir() {
+  return fs::path(__FILE__).parent_path().parent_path() / ".." / "shared" / "lightfields" / "hci_antinous";
+}
 
 struct HaveData {
   boost::test_tools::assertion_result operator()(boost::unit_test::test_unit_id) const {
     std::error_code ec;
     const fs::path d = data_dir();
-    boost::test_tools::assertion_result r(fs::exists(d / "input_Cam040.png", ec) && fs::exists(d / "gt_disp_lowres.pfm", ec));
+    boost::test_tools::assertion_result r(fs::exists(d / "input_Cam040.png", ec) &&
+                                          fs::exists(d / "gt_disp_lowres.pfm", ec));
     r.message() << "the HCI scene is not at " << d.lexically_normal().string() << " (optional real-data test)";
     return r;
   }
@@ -51,7 +54,8 @@ struct Region {
 Region region(const std::string& name, double nominal, const std::vector<double>& gt, std::size_t n, long erode) {
   Region r{name, nominal, {}, 0};
   auto in = [&](long y, long x) {
-    return y >= 0 && x >= 0 && y < long(n) && x < long(n) && std::fabs(gt[std::size_t(y) * n + std::size_t(x)] - nominal) <= 0.25;
+    return y >= 0 && x >= 0 && y < long(n) && x < long(n) &&
+           std::fabs(gt[std::size_t(y) * n + std::size_t(x)] - nominal) <= 0.25;
   };
   std::vector<double> values;
   for (long y = 4; y < long(n) - 4; ++y)
@@ -104,8 +108,8 @@ BOOST_AUTO_TEST_CASE(refocus_is_sharpest_at_the_ground_truth_disparity, *boost::
     std::ostringstream cmd;
     cmd << cli << " import --folder '" << data.string() << "' --pattern 'input_Cam{index:03}.png' --grid 9x9"
         << " --size " << N << "x" << N << " --fit resample --zero-disparity " << d0 << " --disparity-map '"
-        << (data / "gt_disp_lowres.pfm").string() << "' --out '" << lf_path << "' >" << (scratch / "import.log").string()
-        << " 2>&1";
+        << (data / "gt_disp_lowres.pfm").string() << "' --out '" << lf_path << "' >"
+        << (scratch / "import.log").string() << " 2>&1";
     const int rc = std::system(cmd.str().c_str());
     std::ifstream log(scratch / "import.log");
     const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
@@ -154,7 +158,8 @@ BOOST_AUTO_TEST_CASE(refocus_is_sharpest_at_the_ground_truth_disparity, *boost::
         for (std::size_t j = 0; j < 2; ++j) m += gt512.data[(2 * y + i) * 512 + 2 * x + j] / 4;
       gt[y * N + x] = m;
     }
-  const std::vector<Region> regions = {region("head (d ≈ +2.5)", 2.5, gt, N, 3), region("back wall (d ≈ −2.8)", -2.8, gt, N, 3)};
+  const std::vector<Region> regions = {region("head (d ≈ +2.5)", 2.5, gt, N, 3),
+                                       region("back wall (d ≈ −2.8)", -2.8, gt, N, 3)};
   for (const Region& r : regions) {
     BOOST_TEST_MESSAGE(r.name << ": " << r.pixels.size() << " pixels, median ground truth " << r.median);
     BOOST_REQUIRE(r.pixels.size() > 200u);
@@ -193,9 +198,10 @@ BOOST_AUTO_TEST_CASE(refocus_is_sharpest_at_the_ground_truth_disparity, *boost::
   }
   // Each region is clearly sharper focused on itself than on the other one.
   auto at = [&](std::size_t r, double d) {
-    return focus[r][std::size_t(std::min_element(sweep.begin(), sweep.end(), [&](double a, double b) {
-                                  return std::fabs(a - d) < std::fabs(b - d);
-                                }) - sweep.begin())];
+    return focus[r]
+                [std::size_t(std::min_element(sweep.begin(), sweep.end(),
+                                              [&](double a, double b) { return std::fabs(a - d) < std::fabs(b - d); }) -
+                             sweep.begin())];
   };
   BOOST_TEST(at(0, peak[0]) > 2 * at(0, peak[1]));
   BOOST_TEST(at(1, peak[1]) > 2 * at(1, peak[0]));

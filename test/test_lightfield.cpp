@@ -115,7 +115,8 @@ double bilinear(const std::vector<float>& t, std::size_t rows, std::size_t cols,
     BOOST_REQUIRE(yy >= 0 && xx >= 0 && yy < long(rows) && xx < long(cols));
     return double(t[std::size_t(yy) * cols + std::size_t(xx)]);
   };
-  return (1 - ty) * ((1 - tx) * at(y0, x0) + tx * at(y0, x0 + 1)) + ty * ((1 - tx) * at(y0 + 1, x0) + tx * at(y0 + 1, x0 + 1));
+  return (1 - ty) * ((1 - tx) * at(y0, x0) + tx * at(y0, x0 + 1)) +
+         ty * ((1 - tx) * at(y0 + 1, x0) + tx * at(y0 + 1, x0 + 1));
 }
 
 // Independent host reference of the refocus: per pixel, per view, floor and bilinear weights recomputed in double.
@@ -337,7 +338,8 @@ BOOST_AUTO_TEST_CASE(weights_are_continuous_and_never_empty) {
     // A point pupil weighs its neighbours bilinearly: w/Σw = Λ·Λ at the centre, up to O(d/b) ≈ 3e-5 where the disk
     // straddles a tent's peak or edge (O(d²/b²) elsewhere); 1e-4 absolute.
     for (const auto& v : w) {
-      const double lx = 1 - std::fabs(p.x - g.view_x_mm(v.col)) / 3.0, ly = 1 - std::fabs(p.y - g.view_y_mm(v.row)) / 3.0;
+      const double lx = 1 - std::fabs(p.x - g.view_x_mm(v.col)) / 3.0,
+                   ly = 1 - std::fabs(p.y - g.view_y_mm(v.row)) / 3.0;
       BOOST_TEST(std::fabs(v.weight / sum_weights(w) - std::max(0.0, lx) * std::max(0.0, ly)) <= 1e-4);
     }
   }
@@ -385,8 +387,7 @@ BOOST_DATA_TEST_CASE(refocus_matches_the_host_reference,
       const auto got = device_refocus(r, p);
       const double e = max_rel(got, ref);
       BOOST_TEST_MESSAGE(prec << " border " << to_string(border) << " vec " << vec << " kernel " << kernel_i << " ch "
-                              << ch << " pupil "
-                              << p.to_string() << ": max error / peak " << e);
+                              << ch << " pupil " << p.to_string() << ": max error / peak " << e);
       BOOST_TEST(e <= (prec == Precision::f64 ? 1e-12 : 2e-6));
     }
   }
@@ -438,7 +439,9 @@ BOOST_AUTO_TEST_CASE(t11_single_plane_integer_disparities) {
           ref += v.weight * tex[std::size_t((y + long(margin) + dy) * long(W + 2 * margin) + x + long(margin) + dx)];
         }
         if (z == 3.0)
-          BOOST_REQUIRE(std::fabs(ref - sw * tex[std::size_t(y + long(margin)) * (W + 2 * margin) + std::size_t(x) + margin]) < 1e-9);
+          BOOST_REQUIRE(
+              std::fabs(ref - sw * tex[std::size_t(y + long(margin)) * (W + 2 * margin) + std::size_t(x) + margin]) <
+              1e-9);
         worst = std::max(worst, std::fabs(got[std::size_t(y) * W + std::size_t(x)] - ref));
         peak = std::max(peak, ref);
       }
@@ -495,7 +498,8 @@ BOOST_AUTO_TEST_CASE(parallax_signs_follow_the_coherent_model) {
   auto centroid = [&](const float* p) {
     double sx = 0, sy = 0, s = 0;
     for (std::size_t y = 0; y < H; ++y)
-      for (std::size_t x = 0; x < W; ++x) sx += p[y * W + x] * double(x), sy += p[y * W + x] * double(y), s += p[y * W + x];
+      for (std::size_t x = 0; x < W; ++x)
+        sx += p[y * W + x] * double(x), sy += p[y * W + x] * double(y), s += p[y * W + x];
     return std::pair{sx / s, sy / s};
   };
   const LightField far = dot(5.0);
@@ -549,9 +553,9 @@ BOOST_AUTO_TEST_CASE(refocus_errors_come_before_device_work) {
   bc::buffer small(device().context(), 16);
   BOOST_CHECK_THROW(r.refocus(pupil(0, 0, 0, 1), small), Error);
   bc::buffer ok(device().context(), r.target_elements() * 4);
-  BOOST_CHECK_THROW(r.refocus(pupil(50, 0, 0, 1), ok), Error);      // touches no view
-  BOOST_CHECK_THROW(r.refocus(pupil(0, 0, 1e12, 1), ok), Error);    // shift beyond ±2^30 px
-  BOOST_CHECK_THROW(r.refocus(pupil(0, 0, 0, 1), ok, 1), Error);    // offset past the end
+  BOOST_CHECK_THROW(r.refocus(pupil(50, 0, 0, 1), ok), Error);    // touches no view
+  BOOST_CHECK_THROW(r.refocus(pupil(0, 0, 1e12, 1), ok), Error);  // shift beyond ±2^30 px
+  BOOST_CHECK_THROW(r.refocus(pupil(0, 0, 0, 1), ok, 1), Error);  // offset past the end
   RefocusOptions one;
   one.channels = 1;
   BOOST_CHECK_THROW(Refocuser(device(), lf, Precision::f32, one), Error);  // RGB cannot fill one channel
@@ -688,11 +692,12 @@ BOOST_AUTO_TEST_CASE(exr_bad_files_are_errors_naming_file_and_part) {
                             }),
                     {"nan.exr", "r1_c2", "channel B", "non-finite"});
   // Missing attributes: rename one part's attribute (same length, so the file stays well-formed).
-  const std::pair<std::string, std::string> renames[] = {{std::string("view\0string", 11), std::string("vieX\0string", 11)},
-                                                         {"lightfield.views", "lightfield.vieXX"},
-                                                         {"lightfield.baseline_mm", "lightfield.baseline_mX"},
-                                                         {"lightfield.pitch_um", "lightfield.pitch_uX"},
-                                                         {"lightfield.f1_mm", "lightfield.f1_mX"}};
+  const std::pair<std::string, std::string> renames[] = {
+      {std::string("view\0string", 11), std::string("vieX\0string", 11)},
+      {"lightfield.views", "lightfield.vieXX"},
+      {"lightfield.baseline_mm", "lightfield.baseline_mX"},
+      {"lightfield.pitch_um", "lightfield.pitch_uX"},
+      {"lightfield.f1_mm", "lightfield.f1_mX"}};
   int case_no = 0;
   for (const auto& [from, to] : renames) {
     const std::string name = "missing" + std::to_string(case_no++) + ".exr";

@@ -223,7 +223,8 @@ BOOST_DATA_TEST_CASE(least_squares_scale, bdata::make(precisions), p) {
   bc::buffer bi = test::upload_real(I, p), bt = test::upload_real(T, p);
   const auto s = m.least_squares_scale(bi, bt);
   BOOST_REQUIRE_EQUAL(s.size(), d.C);
-  for (std::size_t c = 0; c < d.C; ++c) BOOST_TEST(std::fabs(s[c] - a[c]) < (p == Precision::f32 ? 1e-5 : 1e-12) * a[c]);
+  for (std::size_t c = 0; c < d.C; ++c)
+    BOOST_TEST(std::fabs(s[c] - a[c]) < (p == Precision::f32 ? 1e-5 : 1e-12) * a[c]);
 
   // Against the formula on unrelated images, with the optimality condition Σ(s*·I − T)·I = 0.
   const auto T2 = scene(d, 9, 3.0);

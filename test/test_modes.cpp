@@ -101,10 +101,12 @@ BOOST_AUTO_TEST_CASE(spectral_lines_are_equally_spaced_gaussian_weights) {
     double total = 0;
     for (std::size_t i = 0; i < 5; ++i) {
       const double u = -1.0 + 0.5 * double(i);
-      BOOST_TEST(l[i].wavelength_nm == o.wavelengths_nm[c] + u * o.spectrum.fwhm_nm[c], boost::test_tools::tolerance(1e-12));
+      BOOST_TEST(l[i].wavelength_nm == o.wavelengths_nm[c] + u * o.spectrum.fwhm_nm[c],
+                 boost::test_tools::tolerance(1e-12));
       total += l[i].weight;
       // w ∝ exp(−4 ln 2 u²): the ratio to the centre line is exact whatever the normalization.
-      BOOST_TEST(l[i].weight / l[2].weight == std::exp(-4 * std::log(2.0) * u * u), boost::test_tools::tolerance(1e-12));
+      BOOST_TEST(l[i].weight / l[2].weight == std::exp(-4 * std::log(2.0) * u * u),
+                 boost::test_tools::tolerance(1e-12));
     }
     BOOST_TEST(total == 1.0, boost::test_tools::tolerance(1e-14));
   }
@@ -126,7 +128,8 @@ BOOST_AUTO_TEST_CASE(identical_frames_equal_one_frame) {
     std::vector<double> g1, g2;
     const LossResult r1 = eval(one, c, phi, c.scale, &g1), r2 = eval(two, c, twice, c.scale, &g2);
     BOOST_TEST(std::fabs(r2.loss - r1.loss) <= 1e-13 * r1.loss);
-    std::vector<double> half(g1.size()), a(g2.begin(), g2.begin() + long(g1.size())), b(g2.begin() + long(g1.size()), g2.end());
+    std::vector<double> half(g1.size()), a(g2.begin(), g2.begin() + long(g1.size())),
+        b(g2.begin() + long(g1.size()), g2.end());
     for (std::size_t i = 0; i < g1.size(); ++i) half[i] = 0.5 * g1[i];
     BOOST_TEST(test::rel_l2(a, half) <= 1e-12);
     BOOST_TEST(test::rel_l2(b, half) <= 1e-12);
@@ -238,7 +241,8 @@ BOOST_AUTO_TEST_CASE(pruned_modes_equal_full) {
     BOOST_TEST(e <= tol);
     BOOST_TEST(std::fabs(pruned.loss - full.loss) <= tol * full.loss);
     for (std::size_t ch = 0; ch < 3; ++ch)
-      BOOST_TEST(std::fabs(pruned.grad_scale[ch] - full.grad_scale[ch]) <= tol * std::fabs(full.grad_scale[ch]) + 1e-12);
+      BOOST_TEST(std::fabs(pruned.grad_scale[ch] - full.grad_scale[ch]) <=
+                 tol * std::fabs(full.grad_scale[ch]) + 1e-12);
   }
 }
 
@@ -267,8 +271,10 @@ BOOST_AUTO_TEST_CASE(view_frame_shows_one_frame) {
 BOOST_AUTO_TEST_CASE(bad_modes_are_refused) {
   const Optics o = make_optics(8, 8, {520});
   const auto& where = test::error_where;
-  BOOST_TEST(where([&] { CoherentModel(device(), o, Precision::f32, FftBackend::automatic, 0); }) == "CoherentModel(frames)");
-  BOOST_TEST(where([&] { CoherentModel(device(), o, Precision::f32, FftBackend::automatic, 65); }) == "CoherentModel(frames)");
+  BOOST_TEST(where([&] { CoherentModel(device(), o, Precision::f32, FftBackend::automatic, 0); }) ==
+             "CoherentModel(frames)");
+  BOOST_TEST(where([&] { CoherentModel(device(), o, Precision::f32, FftBackend::automatic, 65); }) ==
+             "CoherentModel(frames)");
   const std::string base = R"({"wavelengths_nm": [520], "spectrum": )";
   BOOST_TEST(where([&] { Optics::from_json(base + R"({"fwhm_nm": [-1], "lines": 3}})"); }) ==
              "optics: optics.spectrum.fwhm_nm[0]");
@@ -277,7 +283,8 @@ BOOST_AUTO_TEST_CASE(bad_modes_are_refused) {
   BOOST_TEST(where([&] { Optics::from_json(base + R"({"fwhm_nm": [2, 3], "lines": 3}})"); }) ==
              "optics: optics.spectrum.fwhm_nm");
   BOOST_TEST(where([&] { Optics::from_json(base + R"({"lines": 3}})"); }) == "optics: spectrum");
-  BOOST_TEST(where([&] { Optics::from_json(base + R"({"fwhm_nm": [2], "colour": 1}})"); }) == "optics: spectrum.colour");
+  BOOST_TEST(where([&] { Optics::from_json(base + R"({"fwhm_nm": [2], "colour": 1}})"); }) ==
+             "optics: spectrum.colour");
   Optics nan = o;
   nan.spectrum.fwhm_nm = {std::nan("")};
   nan.spectrum.lines = 3;
@@ -315,7 +322,8 @@ std::vector<double> vjp(CoherentModel& m, const std::vector<double>& phase, cons
 // Issue 20: the VJP of the views against central differences of a linear functional of them, in double.
 BOOST_AUTO_TEST_CASE(view_vjp_against_finite_differences) {
   for (std::size_t frames : {std::size_t(1), std::size_t(2)}) {
-    const Optics o = frames == 1 ? make_optics(20, 24, {660, 440}, 2) : make_optics(20, 24, {660, 440}, 1, {15.0, 10.0}, 3);
+    const Optics o =
+        frames == 1 ? make_optics(20, 24, {660, 440}, 2) : make_optics(20, 24, {660, 440}, 1, {15.0, 10.0}, 3);
     CoherentModel m(device(), o, Precision::f64, FftBackend::automatic, frames);
     const std::vector<Pupil> pupils = {pupil(2, -1, 7, 7), pupil(-3, 2, -4, 5, 1.0)};
     std::vector<std::vector<double>> G;

@@ -145,7 +145,8 @@ BOOST_AUTO_TEST_CASE(reads_16_bit_palette_and_transparency) {
   // 16-bit gray 3×2: values chosen to exercise both bytes.
   const std::vector<std::uint16_t> g = {0, 1, 65535, 256, 32768, 4660};
   std::vector<std::vector<std::uint8_t>> rows(2);
-  for (std::size_t i = 0; i < g.size(); ++i) rows[i / 3].insert(rows[i / 3].end(), {std::uint8_t(g[i] >> 8), std::uint8_t(g[i])});
+  for (std::size_t i = 0; i < g.size(); ++i)
+    rows[i / 3].insert(rows[i / 3].end(), {std::uint8_t(g[i] >> 8), std::uint8_t(g[i])});
   const fs::path pg = scratch("g16.png");
   save(pg, make_png(3, 2, 16, 0, rows));
   const PngSamples s = read_png_samples(pg.string());
@@ -170,7 +171,8 @@ BOOST_AUTO_TEST_CASE(reads_16_bit_palette_and_transparency) {
 
   // 8-bit palette with a tRNS entry → RGBA.
   const fs::path pp = scratch("pal.png");
-  save(pp, make_png(2, 1, 8, 3, std::vector<std::vector<std::uint8_t>>{{1, 0}}, {{"PLTE", {10, 20, 30, 40, 50, 60}}, {"tRNS", {128}}}));
+  save(pp, make_png(2, 1, 8, 3, std::vector<std::vector<std::uint8_t>>{{1, 0}},
+                    {{"PLTE", {10, 20, 30, 40, 50, 60}}, {"tRNS", {128}}}));
   const PngSamples ps = read_png_samples(pp.string());
   BOOST_TEST(ps.channels == 4u);
   BOOST_TEST((ps.samples == std::vector<std::uint16_t>{40, 50, 60, 255, 10, 20, 30, 128}));
@@ -320,7 +322,7 @@ BOOST_AUTO_TEST_CASE(tile_grid_layout_and_tone_mapping) {
   for (std::size_t c = 0; c < 3; ++c)
     for (std::size_t i = 0; i < target.pixels(); ++i) {
       target.channel(c)[i] = c == 0 ? 4.0f : c == 1 ? 2.0f : 0.0f;  // peak 4: R = 1, G = 0.5, B = 0 after normalizing
-      sim.channel(c)[i] = 8.0f;                                    // clips to 1 everywhere
+      sim.channel(c)[i] = 8.0f;                                     // clips to 1 everywhere
     }
   for (std::size_t i = 0; i < gray.pixels(); ++i) gray.data[i] = 1.0f;
   std::vector<std::vector<Tile>> rows = {{{target, "target z=10 mm", 4.0}, {sim, "SLFH (simulated), pupil 3", 4.0}},
@@ -340,7 +342,8 @@ BOOST_AUTO_TEST_CASE(tile_grid_layout_and_tone_mapping) {
   // Labels are drawn (white text on the dark background) in the strip above the tiles.
   std::size_t white_in_strip = 0;
   for (std::size_t y = gap; y < gap + label; ++y)
-    for (std::size_t x = gap; x < gap + 30; ++x) white_in_strip += rgb_at(r, y, x)[0] == 255 && rgb_at(r, y, x)[2] == 255;
+    for (std::size_t x = gap; x < gap + 30; ++x)
+      white_in_strip += rgb_at(r, y, x)[0] == 255 && rgb_at(r, y, x)[2] == 255;
   BOOST_TEST(white_in_strip > 20u);
 
   // peak 0: the tile's own maximum.

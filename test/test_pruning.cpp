@@ -35,7 +35,9 @@ std::vector<Case> cases() {
       {"small centred, RGB", rgb, {pupil(0, 0, 0, Eb / 8)}},
       {"small off-axis and defocused, RGB", rgb, {pupil(4, -3, 12, Eb / 8), pupil(-5, 2, -7, Eb / 6)}},
       {"edge-touching, RGB", rgb, {pupil(Eb / 2 - Eb / 16, 0, 5, Eb / 8), pupil(0, -(Eb / 2 - Eb / 20), 9, Eb / 10)}},
-      {"soft edge and Hann window, mono", mono, {pupil(2, 1, 4, Em / 7, 0.8), pupil(-3, 3, 0, Em / 6, 0, PupilKind::hann)}},
+      {"soft edge and Hann window, mono",
+       mono,
+       {pupil(2, 1, 4, Em / 7, 0.8), pupil(-3, 3, 0, Em / 6, 0, PupilKind::hann)}},
       {"mixed: pruned and full in one batch, mono", mono, {pupil(1, 1, 3, Em / 8), pupil(0, 0, 6, Em / 1.5)}},
       {"odd grid, mono", odd, {pupil(3, -2, 8, odd.eyebox_min_mm() / 8)}},
       {"non-square, two colours", wide, {pupil(-4, 1, 15, wide.eyebox_min_mm() / 9)}},
@@ -134,8 +136,8 @@ BOOST_AUTO_TEST_CASE(pruning_buffers_only_when_a_pupil_prunes) {
   // Row spectra of the target (even width: half-length complex rows, the size of the target), the band's column
   // spectra, two complex and one real small grid, the centres, the target's per-row energies.
   const std::size_t cells = C * plan.rows * plan.cols;
-  const std::size_t pruned = n * 4 + C * plan.cols * o.rows * 2 * 4 + cells * (2 + 2 + 1) * 4 + 2 * C * sizeof(cl_int) +
-                             C * o.rows * 4;
+  const std::size_t pruned =
+      n * 4 + C * plan.cols * o.rows * 2 * 4 + cells * (2 + 2 + 1) * 4 + 2 * C * sizeof(cl_int) + C * o.rows * 4;
   BOOST_TEST(m.device_bytes() == base + pruned);
   m.loss_and_gradient(ph, scale, small, targets, g);
   BOOST_TEST(m.device_bytes() == base + pruned);  // the same size again: reused, not reallocated

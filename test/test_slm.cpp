@@ -93,7 +93,9 @@ Optics with_kernel5(Optics o) {
   // A measured-looking 5×5 kernel: centro-symmetric, not separable, sum 1.
   std::vector<double> k(25);
   for (int i = 0; i < 5; ++i)
-    for (int j = 0; j < 5; ++j) k[std::size_t(i * 5 + j)] = std::exp(-0.4 * ((i - 2) * (i - 2) + 0.6 * (j - 2) * (j - 2) + 0.3 * (i - 2) * (j - 2)));
+    for (int j = 0; j < 5; ++j)
+      k[std::size_t(i * 5 + j)] =
+          std::exp(-0.4 * ((i - 2) * (i - 2) + 0.6 * (j - 2) * (j - 2) + 0.3 * (i - 2) * (j - 2)));
   double s = 0;
   for (double v : k) s += v;
   for (double& v : k) v /= s;
@@ -142,42 +144,43 @@ BOOST_AUTO_TEST_CASE(fringing_forward_and_adjoint) {
 // ∂L/∂φ through the SLM model (continuous drive, fringing) and CoherentModel against central differences.
 BOOST_AUTO_TEST_CASE(gradient_through_fringing_against_finite_differences) {
   for (Quantize q : {Quantize::none, Quantize::reflect})
-  for (int padding : {1, 2}) {
-    const Optics o = make_optics(16, 20, 3, padding, 1.0);
-    CoherentModel m(device(), o, Precision::f64, FftBackend::automatic, 2);
-    SlmModel slm(device(), o, Precision::f64, 2);
-    const std::vector<Pupil> pupils = {pupil(2, -1, 7, 7, 0.5), pupil(-3, 2, -4, 5, 1.0)};
-    std::vector<bc::buffer> targets;
-    for (unsigned j = 0; j < 2; ++j)
-      targets.push_back(test::upload_real(random_values(m.image_size(), 10 + j, 0, 0.5), Precision::f64));
-    const std::vector<double> scale(3, 0.9);
-    auto loss = [&](const std::vector<double>& phi, std::vector<double>* grad) {
-      bc::buffer ph = test::upload_real(phi, Precision::f64), shown = m.make_phase(), gs = m.make_phase(),
-                 g = m.make_phase();
-      slm.forward(ph, shown, q);
-      const double L = m.loss_and_gradient(shown, scale, pupils, targets, gs).loss;
-      if (grad) {
-        slm.adjoint(gs, g);
-        *grad = test::download_real(g, m.phase_size(), Precision::f64);
+    for (int padding : {1, 2}) {
+      const Optics o = make_optics(16, 20, 3, padding, 1.0);
+      CoherentModel m(device(), o, Precision::f64, FftBackend::automatic, 2);
+      SlmModel slm(device(), o, Precision::f64, 2);
+      const std::vector<Pupil> pupils = {pupil(2, -1, 7, 7, 0.5), pupil(-3, 2, -4, 5, 1.0)};
+      std::vector<bc::buffer> targets;
+      for (unsigned j = 0; j < 2; ++j)
+        targets.push_back(test::upload_real(random_values(m.image_size(), 10 + j, 0, 0.5), Precision::f64));
+      const std::vector<double> scale(3, 0.9);
+      auto loss = [&](const std::vector<double>& phi, std::vector<double>* grad) {
+        bc::buffer ph = test::upload_real(phi, Precision::f64), shown = m.make_phase(), gs = m.make_phase(),
+                   g = m.make_phase();
+        slm.forward(ph, shown, q);
+        const double L = m.loss_and_gradient(shown, scale, pupils, targets, gs).loss;
+        if (grad) {
+          slm.adjoint(gs, g);
+          *grad = test::download_real(g, m.phase_size(), Precision::f64);
+        }
+        return L;
+      };
+      const auto phi = random_values(m.phase_size(), 7, -9, 9);  // reflect's both branches
+      std::vector<double> grad;
+      loss(phi, &grad);
+      const double eps = 1e-5;
+      const std::size_t n = m.phase_size();
+      for (std::size_t i : {std::size_t(0), std::size_t(21), n / 2 + 3, n - 1}) {
+        auto p = phi;
+        p[i] += eps;
+        const double lp = loss(p, nullptr);
+        p[i] -= 2 * eps;
+        const double lm = loss(p, nullptr);
+        const double fd = (lp - lm) / (2 * eps);
+        BOOST_TEST_MESSAGE(to_string(q) << " padding " << padding << " pixel " << i << ": analytic " << grad[i]
+                                        << " fd " << fd);
+        BOOST_TEST(std::fabs(grad[i] - fd) <= 1e-6 * std::fabs(fd) + 1e-12);
       }
-      return L;
-    };
-    const auto phi = random_values(m.phase_size(), 7, -9, 9);  // reflect's both branches
-    std::vector<double> grad;
-    loss(phi, &grad);
-    const double eps = 1e-5;
-    const std::size_t n = m.phase_size();
-    for (std::size_t i : {std::size_t(0), std::size_t(21), n / 2 + 3, n - 1}) {
-      auto p = phi;
-      p[i] += eps;
-      const double lp = loss(p, nullptr);
-      p[i] -= 2 * eps;
-      const double lm = loss(p, nullptr);
-      const double fd = (lp - lm) / (2 * eps);
-      BOOST_TEST_MESSAGE(to_string(q) << " padding " << padding << " pixel " << i << ": analytic " << grad[i] << " fd " << fd);
-      BOOST_TEST(std::fabs(grad[i] - fd) <= 1e-6 * std::fabs(fd) + 1e-12);
     }
-  }
 }
 
 // STE by its definition: forward = LUT[nearest code] (the host coder's choice), backward = identity (then Fᵀ).
@@ -213,7 +216,8 @@ BOOST_AUTO_TEST_CASE(ste_is_its_definition) {
       }
       BOOST_TEST(mismatched == 0u);
       const auto g = random_values(n, 6, -1, 1);
-      bc::buffer bg = test::upload_real(g, Precision::f64), out = test::upload_real(std::vector<double>(n), Precision::f64);
+      bc::buffer bg = test::upload_real(g, Precision::f64),
+                 out = test::upload_real(std::vector<double>(n), Precision::f64);
       slm.adjoint(bg, out);
       BOOST_TEST(test::download_real(out, n, Precision::f64) == g, boost::test_tools::per_element());
     }
@@ -283,9 +287,9 @@ BOOST_AUTO_TEST_CASE(outputs_on_the_code_grid) {
   }
   for (std::size_t k = 0; k < 2; ++k)
     for (std::size_t c = 0; c < 3; ++c) {
-      const auto png = read_png_samples((dir / ("slm_" + o.channel_name(c) + "_" + std::to_string(k) + ".png")).string());
-      for (std::size_t i = 0; i < 60; ++i)
-        BOOST_TEST(png.samples[i] == coder.code(c, phi[k * 180 + c * 60 + i]) * 32u);
+      const auto png =
+          read_png_samples((dir / ("slm_" + o.channel_name(c) + "_" + std::to_string(k) + ".png")).string());
+      for (std::size_t i = 0; i < 60; ++i) BOOST_TEST(png.samples[i] == coder.code(c, phi[k * 180 + c * 60 + i]) * 32u);
     }
   // The driven phase is a fixed point: its codes are its own.
   BOOST_TEST(coder.driven(driven) == driven, boost::test_tools::per_element());

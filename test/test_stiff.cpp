@@ -93,8 +93,8 @@ BOOST_AUTO_TEST_CASE(float_transfer_phase_error_at_200mm) {
         ++passed;
       }
     }
-    BOOST_TEST_MESSAGE("STIFF | transfer phase z = " << z << " mm (max |Δφ| rad) | " << err << " | "
-                                                      << passed << " of " << n << " bins pass the band limit");
+    BOOST_TEST_MESSAGE("STIFF | transfer phase z = " << z << " mm (max |Δφ| rad) | " << err << " | " << passed << " of "
+                                                     << n << " bins pass the band limit");
     if (z == 200.0) BOOST_TEST(err <= 1e-3);
     BOOST_TEST(err <= 1e-2);
   }
@@ -218,8 +218,7 @@ BOOST_AUTO_TEST_CASE(very_large_and_very_small_intensities) {
       losses.push_back(r.loss);
     }
     const double e = test::rel_l2(grads[1], grads[0]);
-    BOOST_TEST_MESSAGE("STIFF | targets and scale at " << level << " (gradient) | " << e
-                                                        << " | loss " << losses[0]);
+    BOOST_TEST_MESSAGE("STIFF | targets and scale at " << level << " (gradient) | " << e << " | loss " << losses[0]);
     BOOST_TEST(e <= 1e-4);
   }
 }

@@ -77,8 +77,8 @@ Outcome run(const std::string& name, const Optics& o, TargetSource& scene, Optim
   for (double v : out.scale) BOOST_TEST((std::isfinite(v) && v > 0), name << ": scale " << v);
   out.projections = opt.scale_projections();
   BOOST_TEST_MESSAGE("STIFF-OPT " << name << ": loss " << out.first << " -> " << out.last << " (worst " << out.worst
-                                  << "), scale " << out.scale[0] << " " << out.scale[1] << " " << out.scale[2]
-                                  << ", " << out.projections << " scale step(s) kept from crossing 0");
+                                  << "), scale " << out.scale[0] << " " << out.scale[1] << " " << out.scale[2] << ", "
+                                  << out.projections << " scale step(s) kept from crossing 0");
   return out;
 }
 

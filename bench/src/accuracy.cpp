@@ -37,8 +37,10 @@ struct Variant {
 std::unique_ptr<CoherentModel> make_model(Device& dev, const Optics& o, Precision p, FftBackend b, int vec) {
   const char* old = std::getenv("HOLOCL_VEC");
   const std::string keep = old ? old : "";
-  if (vec) ::setenv("HOLOCL_VEC", std::to_string(vec).c_str(), 1);
-  else ::unsetenv("HOLOCL_VEC");
+  if (vec)
+    ::setenv("HOLOCL_VEC", std::to_string(vec).c_str(), 1);
+  else
+    ::unsetenv("HOLOCL_VEC");
   std::unique_ptr<CoherentModel> m;
   try {
     m = std::make_unique<CoherentModel>(dev, o, p, b);
@@ -106,7 +108,8 @@ int run(int argc, char** argv) {
   // Two large (never pruned), two small (their band fits a small grid) at different foci.
   const double frac[4] = {1.0 / 2, 1.0 / 3, 1.0 / 12, 1.0 / 16};
   const double px[4] = {0.0, -0.2, 0.25, -0.3}, py[4] = {0.0, 0.15, -0.2, 0.3}, pz[4] = {0.0, 12.0, 6.0, -9.0};
-  for (int j = 0; j < 4; ++j) pupils[j].x = px[j] * Eb, pupils[j].y = py[j] * Eb, pupils[j].z = pz[j], pupils[j].d = frac[j] * Eb;
+  for (int j = 0; j < 4; ++j)
+    pupils[j].x = px[j] * Eb, pupils[j].y = py[j] * Eb, pupils[j].z = pz[j], pupils[j].d = frac[j] * Eb;
 
   const std::size_t n = o.channels() * o.rows * o.cols;
   Rng rng(5);
@@ -121,7 +124,8 @@ int run(int argc, char** argv) {
   if (dev.supports(Precision::f64)) precs.push_back(Precision::f64);
   std::vector<FftBackend> backends;
   for (FftBackend b : dev.fft().available())
-    if (b != FftBackend::clfft || (clfft_supports_length(o.rows) && clfft_supports_length(o.cols))) backends.push_back(b);
+    if (b != FftBackend::clfft || (clfft_supports_length(o.rows) && clfft_supports_length(o.cols)))
+      backends.push_back(b);
   std::vector<int> vecs{1};
   if (dev_vec != 1) vecs.push_back(0);
 
@@ -141,7 +145,8 @@ int run(int argc, char** argv) {
             const bool dbl = p == Precision::f64;
             v.phase = dbl ? upload<double>(dev, *v.model, ph) : upload<float>(dev, *v.model, ph);
             v.grad = v.model->make_image();
-            for (auto& t : tg) v.targets.push_back(dbl ? upload<double>(dev, *v.model, t) : upload<float>(dev, *v.model, t));
+            for (auto& t : tg)
+              v.targets.push_back(dbl ? upload<double>(dev, *v.model, t) : upload<float>(dev, *v.model, t));
             std::cerr << "bench_accuracy: " << v.name() << " (warm-up)\n";
             run_once(dev, v, scale, pupils);  // warm-up: kernels, plans, the pruned path's small plans
             v.g = read_grad(dev, v);
@@ -185,13 +190,18 @@ int run(int argc, char** argv) {
     Variant& v = vs[i];
     const std::string pn = v.prec == Precision::f64 ? "double" : "float";
     Json row = Json::object();
-    row.set("precision", pn).set("backend", to_string(v.fft)).set("pruning", v.prune).set("rows", o.rows)
-        .set("cols", o.cols).set("channels", o.channels()).set("pupils", pupils.size());
+    row.set("precision", pn)
+        .set("backend", to_string(v.fft))
+        .set("pruning", v.prune)
+        .set("rows", o.rows)
+        .set("cols", o.cols)
+        .set("channels", o.channels())
+        .set("pupils", pupils.size());
     if (!v.error.empty()) {
       row.set("vector_width_requested", v.vec_request ? v.vec_request : dev_vec).set("error", v.error);
       jrows.push(row);
-      t.row({pn, to_string(v.fft), std::to_string(v.vec_request ? v.vec_request : dev_vec), v.prune ? "on" : "off",
-             "—", "error: " + v.error, "", "", "", "", ""});
+      t.row({pn, to_string(v.fft), std::to_string(v.vec_request ? v.vec_request : dev_vec), v.prune ? "on" : "off", "—",
+             "error: " + v.error, "", "", "", "", ""});
       continue;
     }
     const Stats s = stats(v.ms);
@@ -202,10 +212,19 @@ int run(int argc, char** argv) {
           (outs[k].t < outs[i].t || outs[k].gerr < outs[i].gerr))
         front = false;
     const bool is_ref = &v == ref;
-    row.set("vector_width", v.model->vector_width()).set("pruned_pupils", v.pruned).set("repeats", int(s.samples.size()))
-        .set("median_ms", s.median).set("min_ms", s.min).set("max_ms", s.max).set("time_unit", "ms")
-        .set("grad_rel_l2", outs[i].gerr).set("loss_rel_err", outs[i].lerr).set("pareto", front)
-        .set("reference", is_ref).set("others_cpu_share", others).set("samples_ms", samples_json(s));
+    row.set("vector_width", v.model->vector_width())
+        .set("pruned_pupils", v.pruned)
+        .set("repeats", int(s.samples.size()))
+        .set("median_ms", s.median)
+        .set("min_ms", s.min)
+        .set("max_ms", s.max)
+        .set("time_unit", "ms")
+        .set("grad_rel_l2", outs[i].gerr)
+        .set("loss_rel_err", outs[i].lerr)
+        .set("pareto", front)
+        .set("reference", is_ref)
+        .set("others_cpu_share", others)
+        .set("samples_ms", samples_json(s));
     jrows.push(row);
     t.row({pn, to_string(v.fft), std::to_string(v.model->vector_width()), v.prune ? "on" : "off",
            std::to_string(v.pruned), fmt(s.median), fmt(s.min), fmt(s.max), is_ref ? "reference" : sci(outs[i].gerr),
@@ -235,4 +254,6 @@ int run(int argc, char** argv) {
   return 0;
 }
 
-int main(int argc, char** argv) { return guarded_main("bench_accuracy", [&] { return run(argc, argv); }); }
+int main(int argc, char** argv) {
+  return guarded_main("bench_accuracy", [&] { return run(argc, argv); });
+}

@@ -96,8 +96,10 @@ Row host_triad(std::size_t n, unsigned threads, int warmup, int reps) {
 Row opencl_triad(Device& dev, std::size_t n, int warmup, int reps) {
   const std::size_t bytes = n * sizeof(float);
   if (bytes > dev.info().max_alloc_bytes)
-    throw Error("opencl triad", "an array of " + std::to_string(bytes) + " bytes exceeds the device's maximum "
-                                "allocation of " + std::to_string(dev.info().max_alloc_bytes) + " bytes; use --floats");
+    throw Error("opencl triad", "an array of " + std::to_string(bytes) +
+                                    " bytes exceeds the device's maximum "
+                                    "allocation of " +
+                                    std::to_string(dev.info().max_alloc_bytes) + " bytes; use --floats");
   bc::command_queue& q = dev.queue();
   bc::buffer x = make_buffer(dev, bytes, "triad x"), y = make_buffer(dev, bytes, "triad y"),
              z = make_buffer(dev, bytes, "triad z");
@@ -196,11 +198,11 @@ int run(int argc, char** argv) {
                    .set("time_unit", "ms")
                    .set("bandwidth_unit", "GB/s (1e9 bytes/s)")
                    .set("samples_ms", samples_json(r.t)));
-    t.row({r.where, (r.floats & (r.floats - 1)) == 0 ? "2^" + std::to_string(__builtin_ctzll(r.floats))
-                                                     : std::to_string(r.floats),
-           fmt(mib, 4), std::to_string(r.threads), fmt(r.t.median), fmt(r.t.min), fmt(r.t.max),
-           std::to_string(r.t.samples.size()), fmt(gb_s(r, r.t.median)), fmt(gb_s(r, r.t.min)),
-           percent(r.others_cpu)});
+    t.row(
+        {r.where,
+         (r.floats & (r.floats - 1)) == 0 ? "2^" + std::to_string(__builtin_ctzll(r.floats)) : std::to_string(r.floats),
+         fmt(mib, 4), std::to_string(r.threads), fmt(r.t.median), fmt(r.t.min), fmt(r.t.max),
+         std::to_string(r.t.samples.size()), fmt(gb_s(r, r.t.median)), fmt(gb_s(r, r.t.min)), percent(r.others_cpu)});
   }
   m.set("load_average_1min_end", load_average());
   Json root = Json::object();
@@ -217,8 +219,7 @@ int run(int argc, char** argv) {
   if (l3 > 0)
     md << " Host L3 reported: " << l3 / (1024 * 1024) << " MiB, so rows whose three arrays fit in it may be "
        << "cache-resident rather than DRAM bandwidth.";
-  md << " Load average (1 min) " << fmt(load0) << " at start, " << fmt(load_average()) << " at end.\n\n"
-     << t.str();
+  md << " Load average (1 min) " << fmt(load0) << " at start, " << fmt(load_average()) << " at end.\n\n" << t.str();
   atomic_write(dir + "/bandwidth.json", root.dump(2, true) + "\n");
   atomic_write(dir + "/bandwidth.md", md.str());
   std::cout << md.str() << "\nwrote " << dir << "/bandwidth.json and bandwidth.md\n";
@@ -227,4 +228,6 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) { return guarded_main("bench_bandwidth", [&] { return run(argc, argv); }); }
+int main(int argc, char** argv) {
+  return guarded_main("bench_bandwidth", [&] { return run(argc, argv); });
+}

@@ -261,8 +261,8 @@ class Cli {
     char* end = nullptr;
     const long long x = std::strtoll(v.c_str(), &end, 10);
     if (v.empty() || *end != '\0' || x < lo || x > hi)
-      throw Error("--" + name, "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
-                                   "], got '" + v + "'");
+      throw Error("--" + name,
+                  "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" + v + "'");
     return x;
   }
   std::string usage() const {
@@ -291,10 +291,10 @@ class Cli {
 /// The SLM size options of the benches that run the model: --rows/--cols, defaulting to full or (--quick) quick.
 inline void add_slm_size_options(Cli& cli, std::size_t full_rows, std::size_t full_cols, std::size_t quick_rows,
                                  std::size_t quick_cols) {
-  cli.value("rows", "N", "SLM rows (default " + std::to_string(full_rows) + "; " + std::to_string(quick_rows) +
-                             " with --quick)");
-  cli.value("cols", "N", "SLM columns (default " + std::to_string(full_cols) + "; " + std::to_string(quick_cols) +
-                             " with --quick)");
+  cli.value("rows", "N",
+            "SLM rows (default " + std::to_string(full_rows) + "; " + std::to_string(quick_rows) + " with --quick)");
+  cli.value("cols", "N",
+            "SLM columns (default " + std::to_string(full_cols) + "; " + std::to_string(quick_cols) + " with --quick)");
 }
 /// The prototype optics at the size add_slm_size_options() asked for.
 inline Optics slm_optics(const Cli& cli, std::size_t full_rows, std::size_t full_cols, std::size_t quick_rows,

@@ -29,13 +29,13 @@ struct Row {
   FftShape shape;
   int warmup = 0;
   Stats t;
-  double setup_ms = NAN;      // plan() + first forward + first inverse (or FFTW planning, for host-fftw)
-  double forward_err = NAN;   // rel L2 of the forward result against host FFTW's, same input and precision
+  double setup_ms = NAN;     // plan() + first forward + first inverse (or FFTW planning, for host-fftw)
+  double forward_err = NAN;  // rel L2 of the forward result against host FFTW's, same input and precision
   double round_trip_err = NAN;
   bool valid = false;
-  std::string error;          // set when the backend threw: the row reports the failure instead of a time
-  double ratio = NAN;         // median / host-fftw median
-  double others_cpu = NAN;    // share of the CPUs other processes used while this size was timed
+  std::string error;        // set when the backend threw: the row reports the failure instead of a time
+  double ratio = NAN;       // median / host-fftw median
+  double others_cpu = NAN;  // share of the CPUs other processes used while this size was timed
 };
 
 std::string label(const FftShape& s) {
@@ -169,7 +169,8 @@ void measure_precision(Device& dev, const std::vector<FftShape>& shapes, int war
       h.ratio = 1.0;
       // Untimed refill before every pair: without the 1/N each pair grows the data by N, and floats overflow
       // to inf within a few pairs.
-      runners.push_back({ri, [host, ac, &x] { std::copy(x.begin(), x.end(), ac); },
+      runners.push_back({ri,
+                         [host, ac, &x] { std::copy(x.begin(), x.end(), ac); },
                          [host] {
                            F::execute(host->fwd);
                            F::execute(host->inv);
@@ -205,7 +206,8 @@ void measure_precision(Device& dev, const std::vector<FftShape>& shapes, int war
         r.round_trip_err = rel_l2(back.data(), x.data(), n);
         r.valid = r.forward_err <= bound(P) && r.round_trip_err <= bound(P);
         // The buffer keeps holding ≈ x: each normalized round trip maps it back onto itself.
-        runners.push_back({ri, [] {},
+        runners.push_back({ri,
+                           [] {},
                            [plan, buf, &q] {
                              plan->forward(q, buf);
                              plan->inverse(q, buf);
@@ -405,8 +407,8 @@ int run(int argc, char** argv) {
      << "process), the contention the times carry. Load average (1 min) " << fmt(load0) << " at start, "
      << fmt(load_average()) << " at end.\n";
   for (Precision p : {Precision::f32, Precision::f64}) {
-    MdTable t({"size", "backend", "median ms", "min ms", "max ms", "runs", "GB/s", "× host FFTW", "setup ms",
-               "fwd err", "round-trip err", "others' CPU"});
+    MdTable t({"size", "backend", "median ms", "min ms", "max ms", "runs", "GB/s", "× host FFTW", "setup ms", "fwd err",
+               "round-trip err", "others' CPU"});
     bool any = false;
     for (const Row& r : rows) {
       if (r.precision != p) continue;
@@ -415,16 +417,15 @@ int run(int argc, char** argv) {
         t.row({label(r.shape), r.backend, "failed: " + r.error, "", "", "", "", "", "", "", "", ""});
         continue;
       }
-      t.row({label(r.shape), r.backend + (r.valid ? "" : " (INVALID)"), fmt(r.t.median), fmt(r.t.min),
-             fmt(r.t.max), std::to_string(r.t.samples.size()), fmt(pair_gb_s(r, r.t.median)), fmt(r.ratio),
-             fmt(r.setup_ms), r.backend == kHostFftw ? "ref" : sci(r.forward_err), sci(r.round_trip_err),
-             percent(r.others_cpu)});
+      t.row({label(r.shape), r.backend + (r.valid ? "" : " (INVALID)"), fmt(r.t.median), fmt(r.t.min), fmt(r.t.max),
+             std::to_string(r.t.samples.size()), fmt(pair_gb_s(r, r.t.median)), fmt(r.ratio), fmt(r.setup_ms),
+             r.backend == kHostFftw ? "ref" : sci(r.forward_err), sci(r.round_trip_err), percent(r.others_cpu)});
     }
     if (any) md << "\n### " << to_string(p) << "\n\n" << t.str();
   }
   if (!run_double)
-    md << "\n(double not measured: " << (!dev.supports(Precision::f64) ? "the device has no fp64" : "--quick or --no-double")
-       << ")\n";
+    md << "\n(double not measured: "
+       << (!dev.supports(Precision::f64) ? "the device has no fp64" : "--quick or --no-double") << ")\n";
   MdTable tc({"precision", "size", "fastest backend", "median ms", "`auto` resolves to"});
   for (const Choice& c : choices)
     tc.row({to_string(c.precision), label(c.shape), c.backend, fmt(c.median_ms), c.auto_resolves_to});
@@ -443,4 +444,6 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) { return guarded_main("bench_fft", [&] { return run(argc, argv); }); }
+int main(int argc, char** argv) {
+  return guarded_main("bench_fft", [&] { return run(argc, argv); });
+}

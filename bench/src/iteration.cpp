@@ -172,4 +172,6 @@ int run(int argc, char** argv) {
   return 0;
 }
 
-int main(int argc, char** argv) { return guarded_main("bench_iteration", [&] { return run(argc, argv); }); }
+int main(int argc, char** argv) {
+  return guarded_main("bench_iteration", [&] { return run(argc, argv); });
+}

@@ -65,7 +65,8 @@ int run(int argc, char** argv) {
         partials(dev.context(), C * o.rows * 64 * 2 * std::size_t(rs)), am(dev.context(), n * std::size_t(rs)),
         av(dev.context(), n * std::size_t(rs));
     const int zero = 0;
-    for (auto* b : {&phase, &grad, &target, &U, &V, &A, &am, &av}) dev.queue().enqueue_fill_buffer(*b, &zero, 1, 0, b->size());
+    for (auto* b : {&phase, &grad, &target, &U, &V, &A, &am, &av})
+      dev.queue().enqueue_fill_buffer(*b, &zero, 1, 0, b->size());
     std::vector<double> lv{o.wavelength_mm(0), o.wavelength_mm(1), o.wavelength_mm(2)}, sv(C, 1.0);
     if (p == Precision::f32) {
       std::vector<float> lf(lv.begin(), lv.end()), sf(sv.begin(), sv.end());
@@ -216,8 +217,7 @@ int run(int argc, char** argv) {
   }
 
   Json jrows = Json::array();
-  MdTable t({"kernel", "precision", "width", "median ms", "min ms", "max ms", "runs", "MB moved", "GB/s",
-             "of triad"});
+  MdTable t({"kernel", "precision", "width", "median ms", "min ms", "max ms", "runs", "MB moved", "GB/s", "of triad"});
   for (const Row& r : rows) {
     const double gbs = r.bytes / (r.t.median * 1e-3) / 1e9;
     jrows.push(Json::object()
@@ -245,14 +245,16 @@ int run(int argc, char** argv) {
      << md_device_line(dev) << "\n\n"
      << "Each kernel alone, `queue.finish()` around each launch, median of " << reps << " after one warm-up. "
      << "Width 1 is the plain form, width " << best << " the explicit-vector form this device uses "
-     << "(lib/src/device/tuning.cpp). MB moved = the bytes the kernel must read and write (e.g. apply_pupil reads U and "
+     << "(lib/src/device/tuning.cpp). MB moved = the bytes the kernel must read and write (e.g. apply_pupil reads U "
+        "and "
      << "writes V: 16 B per float bin); GB/s = that / median; `of triad` = GB/s over the OpenCL triad measured in this "
      << "run (" << fmt(bw_gb_s) << " GB/s). The pupil is a disk of d = E_b/4 at z = 10 mm; it covers "
      << percent(active_fraction) << " of the spectrum's vector chunks (width " << best << "), and the pupil kernels "
      << "skip the transfer phase and the memory of the others (`dense` rows: every bin evaluated and read, "
      << "HOLOCL_PUPIL_SKIP=0; the difference in MB moved is the bytes saved). Refocus: a 7×7 RGB light field, "
      << "pupils of 0.4, 1.5, 3 and 7 baselines at z = 5 mm; its MB = each touched view read once plus the target. "
-     << "Metrics: PSNR and the 11×11 Gaussian SSIM of two images, on the host-reduced partials. Fractions above 100 % mean the arrays stayed in the last-level cache (the "
+     << "Metrics: PSNR and the 11×11 Gaussian SSIM of two images, on the host-reduced partials. Fractions above 100 % "
+        "mean the arrays stayed in the last-level cache (the "
      << "--quick size is small enough for that on CPUs with a large L3); the full size is the one to judge.\n\n"
      << t.str();
   // What each fused kernel saves against the chain of single-purpose passes it replaces (bytes per element for
@@ -270,7 +272,8 @@ int run(int argc, char** argv) {
          "I = \\|v\\|² (read 8, write 4), r = s·I − T (read 4 + 4, write 4), Σr², Σr·I (read 4 + 4), v ← k·r·v "
          "(read 4 + 8, write 8)",
          20, 52},
-        {"accumulate_adjoint", "P·H (write 12), conj(P·H)·W (read 12 + 8, write 8), A += (read 8 + 8, write 8)", 24, 64},
+        {"accumulate_adjoint", "P·H (write 12), conj(P·H)·W (read 12 + 8, write 8), A += (read 8 + 8, write 8)", 24,
+         64},
         {"phase_gradient", "e^{iφ} (read 4, write 8), Im(conj(u)·a) (read 8 + 8, write 4)", 16, 32},
         {"adam_step", "m, v updates (read 4 + 4 + 4, write 4 + 4), step (read 4 + 4 + 4, write 4), NaN check (read 4)",
          32, 44}};
@@ -304,4 +307,6 @@ int run(int argc, char** argv) {
   return 0;
 }
 
-int main(int argc, char** argv) { return guarded_main("bench_kernels", [&] { return run(argc, argv); }); }
+int main(int argc, char** argv) {
+  return guarded_main("bench_kernels", [&] { return run(argc, argv); });
+}

@@ -27,12 +27,14 @@ Optics mono_of(Optics o) {
 }  // namespace
 
 int run(int argc, char** argv) {
-  Cli cli("bench_pruning", "Pupil-band-limited evaluation and scene-driven pruning: speed-ups per pupil size, per "
-                           "scene, per saving.");
+  Cli cli("bench_pruning",
+          "Pupil-band-limited evaluation and scene-driven pruning: speed-ups per pupil size, per "
+          "scene, per saving.");
   cli.add_common();
   add_slm_size_options(cli, 1080, 1920, 540, 960);
-  cli.value("max-fraction", "F", "prune pupils whose small grid has at most this share of the pixels (≤ 0.5; "
-                                 "default the model's); 0.5 measures the pruned path at every size it can take");
+  cli.value("max-fraction", "F",
+            "prune pupils whose small grid has at most this share of the pixels (≤ 0.5; "
+            "default the model's); 0.5 measures the pruned path at every size it can take");
   if (!cli.parse(argc, argv)) return 0;
   Device dev = Device::select(cli.get("device"));
   if (printed_slug(cli, dev)) return 0;
@@ -106,7 +108,7 @@ int run(int argc, char** argv) {
   Json rows = Json::array();
   MdTable t({"pupil d", "small grid", "share of pixels", "per pupil, off (ms)", "per pupil, on (ms)", "speed-up"});
   const std::vector<std::pair<double, std::string>> sizes{
-      {1.0 / 16, "E_b/16"}, {1.0 / 8, "E_b/8"},  {3.0 / 16, "3E_b/16"}, {1.0 / 4, "E_b/4"},
+      {1.0 / 16, "E_b/16"},  {1.0 / 8, "E_b/8"},  {3.0 / 16, "3E_b/16"}, {1.0 / 4, "E_b/4"},
       {5.0 / 16, "5E_b/16"}, {3.0 / 8, "3E_b/8"}, {1.0 / 2, "E_b/2"}};
   const CpuSample c0 = cpu_sample();
   std::vector<std::string> stage_names;
@@ -256,8 +258,8 @@ int run(int argc, char** argv) {
                   .set("median_ms_on", med[1])
                   .set("speedup", med[0] / med[1])
                   .set("time_unit", "ms"));
-    ts.row({label, std::to_string(channels), std::to_string(pruned) + " of " + std::to_string(4 * batches),
-            fmt(med[0]), fmt(med[1]), fmt(med[0] / med[1])});
+    ts.row({label, std::to_string(channels), std::to_string(pruned) + " of " + std::to_string(4 * batches), fmt(med[0]),
+            fmt(med[1]), fmt(med[0] / med[1])});
   }
   const CpuSample c3 = cpu_sample();
 
@@ -338,11 +340,12 @@ int run(int argc, char** argv) {
       .set("slm_cols", o.cols)
       .set("rows", rows)
       .set("stages", Json::object()
-                         .set("sizes", [&] {
-                           Json a = Json::array();
-                           for (const auto& s : stage_sizes) a.push(s);
-                           return a;
-                         }())
+                         .set("sizes",
+                              [&] {
+                                Json a = Json::array();
+                                for (const auto& s : stage_sizes) a.push(s);
+                                return a;
+                              }())
                          .set("rows", stages))
       .set("eye_sized_speedup", eye_speedup)
       .set("eye_sized_goal_met", eye_speedup > 2)
@@ -354,7 +357,8 @@ int run(int argc, char** argv) {
      << "### Per pupil diameter\n\n"
      << "(t(B = 5) − t(B = 1))/4 of `loss_and_gradient` (FFT " << to_string(model.fft_backend())
      << ", float, RGB): the marginal cost of one more pupil of diameter d at (0.1, −0.05)·E_b, z = 10 mm, min of "
-     << reps << " runs of each, off and on taken in turn, pruning below " << fmt(max_fraction) << " of the pixels. Targets are a fixed image copied per "
+     << reps << " runs of each, off and on taken in turn, pruning below " << fmt(max_fraction)
+     << " of the pixels. Targets are a fixed image copied per "
      << "pupil. Others' CPU during this part: " << percent(others_cpu_share(c0, c1)) << ".\n\n"
      << t.str() << "\n"
      << "Where a pruned pupil's time goes (B = 1, every stage waited for, min of " << reps + 1
@@ -387,4 +391,6 @@ int run(int argc, char** argv) {
   return 0;
 }
 
-int main(int argc, char** argv) { return guarded_main("bench_pruning", [&] { return run(argc, argv); }); }
+int main(int argc, char** argv) {
+  return guarded_main("bench_pruning", [&] { return run(argc, argv); });
+}

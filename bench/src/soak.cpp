@@ -222,12 +222,12 @@ int run(int argc, char** argv) {
   t.row({"loss, first → last iteration", sci(a.history().front().loss) + " → " + sci(a.history().back().loss)});
   t.row({"speed", fmt(double(N) / a.history().back().wall_s) + " it/s (" + fmt(a.history().back().wall_s) +
                       " s of optimization)"});
-  t.row({"RSS after warm-up (iteration " + std::to_string(warm->iteration) + ") → last", fmt(warm->rss) + " → " +
-                                                                                          fmt(last.rss) + " MiB (" +
-                                                                                          fmt(growth) + " MiB)"});
+  t.row({"RSS after warm-up (iteration " + std::to_string(warm->iteration) + ") → last",
+         fmt(warm->rss) + " → " + fmt(last.rss) + " MiB (" + fmt(growth) + " MiB)"});
   t.row({"RSS min / max over the run", fmt(rss_min) + " / " + fmt(rss_max) + " MiB"});
   t.row({"peak RSS (VmHWM, whole bench)", fmt(rss_mib().second) + " MiB"});
-  t.row({"open file descriptors", std::to_string(fd_min) + (fd_min == fd_max ? " throughout" : " to " + std::to_string(fd_max))});
+  t.row({"open file descriptors",
+         std::to_string(fd_min) + (fd_min == fd_max ? " throughout" : " to " + std::to_string(fd_max))});
   t.row({"device memory", std::isfinite(first.device_free)
                               ? fmt(first.device_free) + " → " + fmt(last.device_free) + " MiB free"
                               : "not reported by the driver (PoCL: host memory, inside RSS)"});
@@ -235,8 +235,8 @@ int run(int argc, char** argv) {
          bit_exact ? "yes (phase, scale and all " + std::to_string(N) + " losses)"
                    : "NO (max |Δφ| " + sci(max_dphi) + " rad)"});
   t.row({"scale steps kept from crossing 0", std::to_string(a.scale_projections())});
-  md << t.str() << "\nVerdict: " << (pass ? "pass" : "FAIL") << ". Rerun: `build/bench/bench_soak" << (quick ? " --quick" : "")
-     << "`.\n";
+  md << t.str() << "\nVerdict: " << (pass ? "pass" : "FAIL") << ". Rerun: `build/bench/bench_soak"
+     << (quick ? " --quick" : "") << "`.\n";
   atomic_write(dir + "/soak.md", md.str());
   std::cout << md.str();
   std::error_code ec;
@@ -245,4 +245,6 @@ int run(int argc, char** argv) {
   return pass ? 0 : 1;
 }
 
-int main(int argc, char** argv) { return guarded_main("bench_soak", [&] { return run(argc, argv); }); }
+int main(int argc, char** argv) {
+  return guarded_main("bench_soak", [&] { return run(argc, argv); });
+}

@@ -61,9 +61,7 @@ std::string default_text(double v) {
 
 std::string default_text(std::size_t v) { return std::to_string(v); }
 
-double now_s() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+double now_s() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
 double peak_rss_mib() {
   rusage u{};
@@ -85,11 +83,11 @@ std::pair<std::size_t, std::size_t> parse_dims(const std::string& text, const st
       pos = 0;
     }
     if (s.empty() || pos != s.size() || s[0] == '-' || s[0] == '+')
-      throw Error(what, "expected " + std::string(square ? "N or RxC" : "HxW") + " with positive integers, got '" +
-                            text + "'");
+      throw Error(
+          what, "expected " + std::string(square ? "N or RxC" : "HxW") + " with positive integers, got '" + text + "'");
     if (v < lo || v > hi)
-      throw Error(what, "expected integers in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" +
-                            text + "'");
+      throw Error(what,
+                  "expected integers in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" + text + "'");
     return std::size_t(v);
   };
   const auto x = t.find('x');
@@ -195,11 +193,10 @@ long long Args::get_int(const std::string& name, long long min, long long max) c
   } catch (...) {
     pos = 0;
   }
-  if (v.empty() || pos != v.size())
-    throw Error("--" + name, "expected an integer, got '" + v + "'");
+  if (v.empty() || pos != v.size()) throw Error("--" + name, "expected an integer, got '" + v + "'");
   if (x < min || x > max)
-    throw Error("--" + name, "expected an integer in [" + std::to_string(min) + ", " + std::to_string(max) +
-                                 "], got " + v);
+    throw Error("--" + name,
+                "expected an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " + v);
   return x;
 }
 
@@ -229,10 +226,10 @@ void check_output_file(const std::string& path, const std::string& what) {
   const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
   std::error_code ec;
   if (path.empty()) throw Error(what, "expected a file name, got an empty string");
-  if (!fs::is_directory(dir, ec)) throw Error(what, "the folder '" + dir.string() + "' of '" + path + "' does not exist");
+  if (!fs::is_directory(dir, ec))
+    throw Error(what, "the folder '" + dir.string() + "' of '" + path + "' does not exist");
   const fs::file_status st = fs::status(p, ec);
-  if (fs::exists(st) && !fs::is_regular_file(st))
-    throw Error(what, "'" + path + "' exists and is not a regular file");
+  if (fs::exists(st) && !fs::is_regular_file(st)) throw Error(what, "'" + path + "' exists and is not a regular file");
 }
 
 }  // namespace holocl::cli

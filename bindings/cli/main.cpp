@@ -10,7 +10,8 @@ int main(int argc, char** argv) {
   using namespace holocl::cli;
   auto usage = [] {
     std::cerr << "usage: holocl <verb> [options]   (holocl <verb> --help for each verb's options)\n\nverbs:\n";
-    for (const auto& [name, v] : verbs()) std::cerr << "  " << name << std::string(12 - std::min<size_t>(11, name.size()), ' ') << v.summary << "\n";
+    for (const auto& [name, v] : verbs())
+      std::cerr << "  " << name << std::string(12 - std::min<size_t>(11, name.size()), ' ') << v.summary << "\n";
   };
   if (argc < 2) {
     usage();

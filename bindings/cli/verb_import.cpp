@@ -12,24 +12,29 @@ namespace {
 
 // The library names its settings import.<field>; the user typed options.
 const std::map<std::string, std::string>& option_of() {
-  static const std::map<std::string, std::string> m = {
-      {"import.folder", "--folder"},        {"import.pattern", "--pattern"},
-      {"import.grid", "--grid"},            {"import.index_base", "--base"},
-      {"import.bit_depth", "--bit-depth"},  {"import.baseline_mm", "--baseline"},
-      {"import.zero_disparity_px", "--zero-disparity"},
-      {"import.disparity_range", "--disparity-range"},
-      {"import.view_step", "--view-step"},  {"import.block", "--view-block"},
-      {"import.fit", "--fit"}};
+  static const std::map<std::string, std::string> m = {{"import.folder", "--folder"},
+                                                       {"import.pattern", "--pattern"},
+                                                       {"import.grid", "--grid"},
+                                                       {"import.index_base", "--base"},
+                                                       {"import.bit_depth", "--bit-depth"},
+                                                       {"import.baseline_mm", "--baseline"},
+                                                       {"import.zero_disparity_px", "--zero-disparity"},
+                                                       {"import.disparity_range", "--disparity-range"},
+                                                       {"import.view_step", "--view-step"},
+                                                       {"import.block", "--view-block"},
+                                                       {"import.fit", "--fit"}};
   return m;
 }
 
 int import_verb(int argc, char** argv) {
-  Args a("import",
-         "--folder DIR --pattern 'input_Cam{index:03}.png' [--grid RxC] [--optics OPTICS.json | --size HxW] "
-         "[--zero-disparity D] [--disparity-range MIN:MAX | --disparity-map MAP.pfm] [--fit crop|resample] --out LF.exr");
+  Args a(
+      "import",
+      "--folder DIR --pattern 'input_Cam{index:03}.png' [--grid RxC] [--optics OPTICS.json | --size HxW] "
+      "[--zero-disparity D] [--disparity-range MIN:MAX | --disparity-map MAP.pfm] [--fit crop|resample] --out LF.exr");
   a.required("folder", "folder of per-view images (PNG 8/16-bit, JPEG or EXR; the format is read from each file)");
-  a.required("pattern", "file names: {row} and {col}, or {index} = row*cols + col, each optionally zero-padded "
-                        "({index:03}); e.g. input_Cam{index:03}.png or {row:02}_{col:02}.png");
+  a.required("pattern",
+             "file names: {row} and {col}, or {index} = row*cols + col, each optionally zero-padded "
+             "({index:03}); e.g. input_Cam{index:03}.png or {row:02}_{col:02}.png");
   a.option("grid", "the file grid RxC (or N) as the pattern counts it (required for {index}; else from the files)");
   a.option("base", "0 or 1: the number of the first row, column or index in the names", "0");
   a.flag("transpose", "the pattern's row field runs along holocl's view columns (applied first)");
@@ -37,17 +42,21 @@ int import_verb(int argc, char** argv) {
   a.flag("flip-cols", "view columns run right to left in the names (applied after --transpose)");
   a.option("bit-depth", "demand 8- or 16-bit PNG/JPEG samples (error otherwise; default: either)");
   a.option("transfer", "auto (sRGB decoding for PNG/JPEG, linear for EXR), srgb or linear", "auto");
-  a.option("optics", "optics JSON: the SLM (size, pitch), f1 and wavelengths (default: the prototype, with the SLM "
-                     "the size of the views unless --size is given)");
+  a.option("optics",
+           "optics JSON: the SLM (size, pitch), f1 and wavelengths (default: the prototype, with the SLM "
+           "the size of the views unless --size is given)");
   a.option("size", "SLM size HxW (overrides the optics' rows and cols)");
-  a.option("baseline", "view spacing of the file grid in the Fourier plane, mm (default: the blue eyebox / (views - 1))");
+  a.option("baseline",
+           "view spacing of the file grid in the Fourier plane, mm (default: the blue eyebox / (views - 1))");
   a.option("zero-disparity", "disparity (pixels per view step) of the plane put at z = 0", "0");
   a.option("disparity-range", "the scene's disparity range MIN:MAX in pixels per view step");
   a.option("disparity-map", "PFM disparity map of the centre view; its range is the scene's");
   a.option("view-step", "keep every K-th view about the centre (the baseline grows by K)", "1");
   a.option("view-block", "then keep the central block N or RxC of views (the baseline stays)");
-  a.option("fit", "views larger or smaller than the SLM: crop (centre crop) or resample (crop to the SLM's aspect "
-                  "ratio, then resample); none demands the SLM's size", "none");
+  a.option("fit",
+           "views larger or smaller than the SLM: crop (centre crop) or resample (crop to the SLM's aspect "
+           "ratio, then resample); none demands the SLM's size",
+           "none");
   a.option("compression", "EXR compression, all lossless: none (fastest), zip or piz", "none");
   a.required("out", "output light-field EXR (multi-part, one part per view)");
   if (!a.parse(argc, argv)) return 0;
@@ -63,7 +72,8 @@ int import_verb(int argc, char** argv) {
   s.flip_cols = a.is_set("flip-cols");
   if (a.has("bit-depth")) {
     s.bit_depth = int(a.get_int("bit-depth", 8, 16));
-    if (s.bit_depth != 8 && s.bit_depth != 16) throw Error("--bit-depth", "expected 8 or 16, got " + a.get("bit-depth"));
+    if (s.bit_depth != 8 && s.bit_depth != 16)
+      throw Error("--bit-depth", "expected 8 or 16, got " + a.get("bit-depth"));
   }
   s.transfer = parse_transfer(a.get("transfer"), "--transfer");
   if (a.has("optics")) s.optics = Optics::load(a.get("optics"));
@@ -75,7 +85,8 @@ int import_verb(int argc, char** argv) {
   if (a.has("disparity-range") && a.has("disparity-map"))
     throw Error("--disparity-range", "give a disparity range or --disparity-map, not both");
   s.view_step = std::size_t(a.get_int("view-step", 1, 1024));
-  if (a.has("view-block")) std::tie(s.block_rows, s.block_cols) = parse_dims(a.get("view-block"), "--view-block", true, 2, 1024);
+  if (a.has("view-block"))
+    std::tie(s.block_rows, s.block_cols) = parse_dims(a.get("view-block"), "--view-block", true, 2, 1024);
   s.fit = parse_spatial_fit(a.get("fit"), "--fit");
   const LightFieldCompression compression = parse_compression(a.get("compression"), "--compression");
   const std::string out = a.get("out");
@@ -101,11 +112,13 @@ int import_verb(int argc, char** argv) {
   std::fprintf(stderr,
                "import: %zu files (%s%s, %s decoding) of %zux%zu from a %zux%zu grid -> %zux%zu views of %zux%zu %s "
                "(fit %s), baseline %.4f mm, pitch %.3f um\n",
-               r.files.size(), to_string(r.format), r.bit_depth ? (" " + std::to_string(r.bit_depth) + "-bit").c_str() : "",
-               to_string(r.transfer), r.source_rows, r.source_cols, r.grid_rows, r.grid_cols, lf.view_rows(),
-               lf.view_cols(), lf.rows(), lf.cols(), lf.channel_count() == 3 ? "RGB" : "grey", to_string(s.fit),
-               lf.geometry().baseline_mm, lf.geometry().pitch_um);
-  std::fprintf(stderr, "import: z = (d - %g) * %.5f mm per pixel of disparity", r.zero_disparity_px, r.mm_per_disparity_px);
+               r.files.size(), to_string(r.format),
+               r.bit_depth ? (" " + std::to_string(r.bit_depth) + "-bit").c_str() : "", to_string(r.transfer),
+               r.source_rows, r.source_cols, r.grid_rows, r.grid_cols, lf.view_rows(), lf.view_cols(), lf.rows(),
+               lf.cols(), lf.channel_count() == 3 ? "RGB" : "grey", to_string(s.fit), lf.geometry().baseline_mm,
+               lf.geometry().pitch_um);
+  std::fprintf(stderr, "import: z = (d - %g) * %.5f mm per pixel of disparity", r.zero_disparity_px,
+               r.mm_per_disparity_px);
   if (r.depth_range_mm)
     std::fprintf(stderr, "; disparity %.4g..%.4g px -> depth range %.4g..%.4g mm (%s)\n", r.disparity_range->first,
                  r.disparity_range->second, r.depth_range_mm->first, r.depth_range_mm->second, kDepthRangeAttribute);

@@ -17,7 +17,8 @@ int scene(int argc, char** argv) {
   args.required("builtin", "built-in scene: " + names);
   args.required("views", "views per axis N (N×N), or RxC; at least 2 per axis");
   args.required("size", "light-field pixels HxW; the SLM size the scene is made for (overrides the optics' SLM)");
-  args.option("optics", "optics JSON (default: the built-in prototype): pitch, f1, and the blue eyebox for the baseline");
+  args.option("optics",
+              "optics JSON (default: the built-in prototype): pitch, f1, and the blue eyebox for the baseline");
   args.option("seed", "random seed of the layout and textures", "1");
   args.option("depth", "depth in mm of the single plane of scene 'plane'", "5");
   args.option("compression", "EXR compression, all lossless: none (fastest), zip or piz", "none");
@@ -59,7 +60,8 @@ int scene(int argc, char** argv) {
   sc = Scene();  // the textures are no longer needed: free them before the file is written
   const double t3 = now_s();
   ExrAttributes extra;
-  extra.strings["holocl.scene"] = name + " seed=" + args.get("seed") + (name == "plane" ? " depth=" + args.get("depth") : "");
+  extra.strings["holocl.scene"] =
+      name + " seed=" + args.get("seed") + (name == "plane" ? " depth=" + args.get("depth") : "");
   extra.strings["holocl.optics"] = optics.to_json();
   write_lightfield(out, lf, extra, compression);
   const double t4 = now_s();
@@ -69,8 +71,8 @@ int scene(int argc, char** argv) {
   std::fprintf(stderr,
                "scene: %s, %zux%zu views of %zux%zu %s, baseline %.4f mm, %zu layers at %.2f..%.2f mm; mean %.3f, "
                "max %.3f\n  generate %.2f s, render %.2f s, write %.2f s, total %.2f s; peak RSS %.0f MiB\n",
-               name.c_str(), vr, vc, rows, cols, lf.channel_count() == 3 ? "RGB" : "grey", geometry.baseline_mm,
-               layers, zmin, zmax, mean, peak, t2 - t1, t3 - t2, t4 - t3, t4 - t0, peak_rss_mib());
+               name.c_str(), vr, vc, rows, cols, lf.channel_count() == 3 ? "RGB" : "grey", geometry.baseline_mm, layers,
+               zmin, zmax, mean, peak, t2 - t1, t3 - t2, t4 - t3, t4 - t0, peak_rss_mib());
   std::cout << "wrote " << out << "\n";
   return 0;
 }
@@ -80,8 +82,9 @@ int refocus(int argc, char** argv) {
   Args args("refocus", "--lightfield LF.exr --pupil x=MM,y=MM,z=MM,d=MM [--optics OPTICS.json] --out T.exr");
   args.required("lightfield", "light field: a multi-part EXR, or a folder of r<i>_c<j>.exr files");
   args.required("pupil", "pupil centre x, y (mm, Fourier plane), focus z (mm, SLM space) and diameter d (mm)");
-  args.option("optics", "optics JSON (default: the optics stored in the light field by 'holocl scene', else the "
-                        "light field's own grid, f1 and the prototype's wavelengths)");
+  args.option("optics",
+              "optics JSON (default: the optics stored in the light field by 'holocl scene', else the "
+              "light field's own grid, f1 and the prototype's wavelengths)");
   args.option("border", "how shifted views are read beyond their edges: clamp, zero or wrap", "clamp");
   args.option("precision", "float or double", "float");
   args.option("device", "device filter (else $HOLOCL_DEVICE)");
@@ -142,8 +145,8 @@ int refocus(int argc, char** argv) {
                "(%s, border %s, kernel build in upload), write %.2f s, total %.2f s; peak RSS %.0f MiB\n",
                refocuser.geometry().view_rows, refocuser.geometry().view_cols, refocuser.rows(), refocuser.cols(),
                pupil.to_string().c_str(), weights.size(), sum_w, 3.14159265358979 * pupil.d * pupil.d / (4 * b * b),
-               replicated ? "; grey light field replicated to every colour" : "", t1 - t0, t2 - t1,
-               t3 - t2, 1e3 * (t4 - t3), to_string(prec), to_string(border), t5 - t4, t5 - t0, peak_rss_mib());
+               replicated ? "; grey light field replicated to every colour" : "", t1 - t0, t2 - t1, t3 - t2,
+               1e3 * (t4 - t3), to_string(prec), to_string(border), t5 - t4, t5 - t0, peak_rss_mib());
   std::cout << "wrote " << out << "\n";
   return 0;
 }

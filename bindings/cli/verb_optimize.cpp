@@ -40,8 +40,9 @@ void scene_options(Args& a) {
   a.option("device", "device filter (else $HOLOCL_DEVICE)");
   a.option("precision", "float or double", "float");
   a.option("fft", "FFT backend: auto, clfft, vkfft or fftw", "auto");
-  a.option("z-range", "focus range MIN:MAX in mm for sampled pupils and evaluation (default: the light field's "
-                        "lightfield.depth_range_mm, else 0:20)");
+  a.option("z-range",
+           "focus range MIN:MAX in mm for sampled pupils and evaluation (default: the light field's "
+           "lightfield.depth_range_mm, else 0:20)");
   a.option("eval-count", "pupils per evaluation family", default_text(EvalSettings{}.count));
   // 12345, not EvalSettings{}.seed (1): the command line has always drawn its random family from this seed.
   a.option("eval-seed", "seed of the random evaluation family", "12345");
@@ -92,8 +93,8 @@ SceneInput load_scene(const Args& a) {
     so.seed = std::uint64_t(a.get_int("scene-seed", 0, (1ll << 62)));
     so.channels = optics.channels() == 1 ? 1 : 3;
     if (optics.channels() != 1 && optics.channels() != 3)
-      throw Error("--optics", "built-in scenes are RGB (3 wavelengths) or grey (1); got " +
-                                  std::to_string(optics.channels()));
+      throw Error("--optics",
+                  "built-in scenes are RGB (3 wavelengths) or grey (1); got " + std::to_string(optics.channels()));
     const LightFieldGeometry g = LightFieldGeometry::for_optics(optics, vr, vc);
     s.lf = render_scene(make_scene(name, so, g), g);
     s.name = name;
@@ -145,8 +146,9 @@ void optimize_options(Args& a) {
   a.option("pupils", "pupils per iteration B", default_text(d.pupils));
   a.option("frames", "K phase patterns shown in sequence, optimized jointly against their mean intensity",
            default_text(d.frames));
-  a.option("pupil-diameters", "diameter range MIN:MAX in mm of the training pupils and the random evaluation "
-                              "family (default E_b/8:E_b/2 of the blue eyebox E_b)");
+  a.option("pupil-diameters",
+           "diameter range MIN:MAX in mm of the training pupils and the random evaluation "
+           "family (default E_b/8:E_b/2 of the blue eyebox E_b)");
   a.option("seed", "seed of the phase init and the pupil stream", std::to_string(d.seed));
   a.required("out", "output folder (created if missing)");
   a.option("time-budget", "stop after this many seconds of optimization (0 = none)", default_text(d.time_budget_s));
@@ -165,9 +167,10 @@ void optimize_options(Args& a) {
   a.option("prune", "on: each pupil's work on a grid just large enough for its band (same gradients, less work); off",
            d.prune ? "on" : "off");
   // Default none: bench/slm measured it best or within 0.05 dB of the best at every b (docs/optimization.md).
-  a.option("quantize", "SLM drive quantization in the optimization: none (quantize the output only), ste "
-                       "(straight-through), gumbel (Gumbel-softmax, straight-through) or reflect (continuous, folded "
-                       "into [0, 2π] without wraps: for fringing)",
+  a.option("quantize",
+           "SLM drive quantization in the optimization: none (quantize the output only), ste "
+           "(straight-through), gumbel (Gumbel-softmax, straight-through) or reflect (continuous, folded "
+           "into [0, 2π] without wraps: for fringing)",
            "none");
   a.option("init-phase", "start from this phase EXR (e.g. a run's phase_continuous.exr) instead of N(0, σ)");
 }
@@ -190,7 +193,8 @@ OptimizeSettings optimize_settings(const Args& a) {
   s.probe_every = std::size_t(a.get_int("probe-every", 0, 100000000));
   s.precision = parse_precision(a.get("precision"), "--precision");
   s.fft = parse_fft_backend(a.get("fft"), "--fft");
-  if (a.get("prune") != "on" && a.get("prune") != "off") throw Error("--prune", "expected on or off, got '" + a.get("prune") + "'");
+  if (a.get("prune") != "on" && a.get("prune") != "off")
+    throw Error("--prune", "expected on or off, got '" + a.get("prune") + "'");
   s.prune = a.get("prune") == "on";
   if (a.has("z-range")) std::tie(s.sampler.z_min_mm, s.sampler.z_max_mm) = parse_range(a.get("z-range"), "--z-range");
   s.validate();
@@ -204,8 +208,8 @@ ProgressFn progress_printer(const Args& a, Optimizer& opt, std::size_t ck_every)
     double start_wall, last_psnr = NAN, last_print = 0;
     bool tty;
   };
-  auto st = std::make_shared<State>(State{opt.iteration(), opt.history().empty() ? 0.0 : opt.history().back().wall_s,
-                                          NAN, 0, ::isatty(2) != 0});
+  auto st = std::make_shared<State>(
+      State{opt.iteration(), opt.history().empty() ? 0.0 : opt.history().back().wall_s, NAN, 0, ::isatty(2) != 0});
   const std::size_t total = opt.settings().iterations;
   const std::string checkpoint = a.has("checkpoint") ? a.get("checkpoint") : "";
   return [st, total, checkpoint, ck_every, &opt](const IterationRecord& r, const std::vector<double>&) {
@@ -219,8 +223,8 @@ ProgressFn progress_printer(const Args& a, Optimizer& opt, std::size_t ck_every)
                    std::string(std::size_t(filled), '#').c_str(), std::string(std::size_t(width - filled), '.').c_str(),
                    r.iteration, total, r.loss, st->last_psnr, rate, fmt_time(eta).c_str());
     } else if (now - st->last_print >= 5 || r.iteration == total || r.iteration == st->start_it + 1) {
-      std::fprintf(stderr, "iteration %zu/%zu loss %.4e probe %.2f dB %.2f it/s ETA %s\n", r.iteration, total,
-                   r.loss, st->last_psnr, rate, fmt_time(eta).c_str());
+      std::fprintf(stderr, "iteration %zu/%zu loss %.4e probe %.2f dB %.2f it/s ETA %s\n", r.iteration, total, r.loss,
+                   st->last_psnr, rate, fmt_time(eta).c_str());
       st->last_print = now;
     }
     if (!checkpoint.empty() && r.iteration % ck_every == 0) opt.save_checkpoint(checkpoint);
@@ -246,8 +250,10 @@ void write_run(const Args& a, Optimizer& opt, LightFieldTargets& targets, const 
   std::fprintf(stderr, "optimize: device memory %.1f MiB (%zu bytes: model, targets, Adam, images)\n",
                double(f.device_memory_bytes) / double(1 << 20), f.device_memory_bytes);
   if (opt.scale_projections())
-    std::fprintf(stderr, "optimize: %zu scale step(s) would have crossed 0 and kept a tenth of the scale instead "
-                         "(a scene much darker than the model at s = 1? see --lr-scale)\n", opt.scale_projections());
+    std::fprintf(stderr,
+                 "optimize: %zu scale step(s) would have crossed 0 and kept a tenth of the scale instead "
+                 "(a scene much darker than the model at s = 1? see --lr-scale)\n",
+                 opt.scale_projections());
   {
     std::error_code ec;
     fs::create_directories(out, ec);
@@ -272,8 +278,10 @@ void write_run(const Args& a, Optimizer& opt, LightFieldTargets& targets, const 
   }
   write_metrics_json(out + "/metrics.json", f, opt.scale(), ev, es);
   print_families(ev);
-  std::printf("wrote %s/{phase.exr, phase_continuous.exr, slm_*.png, metrics.json, convergence.csv, "
-              "convergence.png%s}\n", out.c_str(), a.is_set("no-eval") ? "" : ", views.png");
+  std::printf(
+      "wrote %s/{phase.exr, phase_continuous.exr, slm_*.png, metrics.json, convergence.csv, "
+      "convergence.png%s}\n",
+      out.c_str(), a.is_set("no-eval") ? "" : ", views.png");
 }
 
 int optimize(int argc, char** argv) {
@@ -289,7 +297,8 @@ int optimize(int argc, char** argv) {
   if (a.has("pupil-diameters")) diameters = parse_range(a.get("pupil-diameters"), "--pupil-diameters");
   const std::size_t ck_every = std::size_t(a.get_int("checkpoint-every", 1, 100000000));
   EvalSettings es = eval_settings(a, s.sampler.z_min_mm, s.sampler.z_max_mm);
-  if (a.has("resume") && !fs::exists(a.get("resume"))) throw Error("--resume", "no such checkpoint: " + a.get("resume"));
+  if (a.has("resume") && !fs::exists(a.get("resume")))
+    throw Error("--resume", "no such checkpoint: " + a.get("resume"));
   check_writable_dir(a.get("out"));
   if (a.has("checkpoint")) check_output_file(a.get("checkpoint"), "--checkpoint");
 
@@ -307,18 +316,20 @@ int optimize(int argc, char** argv) {
   std::fprintf(stderr, "optimize: SLM %d bit(s), %s LUT, fringing %s, --quantize %s\n", scene.optics.slm.bits,
                scene.optics.slm.linear() ? "linear" : "given", scene.optics.slm.fringing() ? "on" : "off",
                to_string(s.quantize));
-  std::fprintf(stderr, "optimize: %s on scene '%s' (%zux%zu views of %zux%zu, %zu channel(s)), B = %zu, focus %g..%g mm (%s)\n",
-               to_string(s.method), scene.name.c_str(), scene.lf.view_rows(), scene.lf.view_cols(), scene.lf.rows(),
-               scene.lf.cols(), scene.optics.channels(), s.pupils, s.sampler.z_min_mm, s.sampler.z_max_mm, range_source);
+  std::fprintf(
+      stderr, "optimize: %s on scene '%s' (%zux%zu views of %zux%zu, %zu channel(s)), B = %zu, focus %g..%g mm (%s)\n",
+      to_string(s.method), scene.name.c_str(), scene.lf.view_rows(), scene.lf.view_cols(), scene.lf.rows(),
+      scene.lf.cols(), scene.optics.channels(), s.pupils, s.sampler.z_min_mm, s.sampler.z_max_mm, range_source);
   const double Eb = scene.optics.eyebox_min_mm();
-  std::fprintf(stderr, "optimize: K = %zu frame(s), M = %zu spectral line(s) per channel, pupil diameters %.3g..%.3g mm\n",
+  std::fprintf(stderr,
+               "optimize: K = %zu frame(s), M = %zu spectral line(s) per channel, pupil diameters %.3g..%.3g mm\n",
                s.frames, scene.optics.lines(), s.sampler.d_min_frac * Eb, s.sampler.d_max_frac * Eb);
   std::optional<PhaseFile> init;
   if (a.has("init-phase")) {
     init = read_phase_exr(a.get("init-phase"), &scene.optics);
     if (init->frames != s.frames)
-      throw Error("--init-phase", a.get("init-phase") + " holds " + std::to_string(init->frames) + " frame(s), --frames is " +
-                                      std::to_string(s.frames));
+      throw Error("--init-phase", a.get("init-phase") + " holds " + std::to_string(init->frames) +
+                                      " frame(s), --frames is " + std::to_string(s.frames));
   }
   Device dev = Device::select(a.get("device"));
   LightFieldTargets targets(dev, scene.lf, scene.optics, s.precision, scene.name);
@@ -387,8 +398,8 @@ int evaluate_verb(int argc, char** argv) {
   if (pf.frames > 1) std::fprintf(stderr, "evaluate: %zu frames, scored by their mean intensity\n", pf.frames);
   const double t0 = now_s();
   EvalResult ev = evaluate(model, phase, pf.scale, targets.target_fn(), es);
-  std::fprintf(stderr, "evaluate: %zu pupils in %.1f s, focus range %g..%g mm\n", ev.pupils.size(), now_s() - t0,
-               zmin, zmax);
+  std::fprintf(stderr, "evaluate: %zu pupils in %.1f s, focus range %g..%g mm\n", ev.pupils.size(), now_s() - t0, zmin,
+               zmax);
   write_eval_json(a.get("out"), ev, es);
   if (a.has("views-png")) write_views_png(a.get("views-png"), model, phase, pf.scale, targets, ev);
   print_families(ev);

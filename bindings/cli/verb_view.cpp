@@ -76,19 +76,23 @@ int view(int argc, char** argv) {
     if (!std::isfinite(v)) throw Error("holocl view", "the simulated image has a non-finite value");
   ExrAttributes oa;
   oa.strings["holocl.pupil"] = pupil.to_string();
-  if (pf.frames > 1) oa.strings["holocl.frames"] = frame ? "frame " + std::to_string(*frame) : "mean of " + std::to_string(pf.frames);
+  if (pf.frames > 1)
+    oa.strings["holocl.frames"] = frame ? "frame " + std::to_string(*frame) : "mean of " + std::to_string(pf.frames);
   oa.strings["holocl.optics"] = optics.to_json();
   write_exr(out_path, out, oa);
-  std::fprintf(stderr, "view: %zux%zu×%zu %s on %s (fft %s): %.1f ms (setup incl. kernel/plan load %.1f ms), peak RSS %.0f MiB\n",
-               optics.rows, optics.cols, optics.channels(), to_string(prec), dev.info().name.c_str(),
-               to_string(model.fft_backend()), 1e3 * (t2 - t1), 1e3 * (t1 - t0), peak_rss_mib());
+  std::fprintf(
+      stderr,
+      "view: %zux%zu×%zu %s on %s (fft %s): %.1f ms (setup incl. kernel/plan load %.1f ms), peak RSS %.0f MiB\n",
+      optics.rows, optics.cols, optics.channels(), to_string(prec), dev.info().name.c_str(),
+      to_string(model.fft_backend()), 1e3 * (t2 - t1), 1e3 * (t1 - t0), peak_rss_mib());
   std::cout << "wrote " << out_path << "\n";
   return 0;
 }
 int phase(int argc, char** argv) {
   Args args("phase", "[--optics OPTICS.json] [--sigma RAD] [--seed S] --out PHASE.exr");
   args.option("optics", "optics JSON (default: the built-in prototype)");
-  args.option("sigma", "standard deviation of the N(0, σ) phase in radians; 0 gives a constant phase", "3.14159265358979");
+  args.option("sigma", "standard deviation of the N(0, σ) phase in radians; 0 gives a constant phase",
+              "3.14159265358979");
   args.option("seed", "random seed", "1");
   args.required("out", "output phase EXR (float32 radians, one channel per colour)");
   if (!args.parse(argc, argv)) return 0;

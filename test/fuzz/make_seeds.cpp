@@ -40,8 +40,7 @@ Image ramp(std::size_t rows, std::size_t cols, std::vector<std::string> ch) {
 }
 
 // Scanline or tiled EXR of HALF or FLOAT channels, data window starting at (x0, y0), written with OpenEXR directly.
-void raw_exr(const fs::path& p, int w, int h, int x0, int y0, Imf::PixelType type, Imf::Compression comp,
-             bool tiled) {
+void raw_exr(const fs::path& p, int w, int h, int x0, int y0, Imf::PixelType type, Imf::Compression comp, bool tiled) {
   Imath::Box2i dw(Imath::V2i(x0, y0), Imath::V2i(x0 + w - 1, y0 + h - 1));
   Imf::Header hd(dw, dw);
   hd.compression() = comp;
@@ -81,9 +80,10 @@ void raw_png(const fs::path& p, int w, int h, int depth, int color, bool interla
     png_set_tRNS(png, info, alpha, 2, nullptr);
   }
   png_write_info(png, info);
-  const int channels = color == PNG_COLOR_TYPE_RGB ? 3 : color == PNG_COLOR_TYPE_RGB_ALPHA ? 4
-                       : color == PNG_COLOR_TYPE_GRAY_ALPHA                                 ? 2
-                                                                                            : 1;
+  const int channels = color == PNG_COLOR_TYPE_RGB          ? 3
+                       : color == PNG_COLOR_TYPE_RGB_ALPHA  ? 4
+                       : color == PNG_COLOR_TYPE_GRAY_ALPHA ? 2
+                                                            : 1;
   const std::size_t rowbytes = (std::size_t(w) * std::size_t(channels) * std::size_t(depth) + 7) / 8;
   std::vector<png_byte> rows(rowbytes * std::size_t(h));
   for (std::size_t i = 0; i < rows.size(); ++i) rows[i] = png_byte(color == PNG_COLOR_TYPE_PALETTE ? i % 3 : i * 37);

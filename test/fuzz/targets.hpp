@@ -52,7 +52,8 @@ inline std::string scratch_file(const std::uint8_t* data, std::size_t size, cons
   };
   static Cleanup cleanup;
   const char* dir = std::getenv("TMPDIR");
-  const std::string path = std::string(dir && *dir ? dir : "/tmp") + "/holocl-fuzz-" + std::to_string(::getpid()) + suffix;
+  const std::string path =
+      std::string(dir && *dir ? dir : "/tmp") + "/holocl-fuzz-" + std::to_string(::getpid()) + suffix;
   if (std::find(cleanup.paths.begin(), cleanup.paths.end(), path) == cleanup.paths.end()) cleanup.paths.push_back(path);
   std::FILE* f = std::fopen(path.c_str(), "wb");
   if (!f) throw std::runtime_error("cannot write the fuzz scratch file " + path);
@@ -79,7 +80,8 @@ inline void optics_json(const std::uint8_t* data, std::size_t size) {
                 back.wavelengths_nm == o.wavelengths_nm && back.phase_range_pi == o.phase_range_pi &&
                 back.padding == o.padding,
             "optics JSON round trip changed a value");
-    for (std::size_t c = 0; c < o.channels(); ++c) require(std::isfinite(o.eyebox_mm(c)) && o.eyebox_mm(c) > 0, "eyebox");
+    for (std::size_t c = 0; c < o.channels(); ++c)
+      require(std::isfinite(o.eyebox_mm(c)) && o.eyebox_mm(c) > 0, "eyebox");
   } catch (const Error&) {
   }
 }
@@ -239,9 +241,10 @@ inline void view_pattern(const std::uint8_t* data, std::size_t size) {
 /// Every target by name (the harness file names and the corpus folders).
 inline const std::map<std::string, std::function<void(const std::uint8_t*, std::size_t)>>& targets() {
   static const std::map<std::string, std::function<void(const std::uint8_t*, std::size_t)>> t = {
-      {"optics_json", optics_json},   {"pupil_text", pupil_text}, {"exr_image", exr_image},
-      {"exr_lightfield", exr_lightfield}, {"png_file", png_file},   {"view_image", view_image},
-      {"pfm_file", pfm_file},         {"view_pattern", view_pattern}};
+      {"optics_json", optics_json}, {"pupil_text", pupil_text},
+      {"exr_image", exr_image},     {"exr_lightfield", exr_lightfield},
+      {"png_file", png_file},       {"view_image", view_image},
+      {"pfm_file", pfm_file},       {"view_pattern", view_pattern}};
   return t;
 }
 

@@ -62,7 +62,7 @@ auto on_device(DeviceHandle& d, F&& f) {
 
 /// Python exceptions: holocl.Error (RuntimeError) for library and device errors; holocl.ArgumentError, both a
 /// holocl.Error and a ValueError, for holocl::Error raised while checking arguments (see check_args).
-extern PyObject* error_type;           // owned by the module (never freed: it lives as long as the interpreter)
+extern PyObject* error_type;  // owned by the module (never freed: it lives as long as the interpreter)
 extern PyObject* argument_error_type;
 
 /// Thrown by argument checks of the bindings themselves; translated to ValueError or TypeError as given.

@@ -21,7 +21,8 @@ std::vector<long> image_shape(const Optics& o) { return {long(o.channels()), lon
 
 std::vector<std::size_t> image_dims(const Optics& o) { return {o.channels(), o.rows, o.cols}; }
 
-void validate_pupils(const std::vector<Pupil>& pupils, const Optics& optics, const char* name, bool allow_empty = false) {
+void validate_pupils(const std::vector<Pupil>& pupils, const Optics& optics, const char* name,
+                     bool allow_empty = false) {
   if (pupils.empty() && !allow_empty) value_error(std::string(name) + ": expected at least one pupil");
   for (std::size_t j = 0; j < pupils.size(); ++j)
     check_args([&] { pupils[j].validate(optics, std::string(name) + "[" + std::to_string(j) + "]"); });
@@ -274,7 +275,9 @@ void bind_spectrum(nb::module_& m) {
                        "Empty fwhm_nm or lines = 1: one line per channel, the coherent model.")
       .def(
           "__init__",
-          [](Spectrum* s, const std::vector<double>& fwhm_nm, std::size_t lines) { new (s) Spectrum{fwhm_nm, lines}; },
+          [](Spectrum* s, const std::vector<double>& fwhm_nm, std::size_t lines) {
+            new (s) Spectrum{fwhm_nm, lines};
+          },
           nb::arg("fwhm_nm") = std::vector<double>{}, nb::arg("lines") = 1)
       .def_rw("fwhm_nm", &Spectrum::fwhm_nm, "FWHM per channel, nm (empty: coherent)")
       .def_rw("lines", &Spectrum::lines, "M, the spectral lines per channel (1 to 64)")
@@ -299,9 +302,8 @@ void bind_optics(nb::module_& m) {
                      "The display's optics. Units: SLM pitch in µm, f1 in mm, wavelengths in nm, phase range per "
                      "channel in units of π; padding 1 (circular) or 2 (zero-padded linear convolution).")
       .def(nb::new_(&make_optics), nb::arg("rows") = def.rows, nb::arg("cols") = def.cols,
-           nb::arg("pitch_um") = def.pitch_um, nb::arg("f1_mm") = def.f1_mm,
-           nb::arg("wavelengths_nm") = nb::none(), nb::arg("phase_range_pi") = nb::none(),
-           nb::arg("padding") = def.padding, nb::arg("spectrum") = nb::none(),
+           nb::arg("pitch_um") = def.pitch_um, nb::arg("f1_mm") = def.f1_mm, nb::arg("wavelengths_nm") = nb::none(),
+           nb::arg("phase_range_pi") = nb::none(), nb::arg("padding") = def.padding, nb::arg("spectrum") = nb::none(),
            "Defaults as in C++ (the 1080×1920, 8 µm, f1 = 400 mm, 660/520/440 nm prototype). Wavelengths other than "
            "three given without phase_range_pi get 2 (π) each, as Optics.from_json does. spectrum: None (coherent), "
            "a holocl.Spectrum or a dict {'fwhm_nm': [r, g, b], 'lines': M} as in the JSON. Validated: "
@@ -322,7 +324,8 @@ void bind_optics(nb::module_& m) {
           "spectral_lines",
           [](const Optics& o, std::size_t c) {
             if (c >= o.channels())
-              value_error("c: expected a channel in 0.." + std::to_string(o.channels() - 1) + ", got " + std::to_string(c));
+              value_error("c: expected a channel in 0.." + std::to_string(o.channels() - 1) + ", got " +
+                          std::to_string(c));
             return check_args([&] { return o.spectral_lines(c); });
           },
           nb::arg("c"), "Channel c's lines (wavelength_nm, weight), shortest first")
@@ -352,7 +355,8 @@ void bind_optics(nb::module_& m) {
       .def("to_json", &Optics::to_json)
       .def("__eq__", [](const Optics& a, const Optics& b) { return a.to_json() == b.to_json(); })
       .def("__copy__", [](const Optics& o) { return o; })
-      .def("__deepcopy__", [](const Optics& o, nb::handle) { return o; }, nb::arg("memo"))
+      .def(
+          "__deepcopy__", [](const Optics& o, nb::handle) { return o; }, nb::arg("memo"))
       .def("__repr__", [](const Optics& o) {
         std::ostringstream s;
         s.precision(10);
@@ -399,14 +403,17 @@ void bind_pupil(nb::module_& m) {
       .def("overlaps_eyebox", &Pupil::overlaps_eyebox, nb::arg("optics"), nb::arg("c"))
       .def("to_string", &Pupil::to_string)
       .def("__str__", &Pupil::to_string)
-      .def("__eq__", [](const Pupil& a, const Pupil& b) {
-        return a.x == b.x && a.y == b.y && a.z == b.z && a.d == b.d && a.kind == b.kind && a.soft_mm == b.soft_mm &&
-               a.filter_radius_mm == b.filter_radius_mm;
-      })
+      .def("__eq__",
+           [](const Pupil& a, const Pupil& b) {
+             return a.x == b.x && a.y == b.y && a.z == b.z && a.d == b.d && a.kind == b.kind &&
+                    a.soft_mm == b.soft_mm && a.filter_radius_mm == b.filter_radius_mm;
+           })
       .def("__repr__", [](const Pupil& p) { return "holocl.Pupil('" + p.to_string() + "')"; });
   m.def(
       "parse_pupil",
-      [](const std::string& text, const std::string& what) { return check_args([&] { return parse_pupil(text, what); }); },
+      [](const std::string& text, const std::string& what) {
+        return check_args([&] { return parse_pupil(text, what); });
+      },
       nb::arg("text"), nb::arg("what") = "pupil");
 }
 
@@ -435,8 +442,9 @@ void bind_loss_functions(nb::module_& m) {
         DeviceHandle* dh = d.get();
         const Precision p = ph.array.precision;
         const std::size_t K = ph.frames;
-        return view_impl(*d, [&]() -> CoherentModel& { return dh->model(optics, p, b, K); }, optics, p, &ph.array,
-                         pupils, single, fr);
+        return view_impl(
+            *d, [&]() -> CoherentModel& { return dh->model(optics, p, b, K); }, optics, p, &ph.array, pupils, single,
+            fr);
       },
       nb::arg("device"), nb::arg("phase"), nb::arg("pupils"), nb::arg("single"), nb::arg("optics"), nb::arg("fft"),
       nb::arg("frame") = nb::none());
@@ -456,29 +464,29 @@ void bind_loss_functions(nb::module_& m) {
         DeviceHandle* dh = d.get();
         const Precision p = ph.array.precision;
         const std::size_t K = ph.frames;
-        return loss_and_gradient_impl(*d, [&]() -> CoherentModel& { return dh->model(optics, p, b, K); }, optics, p,
-                                      ph, scale, pupils, ts);
+        return loss_and_gradient_impl(
+            *d, [&]() -> CoherentModel& { return dh->model(optics, p, b, K); }, optics, p, ph, scale, pupils, ts);
       },
-      nb::arg("device"), nb::arg("phase"), nb::arg("scale"), nb::arg("pupils"), nb::arg("targets"),
-      nb::arg("optics"), nb::arg("fft"));
+      nb::arg("device"), nb::arg("phase"), nb::arg("scale"), nb::arg("pupils"), nb::arg("targets"), nb::arg("optics"),
+      nb::arg("fft"));
 
   m.def(
       "_view_vjp",
-      [](DevicePtr d, nb::handle phase, const std::vector<Pupil>& pupils, nb::handle grad_images,
-         const Optics& optics, const std::string& fft) {
+      [](DevicePtr d, nb::handle phase, const std::vector<Pupil>& pupils, nb::handle grad_images, const Optics& optics,
+         const std::string& fft) {
         check_args([&] { optics.validate(); });
         PhaseArray ph = phase_array(phase, "phase", optics, std::nullopt, image_hint(optics));
         validate_pupils(pupils, optics, "pupils");
-        auto gs = target_arrays(grad_images, pupils.size(), optics, ph.array.precision, "grad_images",
-                                "image(s) ∂L/∂I");
+        auto gs =
+            target_arrays(grad_images, pupils.size(), optics, ph.array.precision, "grad_images", "image(s) ∂L/∂I");
         if (!d->device.supports(ph.array.precision))
           value_error("phase: float64 needs double precision, which device '" + d->device.info().name + "' lacks");
         const FftBackend b = parse_fft(fft);
         DeviceHandle* dh = d.get();
         const Precision p = ph.array.precision;
         const std::size_t K = ph.frames;
-        return view_vjp_impl(*d, [&]() -> CoherentModel& { return dh->model(optics, p, b, K); }, optics, p, ph,
-                             pupils, gs);
+        return view_vjp_impl(
+            *d, [&]() -> CoherentModel& { return dh->model(optics, p, b, K); }, optics, p, ph, pupils, gs);
       },
       nb::arg("device"), nb::arg("phase"), nb::arg("pupils"), nb::arg("grad_images"), nb::arg("optics"),
       nb::arg("fft"));
@@ -487,91 +495,97 @@ void bind_loss_functions(nb::module_& m) {
 void bind_model_gradients(nb::class_<PyModel>& c);
 
 void bind_model(nb::module_& m) {
-  auto c = nb::class_<PyModel>(m, "Model",
-                      "The coherent model (C++ CoherentModel) on one device, for repeated use: set_phase() once, then "
-                      "view() through many pupils.")
-      .def(
-          "__init__",
-          [](PyModel* self, const Optics& optics, const std::string& precision, const std::string& fft, DevicePtr d,
-             long long frames) {
-            const std::size_t K = frames_arg(frames);
-            new (self) PyModel(std::move(d), optics, parse_precision(precision, "precision"), parse_fft(fft), K);
-          },
-          nb::arg("optics"), nb::arg("precision") = "float", nb::arg("fft") = "auto", nb::arg("device"),
-          nb::arg("frames") = 1)
-      .def_prop_ro("optics", [](PyModel& s) { return s.model->optics(); })
-      .def_prop_ro("precision", [](PyModel& s) { return to_string(s.model->precision()); })
-      .def_prop_ro("fft_backend", [](PyModel& s) { return to_string(s.model->fft_backend()); })
-      .def_prop_ro("image_size", [](PyModel& s) { return s.model->image_size(); })
-      .def_prop_ro("frames", [](PyModel& s) { return s.model->frames(); }, "K, the frames of the phases it takes")
-      .def_prop_ro("lines", [](PyModel& s) { return s.model->lines(); }, "M, the spectral lines of each channel")
-      .def_prop_ro("phase_size", [](PyModel& s) { return s.model->phase_size(); }, "reals in a phase: K images")
-      .def_prop_ro("device_bytes", [](PyModel& s) { return s.model->device_bytes(); },
-                   "bytes of the device buffers the model holds now (K·M modes' spectra and work buffers)")
-      .def_prop_ro("fft_count", [](PyModel& s) { return s.model->fft_count(); })
-      .def_prop_rw(
-          "pruning", [](PyModel& s) { return s.model->pruning(); },
-          [](PyModel& s, bool on) { s.model->set_pruning(on, s.model->prune_max_fraction()); },
-          "pupil-band-limited loss_and_gradient (exact; padding 1 only; off by default)")
-      .def_prop_rw(
-          "prune_max_fraction", [](PyModel& s) { return s.model->prune_max_fraction(); },
-          [](PyModel& s, double f) { s.model->set_pruning(s.model->pruning(), f); },
-          "a pupil prunes only when its small grid has at most this share of the pixels (default 0.3, ≤ 1/2)")
-      .def_prop_ro("device", [](PyModel& s) { return s.device; })
-      .def(
-          "set_phase",
-          [](PyModel& s, nb::handle phase) {
-            const Optics& o = s.model->optics();
-            PhaseArray ph = phase_array(phase, "phase", o, s.model->precision(), image_hint(o), s.model->frames());
-            on_device(*s.device, [&] {
-              bc::buffer b = upload(s.device->device, ph.array);
-              s.model->set_phase(b);
-              // b goes out of scope here: the kernels that read it must have run
-              s.device->device.queue().finish();
-            });
-            s.have_phase = true;
-          },
-          nb::arg("phase"),
-          "Computes and keeps U = FFT(e^{iφ}) of every frame (and spectral line) for the views that follow; phase "
-          "[channels, rows, cols], or [frames, channels, rows, cols] with the model's frames")
-      .def(
-          "view",
-          [](PyModel& s, const Pupil& pupil, const std::optional<long long>& frame) {
-            if (!s.have_phase) value_error("Model.view: no phase yet; call set_phase(phase) first");
-            const auto fr = frame_arg(frame, s.model->frames());
-            validate_pupils({pupil}, s.model->optics(), "pupil");
-            return view_impl(*s.device, s.get(), s.model->optics(), s.model->precision(), nullptr, {pupil}, true, fr);
-          },
-          nb::arg("pupil"), nb::arg("frame") = nb::none(),
-          "I = |IFFT(P·H·U)|², [channels, rows, cols], for the phase last given to set_phase: the mean intensity of "
-          "its frames and spectral lines, or frame `frame` alone");
+  auto c =
+      nb::class_<PyModel>(
+          m, "Model",
+          "The coherent model (C++ CoherentModel) on one device, for repeated use: set_phase() once, then "
+          "view() through many pupils.")
+          .def(
+              "__init__",
+              [](PyModel* self, const Optics& optics, const std::string& precision, const std::string& fft, DevicePtr d,
+                 long long frames) {
+                const std::size_t K = frames_arg(frames);
+                new (self) PyModel(std::move(d), optics, parse_precision(precision, "precision"), parse_fft(fft), K);
+              },
+              nb::arg("optics"), nb::arg("precision") = "float", nb::arg("fft") = "auto", nb::arg("device"),
+              nb::arg("frames") = 1)
+          .def_prop_ro("optics", [](PyModel& s) { return s.model->optics(); })
+          .def_prop_ro("precision", [](PyModel& s) { return to_string(s.model->precision()); })
+          .def_prop_ro("fft_backend", [](PyModel& s) { return to_string(s.model->fft_backend()); })
+          .def_prop_ro("image_size", [](PyModel& s) { return s.model->image_size(); })
+          .def_prop_ro(
+              "frames", [](PyModel& s) { return s.model->frames(); }, "K, the frames of the phases it takes")
+          .def_prop_ro(
+              "lines", [](PyModel& s) { return s.model->lines(); }, "M, the spectral lines of each channel")
+          .def_prop_ro(
+              "phase_size", [](PyModel& s) { return s.model->phase_size(); }, "reals in a phase: K images")
+          .def_prop_ro(
+              "device_bytes", [](PyModel& s) { return s.model->device_bytes(); },
+              "bytes of the device buffers the model holds now (K·M modes' spectra and work buffers)")
+          .def_prop_ro("fft_count", [](PyModel& s) { return s.model->fft_count(); })
+          .def_prop_rw(
+              "pruning", [](PyModel& s) { return s.model->pruning(); },
+              [](PyModel& s, bool on) { s.model->set_pruning(on, s.model->prune_max_fraction()); },
+              "pupil-band-limited loss_and_gradient (exact; padding 1 only; off by default)")
+          .def_prop_rw(
+              "prune_max_fraction", [](PyModel& s) { return s.model->prune_max_fraction(); },
+              [](PyModel& s, double f) { s.model->set_pruning(s.model->pruning(), f); },
+              "a pupil prunes only when its small grid has at most this share of the pixels (default 0.3, ≤ 1/2)")
+          .def_prop_ro("device", [](PyModel& s) { return s.device; })
+          .def(
+              "set_phase",
+              [](PyModel& s, nb::handle phase) {
+                const Optics& o = s.model->optics();
+                PhaseArray ph = phase_array(phase, "phase", o, s.model->precision(), image_hint(o), s.model->frames());
+                on_device(*s.device, [&] {
+                  bc::buffer b = upload(s.device->device, ph.array);
+                  s.model->set_phase(b);
+                  // b goes out of scope here: the kernels that read it must have run
+                  s.device->device.queue().finish();
+                });
+                s.have_phase = true;
+              },
+              nb::arg("phase"),
+              "Computes and keeps U = FFT(e^{iφ}) of every frame (and spectral line) for the views that follow; phase "
+              "[channels, rows, cols], or [frames, channels, rows, cols] with the model's frames")
+          .def(
+              "view",
+              [](PyModel& s, const Pupil& pupil, const std::optional<long long>& frame) {
+                if (!s.have_phase) value_error("Model.view: no phase yet; call set_phase(phase) first");
+                const auto fr = frame_arg(frame, s.model->frames());
+                validate_pupils({pupil}, s.model->optics(), "pupil");
+                return view_impl(*s.device, s.get(), s.model->optics(), s.model->precision(), nullptr, {pupil}, true,
+                                 fr);
+              },
+              nb::arg("pupil"), nb::arg("frame") = nb::none(),
+              "I = |IFFT(P·H·U)|², [channels, rows, cols], for the phase last given to set_phase: the mean intensity "
+              "of "
+              "its frames and spectral lines, or frame `frame` alone");
   bind_model_gradients(c);
 }
 
 void bind_model_gradients(nb::class_<PyModel>& c) {
-  c
-      .def(
-          "loss_and_gradient",
-          [](PyModel& s, nb::handle phase, const std::vector<double>& scale, const std::vector<Pupil>& pupils,
-             nb::handle targets) {
-            const Optics& o = s.model->optics();
-            PhaseArray ph = phase_array(phase, "phase", o, s.model->precision(), image_hint(o), s.model->frames());
-            check_scale(scale, o);
-            validate_pupils(pupils, o, "pupils");
-            auto ts = target_arrays(targets, pupils.size(), o, ph.array.precision);
-            // loss_and_gradient replaces the kept spectrum with this phase's
-            s.have_phase = true;
-            return loss_and_gradient_impl(*s.device, s.get(), o, ph.array.precision, ph, scale, pupils, ts);
-          },
-          nb::arg("phase"), nb::arg("scale"), nb::arg("pupils"), nb::arg("targets"))
+  c.def(
+       "loss_and_gradient",
+       [](PyModel& s, nb::handle phase, const std::vector<double>& scale, const std::vector<Pupil>& pupils,
+          nb::handle targets) {
+         const Optics& o = s.model->optics();
+         PhaseArray ph = phase_array(phase, "phase", o, s.model->precision(), image_hint(o), s.model->frames());
+         check_scale(scale, o);
+         validate_pupils(pupils, o, "pupils");
+         auto ts = target_arrays(targets, pupils.size(), o, ph.array.precision);
+         // loss_and_gradient replaces the kept spectrum with this phase's
+         s.have_phase = true;
+         return loss_and_gradient_impl(*s.device, s.get(), o, ph.array.precision, ph, scale, pupils, ts);
+       },
+       nb::arg("phase"), nb::arg("scale"), nb::arg("pupils"), nb::arg("targets"))
       .def(
           "view_vjp",
           [](PyModel& s, nb::handle phase, const std::vector<Pupil>& pupils, nb::handle grad_images) {
             const Optics& o = s.model->optics();
             PhaseArray ph = phase_array(phase, "phase", o, s.model->precision(), image_hint(o), s.model->frames());
             validate_pupils(pupils, o, "pupils");
-            auto gs = target_arrays(grad_images, pupils.size(), o, ph.array.precision, "grad_images",
-                                    "image(s) ∂L/∂I");
+            auto gs = target_arrays(grad_images, pupils.size(), o, ph.array.precision, "grad_images", "image(s) ∂L/∂I");
             s.have_phase = true;  // view_vjp keeps this phase's spectrum, as set_phase
             return view_vjp_impl(*s.device, s.get(), o, ph.array.precision, ph, pupils, gs);
           },

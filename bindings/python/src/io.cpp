@@ -22,7 +22,8 @@ nb::dict attributes_to_dict(const ExrAttributes& a) {
 ExrAttributes dict_to_attributes(nb::handle h, const char* what) {
   ExrAttributes a;
   if (h.is_none()) return a;
-  if (!nb::isinstance<nb::dict>(h)) type_error(std::string(what) + ": expected a dict of str → str, float or list[float]");
+  if (!nb::isinstance<nb::dict>(h))
+    type_error(std::string(what) + ": expected a dict of str → str, float or list[float]");
   for (auto [k, v] : nb::borrow<nb::dict>(h)) {
     if (!nb::isinstance<nb::str>(k)) type_error(std::string(what) + ": keys must be str");
     const std::string key = nb::cast<std::string>(k);
@@ -115,8 +116,8 @@ PyLightField make_lightfield(nb::handle data, const std::optional<LightFieldGeom
                              std::optional<double> f1_mm, const std::optional<Optics>& optics,
                              const std::optional<std::vector<std::string>>& channels, nb::handle attributes) {
   // LightField::validate names the view and pixel of a NaN, better than a flat index.
-  RealArray a = real_array(data, "data", {-1, -1, -1, -1, -1}, std::nullopt, "(view_rows, view_cols, channels, rows, cols)",
-                           false);
+  RealArray a = real_array(data, "data", {-1, -1, -1, -1, -1}, std::nullopt,
+                           "(view_rows, view_cols, channels, rows, cols)", false);
   LightFieldGeometry g;
   const std::size_t R = a.shape[0], C = a.shape[1];
   if (geometry) {
@@ -134,8 +135,9 @@ PyLightField make_lightfield(nb::handle data, const std::optional<LightFieldGeom
     if (pitch_um) g.pitch_um = *pitch_um;
     if (f1_mm) g.f1_mm = *f1_mm;
     if (!optics && !(baseline_mm && pitch_um && f1_mm))
-      value_error("LightField: give geometry=, optics= (the default geometry for those optics) or all of "
-                  "baseline_mm, pitch_um and f1_mm");
+      value_error(
+          "LightField: give geometry=, optics= (the default geometry for those optics) or all of "
+          "baseline_mm, pitch_um and f1_mm");
   }
   auto names = channels ? *channels : default_channel_names(a.shape[2]);
   PyLightField out;
@@ -170,8 +172,8 @@ void bind_image(nb::module_& m) {
       .def("__repr__", [](const PyImage& p) {
         std::string ch;
         for (const auto& c : p.image.channels) ch += (ch.empty() ? "" : ",") + c;
-        return "holocl.Image(" + std::to_string(p.image.rows) + "×" + std::to_string(p.image.cols) + ", channels=" +
-               ch + ")";
+        return "holocl.Image(" + std::to_string(p.image.rows) + "×" + std::to_string(p.image.cols) +
+               ", channels=" + ch + ")";
       });
 
   m.def(
@@ -196,12 +198,13 @@ void bind_image(nb::module_& m) {
 
 void bind_phase_file(nb::module_& m) {
   nb::class_<PhaseFile>(m, "PhaseFile", "A phase as `holocl optimize` writes it (phase.exr): phase, scale, optics")
-      .def_prop_ro("phase",
-                   [](const PhaseFile& f) {
-                     std::vector<float> v = f.phase;
-                     return to_numpy(std::move(v), phase_dims(f.optics, f.frames));
-                   },
-                   "[channels, rows, cols] float32 radians; [frames, channels, rows, cols] for a K-frame file")
+      .def_prop_ro(
+          "phase",
+          [](const PhaseFile& f) {
+            std::vector<float> v = f.phase;
+            return to_numpy(std::move(v), phase_dims(f.optics, f.frames));
+          },
+          "[channels, rows, cols] float32 radians; [frames, channels, rows, cols] for a K-frame file")
       .def_ro("frames", &PhaseFile::frames, "K: the file's parts frame0 … frame<K−1> (1 for a single-part file)")
       .def_ro("scale", &PhaseFile::scale)
       .def_ro("optics", &PhaseFile::optics);
@@ -276,87 +279,91 @@ void bind_geometry(nb::module_& m) {
 void bind_lightfield_methods(nb::class_<PyLightField>& c);
 
 void bind_lightfield_class(nb::module_& m) {
-  auto c = nb::class_<PyLightField>(m, "LightField",
-                           "R×C views of H×W pixels, 1 or 3 channels of float32 linear intensity, in the coherent "
-                           "model's geometry. data: [view_rows, view_cols, channels, rows, cols].")
-      .def(nb::new_(&make_lightfield), nb::arg("data"), nb::arg("geometry") = nb::none(),
-           nb::arg("baseline_mm") = nb::none(), nb::arg("pitch_um") = nb::none(), nb::arg("f1_mm") = nb::none(),
-           nb::arg("optics") = nb::none(), nb::arg("channels") = nb::none(), nb::arg("attributes") = nb::none(),
-           "data is copied as float32. Geometry: geometry=, or optics= (LightFieldGeometry.for_optics), or "
-           "baseline_mm, pitch_um and f1_mm (each overrides the optics' value when both are given).")
-      .def_static(
-          "read",
-          [](const std::string& path, const std::optional<Optics>& defaults) { return read_lf(path, defaults); },
-          nb::arg("path"), nb::arg("optics") = nb::none(),
-          "A multi-part light-field EXR or a folder of r<i>_c<j>.exr; optics gives the geometry of a folder without it")
-      .def(
-          "write",
-          [](const PyLightField& p, const std::string& path, nb::handle attributes, const std::string& compression) {
-            ExrAttributes extra = p.attributes;
-            for (auto& [k, v] : dict_to_attributes(attributes, "attributes").strings) extra.strings[k] = v;
-            for (auto& [k, v] : dict_to_attributes(attributes, "attributes").floats) extra.floats[k] = v;
-            for (auto& [k, v] : dict_to_attributes(attributes, "attributes").float_vectors) extra.float_vectors[k] = v;
-            const auto c = check_args([&] { return parse_compression(compression, "compression"); });
-            nb::gil_scoped_release r;
-            if (p.depth_range_mm)
-              write_lightfield_with_depth_range(path, p.lf, *p.depth_range_mm, extra, c);
-            else
-              write_lightfield(path, p.lf, extra, c);
-          },
-          nb::arg("path"), nb::arg("attributes") = nb::none(), nb::arg("compression") = "none",
-          "Writes the multi-part EXR atomically (this light field's attributes plus `attributes`, and its "
-          "depth_range_mm as lightfield.depth_range_mm)")
-      .def_rw("name", &PyLightField::name,
-              "the scene's name (built-in name, or the file's stem): part of an optimizer checkpoint's fingerprint")
-      .def_rw("depth_range_mm", &PyLightField::depth_range_mm,
-              "(z_min, z_max) mm of SLM-space focus the scene spans (lightfield.depth_range_mm), or None: "
-              "optimize() and evaluate() take their focus range from it")
-      .def_prop_ro("geometry", [](const PyLightField& p) { return p.lf.geometry(); })
-      .def("set_geometry",
-           [](PyLightField& p, const LightFieldGeometry& g) { check_args([&] { p.lf.set_geometry(g); }); },
-           nb::arg("geometry"), "Changes only the metadata (the view counts must stay)")
-      .def_prop_ro("rows", [](const PyLightField& p) { return p.lf.rows(); })
-      .def_prop_ro("cols", [](const PyLightField& p) { return p.lf.cols(); })
-      .def_prop_ro("channels", [](const PyLightField& p) { return p.lf.channels(); })
-      .def_prop_ro("view_rows", [](const PyLightField& p) { return p.lf.view_rows(); })
-      .def_prop_ro("view_cols", [](const PyLightField& p) { return p.lf.view_cols(); })
-      .def_prop_ro("views", [](const PyLightField& p) { return p.lf.views(); })
-      .def_prop_rw(
-          "attributes", [](const PyLightField& p) { return attributes_to_dict(p.attributes); },
-          [](PyLightField& p, nb::handle d) { p.attributes = dict_to_attributes(d, "attributes"); },
-          "EXR attributes read with the file (e.g. holocl.optics written by `holocl scene`), written back by write()")
-      .def_prop_ro(
-          "data",
-          [](nb::handle self) {
-            PyLightField& p = nb::cast<PyLightField&>(self);
-            const LightField& lf = p.lf;
-            const std::size_t shape[5] = {lf.view_rows(), lf.view_cols(), lf.channel_count(), lf.rows(), lf.cols()};
-            return nb::ndarray<nb::numpy, float>(p.lf.data().data(), 5, shape, self);
-          },
-          "[view_rows, view_cols, channels, rows, cols] float32: a view into the light field (no copy)");
+  auto c =
+      nb::class_<PyLightField>(m, "LightField",
+                               "R×C views of H×W pixels, 1 or 3 channels of float32 linear intensity, in the coherent "
+                               "model's geometry. data: [view_rows, view_cols, channels, rows, cols].")
+          .def(nb::new_(&make_lightfield), nb::arg("data"), nb::arg("geometry") = nb::none(),
+               nb::arg("baseline_mm") = nb::none(), nb::arg("pitch_um") = nb::none(), nb::arg("f1_mm") = nb::none(),
+               nb::arg("optics") = nb::none(), nb::arg("channels") = nb::none(), nb::arg("attributes") = nb::none(),
+               "data is copied as float32. Geometry: geometry=, or optics= (LightFieldGeometry.for_optics), or "
+               "baseline_mm, pitch_um and f1_mm (each overrides the optics' value when both are given).")
+          .def_static(
+              "read",
+              [](const std::string& path, const std::optional<Optics>& defaults) { return read_lf(path, defaults); },
+              nb::arg("path"), nb::arg("optics") = nb::none(),
+              "A multi-part light-field EXR or a folder of r<i>_c<j>.exr; optics gives the geometry of a folder "
+              "without it")
+          .def(
+              "write",
+              [](const PyLightField& p, const std::string& path, nb::handle attributes,
+                 const std::string& compression) {
+                ExrAttributes extra = p.attributes;
+                for (auto& [k, v] : dict_to_attributes(attributes, "attributes").strings) extra.strings[k] = v;
+                for (auto& [k, v] : dict_to_attributes(attributes, "attributes").floats) extra.floats[k] = v;
+                for (auto& [k, v] : dict_to_attributes(attributes, "attributes").float_vectors)
+                  extra.float_vectors[k] = v;
+                const auto c = check_args([&] { return parse_compression(compression, "compression"); });
+                nb::gil_scoped_release r;
+                if (p.depth_range_mm)
+                  write_lightfield_with_depth_range(path, p.lf, *p.depth_range_mm, extra, c);
+                else
+                  write_lightfield(path, p.lf, extra, c);
+              },
+              nb::arg("path"), nb::arg("attributes") = nb::none(), nb::arg("compression") = "none",
+              "Writes the multi-part EXR atomically (this light field's attributes plus `attributes`, and its "
+              "depth_range_mm as lightfield.depth_range_mm)")
+          .def_rw("name", &PyLightField::name,
+                  "the scene's name (built-in name, or the file's stem): part of an optimizer checkpoint's fingerprint")
+          .def_rw("depth_range_mm", &PyLightField::depth_range_mm,
+                  "(z_min, z_max) mm of SLM-space focus the scene spans (lightfield.depth_range_mm), or None: "
+                  "optimize() and evaluate() take their focus range from it")
+          .def_prop_ro("geometry", [](const PyLightField& p) { return p.lf.geometry(); })
+          .def(
+              "set_geometry",
+              [](PyLightField& p, const LightFieldGeometry& g) { check_args([&] { p.lf.set_geometry(g); }); },
+              nb::arg("geometry"), "Changes only the metadata (the view counts must stay)")
+          .def_prop_ro("rows", [](const PyLightField& p) { return p.lf.rows(); })
+          .def_prop_ro("cols", [](const PyLightField& p) { return p.lf.cols(); })
+          .def_prop_ro("channels", [](const PyLightField& p) { return p.lf.channels(); })
+          .def_prop_ro("view_rows", [](const PyLightField& p) { return p.lf.view_rows(); })
+          .def_prop_ro("view_cols", [](const PyLightField& p) { return p.lf.view_cols(); })
+          .def_prop_ro("views", [](const PyLightField& p) { return p.lf.views(); })
+          .def_prop_rw(
+              "attributes", [](const PyLightField& p) { return attributes_to_dict(p.attributes); },
+              [](PyLightField& p, nb::handle d) { p.attributes = dict_to_attributes(d, "attributes"); },
+              "EXR attributes read with the file (e.g. holocl.optics written by `holocl scene`), written back by "
+              "write()")
+          .def_prop_ro(
+              "data",
+              [](nb::handle self) {
+                PyLightField& p = nb::cast<PyLightField&>(self);
+                const LightField& lf = p.lf;
+                const std::size_t shape[5] = {lf.view_rows(), lf.view_cols(), lf.channel_count(), lf.rows(), lf.cols()};
+                return nb::ndarray<nb::numpy, float>(p.lf.data().data(), 5, shape, self);
+              },
+              "[view_rows, view_cols, channels, rows, cols] float32: a view into the light field (no copy)");
   bind_lightfield_methods(c);
 }
 
 void bind_lightfield_methods(nb::class_<PyLightField>& c) {
-  c
-      .def(
-          "view",
-          [](nb::handle self, std::size_t i, std::size_t j) {
-            PyLightField& p = nb::cast<PyLightField&>(self);
-            if (i >= p.lf.view_rows() || j >= p.lf.view_cols())
-              throw nb::index_error(("view (" + std::to_string(i) + ", " + std::to_string(j) + ") of a " +
-                                     std::to_string(p.lf.view_rows()) + "×" + std::to_string(p.lf.view_cols()) +
-                                     " light field")
-                                        .c_str());
-            const std::size_t shape[3] = {p.lf.channel_count(), p.lf.rows(), p.lf.cols()};
-            return nb::ndarray<nb::numpy, float>(p.lf.view(i, j), 3, shape, self);
-          },
-          nb::arg("i"), nb::arg("j"), "View (i, j) as [channels, rows, cols] float32 (no copy)")
+  c.def(
+       "view",
+       [](nb::handle self, std::size_t i, std::size_t j) {
+         PyLightField& p = nb::cast<PyLightField&>(self);
+         if (i >= p.lf.view_rows() || j >= p.lf.view_cols())
+           throw nb::index_error(("view (" + std::to_string(i) + ", " + std::to_string(j) + ") of a " +
+                                  std::to_string(p.lf.view_rows()) + "×" + std::to_string(p.lf.view_cols()) +
+                                  " light field")
+                                     .c_str());
+         const std::size_t shape[3] = {p.lf.channel_count(), p.lf.rows(), p.lf.cols()};
+         return nb::ndarray<nb::numpy, float>(p.lf.view(i, j), 3, shape, self);
+       },
+       nb::arg("i"), nb::arg("j"), "View (i, j) as [channels, rows, cols] float32 (no copy)")
       .def(
           "view_image",
           [](const PyLightField& p, std::size_t i, std::size_t j) {
-            if (i >= p.lf.view_rows() || j >= p.lf.view_cols())
-              throw nb::index_error("view (i, j) out of range");
+            if (i >= p.lf.view_rows() || j >= p.lf.view_cols()) throw nb::index_error("view (i, j) out of range");
             PyImage img;
             img.image = p.lf.view_image(i, j);
             return img;
@@ -399,7 +406,8 @@ void bind_lightfield_files(nb::module_& m) {
         d["attributes"] = attributes_to_dict(info.attributes);
         return d;
       },
-      nb::arg("path"), nb::arg("optics") = nb::none(), "Geometry, sizes, channels and attributes from the headers only");
+      nb::arg("path"), nb::arg("optics") = nb::none(),
+      "Geometry, sizes, channels and attributes from the headers only");
   m.def(
       "resample_views",
       [](const PyLightField& p, std::size_t r, std::size_t c, double b) {

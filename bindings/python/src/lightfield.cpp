@@ -65,7 +65,8 @@ nb::object PyRefocuser::refocus(const std::vector<Pupil>& pupils, bool single) {
     bc::buffer t(device->device.context(), n * rs);
     for (std::size_t j = 0; j < pupils.size(); ++j) {
       refocuser->refocus(pupils[j], t);
-      read_buffer(device->device, t, n * rs, p == Precision::f64 ? static_cast<void*>(g.data() + j * n) : f.data() + j * n);
+      read_buffer(device->device, t, n * rs,
+                  p == Precision::f64 ? static_cast<void*>(g.data() + j * n) : f.data() + j * n);
     }
   });
   std::vector<std::size_t> shape = {refocuser->channels(), refocuser->rows(), refocuser->cols()};
@@ -91,7 +92,9 @@ nb::object PyRefocuser::view(std::size_t i, std::size_t j) {
 
 namespace {
 
-Border parse_border_arg(const std::string& s) { return check_args([&] { return parse_border(s, "border"); }); }
+Border parse_border_arg(const std::string& s) {
+  return check_args([&] { return parse_border(s, "border"); });
+}
 
 PyLightField builtin_scene(const std::string& name, std::size_t view_rows, std::size_t view_cols,
                            std::optional<std::pair<std::size_t, std::size_t>> size, std::optional<Optics> optics_in,
@@ -139,7 +142,9 @@ void bind_refocuser(nb::module_& m) {
       });
   m.def(
       "view_weights",
-      [](const LightFieldGeometry& g, const Pupil& p) { return check_args([&] { return view_weights(g, p, "pupil"); }); },
+      [](const LightFieldGeometry& g, const Pupil& p) {
+        return check_args([&] { return view_weights(g, p, "pupil"); });
+      },
       nb::arg("geometry"), nb::arg("pupil"),
       "The views with non-zero weight for a binary-disk pupil, row-major (Σw = πd²/(4b²) inside the hull)");
 
@@ -155,13 +160,16 @@ void bind_refocuser(nb::module_& m) {
           nb::arg("lightfield"), nb::arg("optics") = nb::none(), nb::arg("precision") = "float",
           nb::arg("border") = "clamp", nb::arg("channels") = 0, nb::arg("device"),
           "optics: fit the light field to them first (holocl.conform) and fill one target channel per wavelength")
-      .def("refocus", [](PyRefocuser& r, const Pupil& p) { return r.refocus({p}, true); }, nb::arg("pupil"),
-           "T for the pupil, [channels, rows, cols] in the Refocuser's precision")
-      .def("refocus_many", [](PyRefocuser& r, const std::vector<Pupil>& p) { return r.refocus(p, false); },
-           nb::arg("pupils"), "[B, channels, rows, cols]")
+      .def(
+          "refocus", [](PyRefocuser& r, const Pupil& p) { return r.refocus({p}, true); }, nb::arg("pupil"),
+          "T for the pupil, [channels, rows, cols] in the Refocuser's precision")
+      .def(
+          "refocus_many", [](PyRefocuser& r, const std::vector<Pupil>& p) { return r.refocus(p, false); },
+          nb::arg("pupils"), "[B, channels, rows, cols]")
       .def("view", &PyRefocuser::view, nb::arg("i"), nb::arg("j"), "View (i, j) laid out as a target")
-      .def("weights", [](PyRefocuser& r, const Pupil& p) { return check_args([&] { return r.refocuser->weights(p); }); },
-           nb::arg("pupil"))
+      .def(
+          "weights", [](PyRefocuser& r, const Pupil& p) { return check_args([&] { return r.refocuser->weights(p); }); },
+          nb::arg("pupil"))
       .def_prop_ro("rows", [](PyRefocuser& r) { return r.refocuser->rows(); })
       .def_prop_ro("cols", [](PyRefocuser& r) { return r.refocuser->cols(); })
       .def_prop_ro("channels", [](PyRefocuser& r) { return r.refocuser->channels(); })
@@ -169,8 +177,9 @@ void bind_refocuser(nb::module_& m) {
       .def_prop_ro("geometry", [](PyRefocuser& r) { return r.refocuser->geometry(); })
       .def_prop_ro("precision", [](PyRefocuser& r) { return to_string(r.refocuser->precision()); })
       .def_prop_ro("border", [](PyRefocuser& r) { return to_string(r.refocuser->border()); })
-      .def_prop_ro("device_bytes", [](PyRefocuser& r) { return r.refocuser->device_bytes(); },
-                   "Bytes of device buffers held (the light field and its tap tables)")
+      .def_prop_ro(
+          "device_bytes", [](PyRefocuser& r) { return r.refocuser->device_bytes(); },
+          "Bytes of device buffers held (the light field and its tap tables)")
       .def_prop_ro("device", [](PyRefocuser& r) { return r.device; });
 
   m.def(
@@ -180,7 +189,8 @@ void bind_refocuser(nb::module_& m) {
         const Optics o = optics ? *optics : optics_for_lightfield(lf);
         if (pupils.empty()) value_error("pupils: expected at least one pupil");
         for (std::size_t j = 0; j < pupils.size(); ++j)
-          check_args([&] { pupils[j].validate(o, single ? std::string("pupil") : "pupils[" + std::to_string(j) + "]"); });
+          check_args(
+              [&] { pupils[j].validate(o, single ? std::string("pupil") : "pupils[" + std::to_string(j) + "]"); });
         PyRefocuser r(std::move(d), lf, o, parse_precision(precision, "precision"), parse_border_arg(border), 0);
         return r.refocus(pupils, single);
       },

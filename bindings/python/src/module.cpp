@@ -61,17 +61,18 @@ std::string shape_string(const std::vector<std::size_t>& shape) {
 
 namespace {
 std::string dtype_name(const nb::dlpack::dtype& t) {
-  const char* kind = t.code == uint8_t(nb::dlpack::dtype_code::Float)   ? "float"
-                     : t.code == uint8_t(nb::dlpack::dtype_code::Int)   ? "int"
-                     : t.code == uint8_t(nb::dlpack::dtype_code::UInt)  ? "uint"
-                     : t.code == uint8_t(nb::dlpack::dtype_code::Bool)  ? "bool"
+  const char* kind = t.code == uint8_t(nb::dlpack::dtype_code::Float)     ? "float"
+                     : t.code == uint8_t(nb::dlpack::dtype_code::Int)     ? "int"
+                     : t.code == uint8_t(nb::dlpack::dtype_code::UInt)    ? "uint"
+                     : t.code == uint8_t(nb::dlpack::dtype_code::Bool)    ? "bool"
                      : t.code == uint8_t(nb::dlpack::dtype_code::Complex) ? "complex"
-                                                                           : "other";
+                                                                          : "other";
   return std::string(kind) + std::to_string(t.bits);
 }
 std::string expected_shape(const std::vector<long>& shape) {
   std::string s = "(";
-  for (std::size_t i = 0; i < shape.size(); ++i) s += (i ? ", " : "") + (shape[i] < 0 ? std::string("*") : std::to_string(shape[i]));
+  for (std::size_t i = 0; i < shape.size(); ++i)
+    s += (i ? ", " : "") + (shape[i] < 0 ? std::string("*") : std::to_string(shape[i]));
   return s + (shape.size() == 1 ? ",)" : ")");
 }
 }  // namespace
@@ -80,7 +81,8 @@ RealArray real_array(nb::handle obj, const char* name, const std::vector<long>& 
                      const std::string& hint, bool finite) {
   RealArray r;
   if (!nb::try_cast(obj, r.array, false))
-    type_error(std::string(name) + ": expected a float32 or float64 array (numpy, or a DLPack tensor such as torch), got " +
+    type_error(std::string(name) +
+               ": expected a float32 or float64 array (numpy, or a DLPack tensor such as torch), got " +
                nb::cast<std::string>(nb::str(obj.type().attr("__name__"))));
   const auto& a = r.array;
   const auto dt = a.dtype();
@@ -147,8 +149,8 @@ PhaseArray phase_array(nb::handle obj, const char* name, const Optics& o, std::o
     RealArray a = real_array(obj, name, std::vector<long>(ndim, -1), want, {}, false);
     value_error(std::string(name) + ": expected shape (" + std::to_string(C) + ", " + std::to_string(H) + ", " +
                 std::to_string(W) + ") (channels, rows, cols) for one frame or (frames, " + std::to_string(C) + ", " +
-                std::to_string(H) + ", " + std::to_string(W) + ") for K frames, got " + shape_string(a.shape) +
-                " (" + std::to_string(ndim) + " dimensions)");
+                std::to_string(H) + ", " + std::to_string(W) + ") for K frames, got " + shape_string(a.shape) + " (" +
+                std::to_string(ndim) + " dimensions)");
   }
   if (frames && *frames != out.frames)
     value_error(std::string(name) + ": has " + std::to_string(out.frames) + " frame(s), but the model takes " +
@@ -225,8 +227,7 @@ NB_MODULE(_holocl, m) {
                            "Device(filter='') selects by a case-insensitive substring of the platform or device name "
                            "(empty: $HOLOCL_DEVICE, else the first GPU, else the first CPU).")
       .def_static(
-          "select",
-          [](const std::string& filter) { return std::make_shared<DeviceHandle>(Device::select(filter)); },
+          "select", [](const std::string& filter) { return std::make_shared<DeviceHandle>(Device::select(filter)); },
           nb::arg("filter") = "")
       .def_prop_ro("platform", [](DeviceHandle& d) { return d.device.info().platform; })
       .def_prop_ro("name", [](DeviceHandle& d) { return d.device.info().name; })
@@ -250,8 +251,10 @@ NB_MODULE(_holocl, m) {
             return v;
           },
           "FFT backends compiled in and usable on this device (for the fft= arguments, besides 'auto')")
-      .def("supports", [](DeviceHandle& d, const std::string& p) { return d.device.supports(parse_precision(p, "precision")); },
-           nb::arg("precision"), "True when the device can run 'float' or 'double'")
+      .def(
+          "supports",
+          [](DeviceHandle& d, const std::string& p) { return d.device.supports(parse_precision(p, "precision")); },
+          nb::arg("precision"), "True when the device can run 'float' or 'double'")
       .def("__repr__", [](DeviceHandle& d) {
         return "holocl.Device('" + d.device.info().platform + " / " + d.device.info().name + "')";
       });

@@ -143,7 +143,7 @@ struct PyOptimizer {
     return {ss.d_min_frac * Eb, ss.d_max_frac * Eb};
   }
 
-  DevicePtr device;  // first: destroyed last
+  DevicePtr device;                                          // first: destroyed last
   std::optional<std::pair<double, double>> pupil_diameters;  ///< as given (mm), None when the fractions were used
   Optics optics;
   std::unique_ptr<LightFieldTargets> targets;  ///< the optimizer's scene: counted in Optimizer::device_bytes
@@ -163,7 +163,9 @@ std::vector<std::string> family_names(const std::vector<Family>& f) {
   return v;
 }
 
-Family family_arg(const std::string& s) { return check_args([&] { return parse_family(s, "family"); }); }
+Family family_arg(const std::string& s) {
+  return check_args([&] { return parse_family(s, "family"); });
+}
 
 void bind_settings(nb::module_& m) {
   nb::class_<AdamSettings>(m, "AdamSettings", "Adam with PyTorch semantics")
@@ -190,7 +192,9 @@ void bind_settings(nb::module_& m) {
                               "eyebox, z ~ U[z_min_mm, z_max_mm]")
       .def(
           "__init__",
-          [](SamplerSettings* s, double a, double b, double z0, double z1) { new (s) SamplerSettings{a, b, z0, z1}; },
+          [](SamplerSettings* s, double a, double b, double z0, double z1) {
+            new (s) SamplerSettings{a, b, z0, z1};
+          },
           nb::arg("d_min_frac") = sd.d_min_frac, nb::arg("d_max_frac") = sd.d_max_frac,
           nb::arg("z_min_mm") = sd.z_min_mm, nb::arg("z_max_mm") = sd.z_max_mm)
       .def_rw("d_min_frac", &SamplerSettings::d_min_frac)
@@ -226,7 +230,9 @@ void bind_settings(nb::module_& m) {
       .def(nb::init<>())
       .def_prop_rw(
           "method", [](const OptimizeSettings& s) { return std::string(to_string(s.method)); },
-          [](OptimizeSettings& s, const std::string& v) { s.method = check_args([&] { return parse_method(v, "method"); }); },
+          [](OptimizeSettings& s, const std::string& v) {
+            s.method = check_args([&] { return parse_method(v, "method"); });
+          },
           "'slfh', 'focal-stack' or 'stft'")
       .def_rw("iterations", &OptimizeSettings::iterations)
       .def_rw("pupils", &OptimizeSettings::pupils, "B: pupils per iteration")
@@ -288,11 +294,13 @@ void bind_optimizer(nb::module_& m) {
       .def_prop_ro("settings", [](PyOptimizer& o) { return o.optimizer->settings(); })
       .def_prop_ro("optics", [](PyOptimizer& o) { return o.optics; })
       .def_prop_ro("frames", &PyOptimizer::frames, "K, the frames optimized jointly")
-      .def_prop_ro("lines", [](PyOptimizer& o) { return o.optics.lines(); }, "M, the spectral lines per channel")
+      .def_prop_ro(
+          "lines", [](PyOptimizer& o) { return o.optics.lines(); }, "M, the spectral lines per channel")
       .def_prop_ro("pupil_diameters_mm", &PyOptimizer::diameters_mm,
                    "(min, max) diameter in mm of the training pupils (d_min_frac, d_max_frac of E_b)")
-      .def_prop_ro("pupil_diameters", [](PyOptimizer& o) { return o.pupil_diameters; },
-                   "pupil_diameters as given (mm), or None: evaluate() then uses them for the random family")
+      .def_prop_ro(
+          "pupil_diameters", [](PyOptimizer& o) { return o.pupil_diameters; },
+          "pupil_diameters as given (mm), or None: evaluate() then uses them for the random family")
       .def_prop_ro("probe_set", [](PyOptimizer& o) { return o.optimizer->probe_set(); })
       .def_prop_ro("device", [](PyOptimizer& o) { return o.device; })
       .def_prop_ro(
@@ -308,8 +316,10 @@ void bind_optimizer(nb::module_& m) {
       .def("write_phase_exr", &PyOptimizer::write_phase, nb::arg("path"),
            "phase.exr as `holocl optimize` writes it: wrapped phase, holocl.optics, holocl.scale, run facts")
       .def("probe_psnr", [](PyOptimizer& o) { return on_device(*o.device, [&] { return o.optimizer->probe_psnr(); }); })
-      .def("next_pupils", [](PyOptimizer& o) { return on_device(*o.device, [&] { return o.optimizer->next_pupils(); }); },
-           "Draws the next iteration's pupils (advances the sampler: for tests)")
+      .def(
+          "next_pupils",
+          [](PyOptimizer& o) { return on_device(*o.device, [&] { return o.optimizer->next_pupils(); }); },
+          "Draws the next iteration's pupils (advances the sampler: for tests)")
       .def(
           "save_checkpoint",
           [](PyOptimizer& o, const std::string& path) {
@@ -317,7 +327,8 @@ void bind_optimizer(nb::module_& m) {
           },
           nb::arg("path"))
       .def(
-          "resume", [](PyOptimizer& o, const std::string& path) { on_device(*o.device, [&] { o.optimizer->resume(path); }); },
+          "resume",
+          [](PyOptimizer& o, const std::string& path) { on_device(*o.device, [&] { o.optimizer->resume(path); }); },
           nb::arg("path"));
 }
 
@@ -359,7 +370,10 @@ void bind_eval_settings(nb::module_& m) {
 }
 
 void bind_eval_results(nb::module_& m) {
-  nb::class_<Stat>(m, "Stat").def_ro("mean", &Stat::mean).def_ro("min", &Stat::min).def_ro("max", &Stat::max)
+  nb::class_<Stat>(m, "Stat")
+      .def_ro("mean", &Stat::mean)
+      .def_ro("min", &Stat::min)
+      .def_ro("max", &Stat::max)
       .def("__repr__", [](const Stat& s) {
         return "holocl.Stat(mean=" + std::to_string(s.mean) + ", min=" + std::to_string(s.min) +
                ", max=" + std::to_string(s.max) + ")";
@@ -390,7 +404,8 @@ void bind_eval_results(nb::module_& m) {
           nb::arg("family"))
       .def("json", [](const PyEvalResult& r) { return eval_json(r.result, r.settings); })
       .def(
-          "write_json", [](const PyEvalResult& r, const std::string& path) { write_eval_json(path, r.result, r.settings); },
+          "write_json",
+          [](const PyEvalResult& r, const std::string& path) { write_eval_json(path, r.result, r.settings); },
           nb::arg("path"));
 
   m.def(

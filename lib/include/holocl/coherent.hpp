@@ -28,9 +28,9 @@ namespace holocl {
 
 struct LossResult {
   double loss = 0;  ///< L as defined above (pruned pupils included: their out-of-band target energy is added)
-  std::vector<double> grad_scale;   ///< ∂L/∂s_c per channel
-  std::vector<double> pupil_loss;   ///< each pupil's share of L (sums to loss)
-  std::size_t pruned_pupils = 0;    ///< pupils evaluated on their band-limited small grid
+  std::vector<double> grad_scale;  ///< ∂L/∂s_c per channel
+  std::vector<double> pupil_loss;  ///< each pupil's share of L (sums to loss)
+  std::size_t pruned_pupils = 0;   ///< pupils evaluated on their band-limited small grid
 };
 
 /// One incoherent mode: frame k of the phase seen in spectral line m of every channel, with weight w_m/K.
@@ -184,12 +184,12 @@ class CoherentModel {
                      std::size_t mode);
   double band_limited_target(const PrunePlan& plan, FftPlan& small_fft, std::vector<double>& host_partials);
   // Steps of loss_and_gradient: one pupil on the full grid (returns its loss), and ∂L/∂φ from the adjoints.
-  double evaluate_full(const Pupil& p, double coef, double norm, bool add,
-                       std::vector<double>& host_partials, std::vector<double>& grad_scale);
+  double evaluate_full(const Pupil& p, double coef, double norm, bool add, std::vector<double>& host_partials,
+                       std::vector<double>& grad_scale);
   void phase_gradient(const boost::compute::buffer& phase, boost::compute::buffer& grad_phase);
-  std::size_t stride_ = 64;  ///< work-items per row of the residual partial sums (tuning table)
+  std::size_t stride_ = 64;       ///< work-items per row of the residual partial sums (tuning table)
   std::string spectrum_defines_;  ///< spectrum.cl's -D defines (vector width, band run)
-  std::size_t band_run_ = 32;  ///< HOLOCL_BAND_RUN of spectrum.cl (tuning table)
+  std::size_t band_run_ = 32;     ///< HOLOCL_BAND_RUN of spectrum.cl (tuning table)
   bool prune_ = false;
   double tuned_prune_max_fraction_ = 0.3, prune_max_fraction_ = 0.3;  ///< set from the tuning table
   void residual(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols, double coef,

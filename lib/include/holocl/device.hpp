@@ -16,14 +16,14 @@ class Programs;
 class FftPlanner;
 
 struct DeviceInfo {
-  std::string platform;        ///< platform name ("Portable Computing Language")
-  std::string name;            ///< device name
+  std::string platform;  ///< platform name ("Portable Computing Language")
+  std::string name;      ///< device name
   std::string vendor;
   std::string driver_version;  ///< CL_DRIVER_VERSION, part of the binary-cache key
   std::string version;         ///< CL_DEVICE_VERSION
   bool gpu = false;
-  bool fp64 = false;                  ///< cl_khr_fp64 (or OpenCL double support) present
-  bool host_unified_memory = false;   ///< buffers live in host memory (PoCL CPU): zero-copy maps
+  bool fp64 = false;                 ///< cl_khr_fp64 (or OpenCL double support) present
+  bool host_unified_memory = false;  ///< buffers live in host memory (PoCL CPU): zero-copy maps
   std::size_t global_mem_bytes = 0;
   std::size_t max_alloc_bytes = 0;
   std::size_t compute_units = 0;
@@ -57,8 +57,8 @@ class Device {
   const boost::compute::context& context() const noexcept { return context_; }
   boost::compute::command_queue& queue() noexcept { return queue_; }
 
-  Programs& programs();   ///< kernel program cache of this context
-  FftPlanner& fft();      ///< FFT plan cache of this context
+  Programs& programs();  ///< kernel program cache of this context
+  FftPlanner& fft();     ///< FFT plan cache of this context
 
  private:
   boost::compute::device device_;

@@ -36,10 +36,10 @@ struct EvalSettings {
   double d_min_frac = 1.0 / 8, d_max_frac = 1.0 / 2;  ///< varying_aperture and random: d ∈ [d_min, d_max]·E_b
   /// The random family's own diameter range (the training sampler's, `--pupil-diameters`); both 0: the above.
   double random_d_min_frac = 0, random_d_max_frac = 0;
-  double focal_stack_d_frac = 1.0 / 4;   ///< focal_stack: fixed diameter
-  double light_field_d_frac = 1.0 / 8;   ///< light_field: fixed diameter
-  std::uint64_t seed = 1;                ///< random family (splitmix64 stream; platform-independent)
-  double soft_mm = 0;                    ///< pupil edge (Pupil::soft_mm) of every evaluated pupil
+  double focal_stack_d_frac = 1.0 / 4;  ///< focal_stack: fixed diameter
+  double light_field_d_frac = 1.0 / 8;  ///< light_field: fixed diameter
+  std::uint64_t seed = 1;               ///< random family (splitmix64 stream; platform-independent)
+  double soft_mm = 0;                   ///< pupil edge (Pupil::soft_mm) of every evaluated pupil
 
   /// Throws holocl::Error naming the offending field ("evaluate.z_max_mm") and what was expected.
   void validate() const;
@@ -67,8 +67,8 @@ struct PupilResult {
 };
 
 struct EvalResult {
-  std::vector<PupilResult> pupils;     ///< in family order, then pupil order
-  std::vector<FamilyStats> families;   ///< in EvalSettings::families order
+  std::vector<PupilResult> pupils;            ///< in family order, then pupil order
+  std::vector<FamilyStats> families;          ///< in EvalSettings::families order
   const FamilyStats& family(Family f) const;  ///< holocl::Error when f was not evaluated
 };
 

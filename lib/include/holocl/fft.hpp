@@ -31,9 +31,7 @@ FftBackend parse_fft_backend(const std::string& text, const std::string& what = 
 struct FftShape {
   std::size_t rows = 0, cols = 0, batch = 1;
   std::size_t elements() const { return rows * cols * batch; }
-  bool operator<(const FftShape& o) const {
-    return std::tie(rows, cols, batch) < std::tie(o.rows, o.cols, o.batch);
-  }
+  bool operator<(const FftShape& o) const { return std::tie(rows, cols, batch) < std::tie(o.rows, o.cols, o.batch); }
 };
 
 class FftPlan {

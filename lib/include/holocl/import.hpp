@@ -83,9 +83,9 @@ inline std::ostream& operator<<(std::ostream& o, ImageFormat f) { return o << to
 ImageFormat sniff_image_format(const std::string& path);
 
 struct ViewImage {
-  Image image;          ///< planar float32 linear intensity, channels "R", "G", "B" or "Y" (alpha dropped)
+  Image image;  ///< planar float32 linear intensity, channels "R", "G", "B" or "Y" (alpha dropped)
   ImageFormat format = ImageFormat::png;
-  int bit_depth = 0;    ///< 8 or 16 for PNG/JPEG; 0 for EXR (floating point)
+  int bit_depth = 0;  ///< 8 or 16 for PNG/JPEG; 0 for EXR (floating point)
 };
 
 /// Reads one view file and decodes it to linear intensity. `bit_depth` 8 or 16 demands that depth of PNG and JPEG
@@ -117,16 +117,16 @@ SpatialFit parse_spatial_fit(const std::string& text, const std::string& what = 
 
 struct ImportSettings {
   std::string folder;
-  std::string pattern;                       ///< ViewPattern text
+  std::string pattern;  ///< ViewPattern text
   /// The file grid, rows × cols as the pattern counts them (index = row·cols + col). 0 × 0: from the largest
   /// row and column fields found ({row}/{col} patterns only; an {index} pattern needs the grid).
   std::size_t grid_rows = 0, grid_cols = 0;
-  int index_base = 0;                        ///< 0 or 1: the number of the first row/column/index in names
+  int index_base = 0;  ///< 0 or 1: the number of the first row/column/index in names
   /// Orientation of the file grid on holocl's view grid (rows top to bottom = Fourier-plane y growing, columns
   /// left to right = x growing): first transpose (file row ↔ column), then flip rows, then flip columns. These act
   /// on which view goes where, never on the pixels of a view.
   bool transpose = false, flip_rows = false, flip_cols = false;
-  int bit_depth = 0;                         ///< 0, 8 or 16 (see read_view_image)
+  int bit_depth = 0;  ///< 0, 8 or 16 (see read_view_image)
   Transfer transfer = Transfer::automatic;
   /// The SLM the light field is made for (size, pitch, f1, eyebox).
   Optics optics;
@@ -135,7 +135,7 @@ struct ImportSettings {
   /// b_src: the source grid's view spacing in the Fourier plane, mm. ≤ 0: E_b/(max(R, C) − 1) of the oriented
   /// file grid, i.e. the full grid spans the blue eyebox (seed Eq. 2).
   double baseline_mm = 0;
-  double zero_disparity_px = 0;              ///< d0, source pixels per source view step
+  double zero_disparity_px = 0;  ///< d0, source pixels per source view step
   /// The scene's disparity range [min, max] in source pixels per view step, or a PFM disparity map of the centre
   /// view (its finite values' range is used); at most one. Neither: the depth range is unknown and not stored.
   std::optional<std::pair<double, double>> disparity_range;
@@ -164,7 +164,7 @@ struct ImportResult {
   std::vector<std::string> files;                            ///< the files read, in view order (row-major)
   ImageFormat format = ImageFormat::png;
   int bit_depth = 0;
-  Transfer transfer = Transfer::automatic;                   ///< as applied (never automatic)
+  Transfer transfer = Transfer::automatic;  ///< as applied (never automatic)
 
   double depth_mm(double disparity_px) const { return (disparity_px - zero_disparity_px) * mm_per_disparity_px; }
   /// Attributes for write_lightfield: holocl.optics, holocl.import (a one-line description) and the numbers

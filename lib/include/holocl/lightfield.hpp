@@ -30,9 +30,7 @@ struct LightFieldGeometry {
   double view_x_mm(std::size_t j) const { return (double(j) - 0.5 * double(view_cols - 1)) * baseline_mm; }
   double view_y_mm(std::size_t i) const { return (double(i) - 0.5 * double(view_rows - 1)) * baseline_mm; }
   /// Pixels a view at (x, y) mm is displaced by for content on plane z mm: z·(x, y)/(f1·pitch).
-  double disparity_px(double position_mm, double z_mm) const {
-    return z_mm * position_mm / (f1_mm * pitch_um * 1e-3);
-  }
+  double disparity_px(double position_mm, double z_mm) const { return z_mm * position_mm / (f1_mm * pitch_um * 1e-3); }
 
   /// The default geometry for `optics` (seed Eqs. 2, 3): b = E(λ_min)/(max(R, C) − 1), so the outermost views of
   /// the longer axis lie on the blue eyebox edge and the square view grid stays inside it; LF pixels = SLM pixels,

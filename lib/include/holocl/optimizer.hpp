@@ -57,13 +57,13 @@ struct OptimizeSettings {
   AdamSettings scale_adam{1.0, 0.9, 0.999, 1e-8};
   double init_sigma = 3.14159265358979323846;  ///< standard deviation of the N(0, σ) phase init (rad)
   SamplerSettings sampler;
-  std::size_t focal_planes = 8;  ///< J of focal-stack
+  std::size_t focal_planes = 8;    ///< J of focal-stack
   double stft_filter_frac = 0.95;  ///< circular Fourier filter radius / (E_b/2) of stft
-  double time_budget_s = 0;      ///< stop after this much optimization time; 0 = none
-  std::size_t plateau = 0;       ///< stop when the mean loss of the last `plateau` iterations improved < plateau_tol
-  double plateau_tol = 1e-3;     ///< relative, against the mean of the `plateau` before
-  std::size_t probe_every = 10;  ///< probe PSNR every k iterations (0 = never)
-  std::size_t probe_pupils = 4;  ///< fixed random pupils of the probe set (seeded apart from the training stream)
+  double time_budget_s = 0;        ///< stop after this much optimization time; 0 = none
+  std::size_t plateau = 0;         ///< stop when the mean loss of the last `plateau` iterations improved < plateau_tol
+  double plateau_tol = 1e-3;       ///< relative, against the mean of the `plateau` before
+  std::size_t probe_every = 10;    ///< probe PSNR every k iterations (0 = never)
+  std::size_t probe_pupils = 4;    ///< fixed random pupils of the probe set (seeded apart from the training stream)
   Precision precision = Precision::f32;
   FftBackend fft = FftBackend::automatic;
   bool prune = true;  ///< pupil-band-limited evaluation (CoherentModel::set_pruning): same gradients, less work
@@ -76,7 +76,7 @@ struct OptimizeSettings {
 
 struct IterationRecord {
   std::size_t iteration = 0;
-  double wall_s = 0;        ///< optimization time so far (probe evaluations excluded)
+  double wall_s = 0;  ///< optimization time so far (probe evaluations excluded)
   double loss = 0;
   double probe_psnr = NAN;  ///< NaN on iterations without a probe
 };
@@ -143,7 +143,8 @@ class Optimizer {
   OptimizeSettings settings_;
   CoherentModel model_;
   SlmModel slm_;
-  boost::compute::buffer shown_, grad_shown_;  ///< φ_shown and ∂L/∂φ_shown, allocated when the model is not the identity
+  boost::compute::buffer shown_,
+      grad_shown_;  ///< φ_shown and ∂L/∂φ_shown, allocated when the model is not the identity
   PupilSampler sampler_;
   DeviceAdam phase_adam_;
   HostAdam scale_adam_;

@@ -30,11 +30,11 @@ struct RunFacts {
   double wall_s = 0;
   double z_min_mm = kDefaultFocusMinMm, z_max_mm = kDefaultFocusMaxMm;
   std::size_t device_memory_bytes = 0;  ///< Optimizer::device_bytes() after the run (its peak); 0: not reported
-  std::size_t frames = 1;                ///< K
-  Spectrum spectrum;                     ///< the optics' source spectrum (empty fwhm_nm: coherent)
+  std::size_t frames = 1;               ///< K
+  Spectrum spectrum;                    ///< the optics' source spectrum (empty fwhm_nm: coherent)
   double pupil_d_min_mm = 0, pupil_d_max_mm = 0;  ///< the training pupils' diameter range; 0: not reported
-  std::string quantize;                  ///< the SLM model's surrogate (holocl/slm.hpp); empty: not reported
-  int slm_bits = 8;                      ///< optics.slm.bits, reported with quantize
+  std::string quantize;                           ///< the SLM model's surrogate (holocl/slm.hpp); empty: not reported
+  int slm_bits = 8;                               ///< optics.slm.bits, reported with quantize
 };
 
 /// The facts of a run from its optimizer (settings, iterations, stop reason, wall time, FFT backend, device,

@@ -20,9 +20,9 @@ struct Series {
 
 struct LinePlot {
   std::string title, x_label, left_label, right_label;
-  std::vector<Series> left;    ///< drawn against the left axis
-  std::vector<Series> right;   ///< drawn against the right axis (no right axis when empty)
-  bool log_left = false;       ///< logarithmic left axis (every left y must be > 0)
+  std::vector<Series> left;   ///< drawn against the left axis
+  std::vector<Series> right;  ///< drawn against the right axis (no right axis when empty)
+  bool log_left = false;      ///< logarithmic left axis (every left y must be > 0)
   bool log_right = false;
   std::size_t width = 960, height = 540;  ///< pixels; at least 320 × 200
 };

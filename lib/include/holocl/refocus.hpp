@@ -39,8 +39,8 @@ Border parse_border(const std::string& text, const std::string& what = "border")
 
 /// One view a pupil touches.
 struct ViewWeight {
-  std::size_t row = 0, col = 0;   ///< the view (i, j)
-  double weight = 0;              ///< w_ij > 0 (dimensionless; Σw = πd²/(4b²) inside the hull)
+  std::size_t row = 0, col = 0;           ///< the view (i, j)
+  double weight = 0;                      ///< w_ij > 0 (dimensionless; Σw = πd²/(4b²) inside the hull)
   double shift_x_px = 0, shift_y_px = 0;  ///< the view is read at p + shift: −z·(x, y)/(f1·pitch) pixels
 };
 

@@ -31,7 +31,7 @@ class Rng {
   std::uint64_t next();
   double uniform() { return unit_interval(next()); }  ///< [0, 1), 53 random bits
   double uniform(double a, double b) { return a + (b - a) * uniform(); }
-  double normal();                        ///< N(0, 1), Box–Muller (both deviates used)
+  double normal();                             ///< N(0, 1), Box–Muller (both deviates used)
   std::array<std::uint64_t, 5> state() const;  ///< 4 words of state + the cached normal's bits (0 if none)
   void set_state(const std::array<std::uint64_t, 5>& s);
 

@@ -46,8 +46,8 @@ struct Scene {
 struct SceneOptions {
   std::size_t rows = 0, cols = 0;  ///< frame size (light-field pixels)
   std::uint64_t seed = 1;
-  double plane_z_mm = 5;            ///< depth of the single-plane scene "plane"
-  std::size_t channels = 3;         ///< 3: R, G, B; 1: a grey scene ("Y", the mean of R, G, B)
+  double plane_z_mm = 5;     ///< depth of the single-plane scene "plane"
+  std::size_t channels = 3;  ///< 3: R, G, B; 1: a grey scene ("Y", the mean of R, G, B)
 };
 
 /// Names of the built-in scenes: "layers" (the default: background at 0 mm and three partly overlapping textured

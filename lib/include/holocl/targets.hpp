@@ -13,8 +13,8 @@ namespace holocl {
 class LightFieldTargets : public TargetSource {
  public:
   /// `lf` must already fit `optics` (conform()); its channels are replicated to the optics' when it is grey.
-  LightFieldTargets(Device& device, const LightField& lf, const Optics& optics, Precision precision,
-                    std::string name, RefocusOptions options = {});
+  LightFieldTargets(Device& device, const LightField& lf, const Optics& optics, Precision precision, std::string name,
+                    RefocusOptions options = {});
   void refocus(const Pupil& pupil, boost::compute::buffer& target) override;
   void view(std::size_t i, std::size_t j, boost::compute::buffer& target) override;
   std::size_t view_rows() const override { return refocuser_.geometry().view_rows; }

@@ -106,9 +106,9 @@ Device Device::select(const std::string& filter_in) {
       if (lower(d.name()).find(f) != std::string::npos || lower(d.platform().name()).find(f) != std::string::npos)
         return Device(d);
     }
-    throw Error(source + "=" + filter,
-                "no OpenCL device's platform or device name contains this text; devices that exist:\n" +
-                    describe_devices());
+    throw Error(
+        source + "=" + filter,
+        "no OpenCL device's platform or device name contains this text; devices that exist:\n" + describe_devices());
   }
   for (const auto& d : devices)
     if (d.type() & CL_DEVICE_TYPE_GPU) return Device(d);
@@ -118,8 +118,7 @@ Device Device::select(const std::string& filter_in) {
 }
 
 void Device::require(Precision p, const char* what) const {
-  if (!supports(p))
-    throw Error(what, "double precision requested but device '" + info_.name + "' has no cl_khr_fp64");
+  if (!supports(p)) throw Error(what, "double precision requested but device '" + info_.name + "' has no cl_khr_fp64");
 }
 
 std::string Device::slug() const {

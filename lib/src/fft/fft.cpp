@@ -16,8 +16,10 @@ namespace bc = boost::compute;
 namespace holocl {
 
 namespace {
-constexpr EnumName<FftBackend> kFftBackends[] = {
-    {FftBackend::automatic, "auto"}, {FftBackend::clfft, "clfft"}, {FftBackend::vkfft, "vkfft"}, {FftBackend::fftw, "fftw"}};
+constexpr EnumName<FftBackend> kFftBackends[] = {{FftBackend::automatic, "auto"},
+                                                 {FftBackend::clfft, "clfft"},
+                                                 {FftBackend::vkfft, "vkfft"},
+                                                 {FftBackend::fftw, "fftw"}};
 }  // namespace
 
 const char* to_string(FftBackend b) { return enum_to_string(kFftBackends, b); }
@@ -145,8 +147,9 @@ std::shared_ptr<FftPlan> FftPlanner::plan(FftShape shape, Precision precision, F
     case FftBackend::vkfft: p = detail::make_vkfft_plan(context_, device_, queue_, shape, precision); break;
     case FftBackend::fftw:
       if (!detail::fftw_usable(device_))
-        throw Error("FftPlanner::plan(fftw)", "the host FFT backend needs a CPU device whose buffers live in host "
-                                              "memory; this device is not one");
+        throw Error("FftPlanner::plan(fftw)",
+                    "the host FFT backend needs a CPU device whose buffers live in host "
+                    "memory; this device is not one");
       p = detail::make_fftw_plan(context_, device_, queue_, shape, precision, planning);
       break;
     case FftBackend::automatic: break;

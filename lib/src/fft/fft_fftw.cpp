@@ -54,8 +54,8 @@ class FftwPlan final : public FftPlan {
   void run(bc::command_queue& queue, FftDirection dir, const bc::buffer& in, const bc::buffer& out) override {
     const bool same = in.get() == out.get();
     cl_int err = CL_SUCCESS;
-    void* pin = clEnqueueMapBuffer(queue.get(), in.get(), CL_TRUE, same ? (CL_MAP_READ | CL_MAP_WRITE) : CL_MAP_READ,
-                                   0, bytes(), 0, nullptr, nullptr, &err);
+    void* pin = clEnqueueMapBuffer(queue.get(), in.get(), CL_TRUE, same ? (CL_MAP_READ | CL_MAP_WRITE) : CL_MAP_READ, 0,
+                                   bytes(), 0, nullptr, nullptr, &err);
     if (err != CL_SUCCESS) throw Error("clEnqueueMapBuffer(fftw input)", "map failed", cl_error_name(err));
     void* pout = pin;
     if (!same) {
@@ -139,7 +139,7 @@ class FftwPlan final : public FftPlan {
     if (it == plans_.end() || it->second.measured || ++it->second.runs < fftw_measure_after_runs) return;
     typename F::plan p = make(dir, inplace, aligned, FFTW_MEASURE);
     it->second.measured = true;  // whatever happens, planned once
-    if (!p) return;               // keep the estimate plan
+    if (!p) return;              // keep the estimate plan
     F::destroy(it->second.plan);
     it->second.plan = p;
   }

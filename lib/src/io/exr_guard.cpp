@@ -72,19 +72,28 @@ class Reader {
 };
 
 // The attribute types OpenEXR 3.1 reads with a fixed layout, and its size in bytes.
-const std::map<std::string, std::uintmax_t> kFixedSizes = {
-    {"box2i", 16},  {"box2f", 16},   {"chromaticities", 32}, {"compression", 1}, {"double", 8},  {"envmap", 1},
-    {"float", 4},   {"int", 4},      {"keycode", 28},        {"lineOrder", 1},   {"m33f", 36},   {"m33d", 72},
-    {"m44f", 64},   {"m44d", 128},   {"rational", 8},        {"tiledesc", 9},    {"timecode", 8}, {"v2i", 8},
-    {"v2f", 8},     {"v2d", 16},     {"v3i", 12},            {"v3f", 12},        {"v3d", 24},    {"deepImageState", 1}};
+const std::map<std::string, std::uintmax_t> kFixedSizes = {{"box2i", 16},      {"box2f", 16},   {"chromaticities", 32},
+                                                           {"compression", 1}, {"double", 8},   {"envmap", 1},
+                                                           {"float", 4},       {"int", 4},      {"keycode", 28},
+                                                           {"lineOrder", 1},   {"m33f", 36},    {"m33d", 72},
+                                                           {"m44f", 64},       {"m44d", 128},   {"rational", 8},
+                                                           {"tiledesc", 9},    {"timecode", 8}, {"v2i", 8},
+                                                           {"v2f", 8},         {"v2d", 16},     {"v3i", 12},
+                                                           {"v3f", 12},        {"v3d", 24},     {"deepImageState", 1}};
 
 int lines_per_chunk(int compression) {
   switch (compression) {
-    case 0: case 1: case 2: return 1;     // none, RLE, ZIPS
-    case 3: case 5: return 16;            // ZIP, PXR24
-    case 4: case 6: case 7: case 8: return 32;  // PIZ, B44, B44A, DWAA
-    case 9: return 256;                   // DWAB
-    default: return 1;                    // unknown: OpenEXR refuses it; count the most chunks
+    case 0:
+    case 1:
+    case 2: return 1;  // none, RLE, ZIPS
+    case 3:
+    case 5: return 16;  // ZIP, PXR24
+    case 4:
+    case 6:
+    case 7:
+    case 8: return 32;   // PIZ, B44, B44A, DWAA
+    case 9: return 256;  // DWAB
+    default: return 1;   // unknown: OpenEXR refuses it; count the most chunks
   }
 }
 
@@ -109,9 +118,9 @@ void check_with_openexr_core(const std::string& path) {
   const exr_result_t rv = exr_start_read(&ctx, path.c_str(), &init);
   if (ctx) exr_finish(&ctx);
   if (rv != EXR_ERR_SUCCESS)
-    throw Error(path, "damaged EXR header: " + (message.empty() ? std::string(exr_get_default_error_message(rv))
-                                                                : message) +
-                          " (OpenEXR core)");
+    throw Error(path,
+                "damaged EXR header: " + (message.empty() ? std::string(exr_get_default_error_message(rv)) : message) +
+                    " (OpenEXR core)");
 }
 }  // namespace
 
@@ -134,8 +143,8 @@ std::size_t read_attributes(Reader& r, std::size_t name_limit, PartFacts& p) {
     // layout shifts every later read, and the next "size" is whatever bytes follow. Valid files always agree.
     auto expect = [&](std::uintmax_t bytes) {
       if (std::uintmax_t(n) != bytes)
-        r.fail("attribute '" + name + "' of type " + type + " declares " + std::to_string(n) + " bytes; its layout is " +
-               std::to_string(bytes));
+        r.fail("attribute '" + name + "' of type " + type + " declares " + std::to_string(n) +
+               " bytes; its layout is " + std::to_string(bytes));
     };
     if (const auto f = kFixedSizes.find(type); f != kFixedSizes.end()) {
       expect(f->second);
@@ -200,8 +209,10 @@ std::size_t read_attributes(Reader& r, std::size_t name_limit, PartFacts& p) {
       r.skip(std::uintmax_t(n) - 4);
     } else if (type == "floatvector") {
       // OpenEXR reads size/4 floats: any other size leaves bytes it then parses as the next attribute.
-      if (n % 4 != 0) r.fail("attribute '" + name + "' (floatvector) declares " + std::to_string(n) + " bytes, not a "
-                             "whole number of floats");
+      if (n % 4 != 0)
+        r.fail("attribute '" + name + "' (floatvector) declares " + std::to_string(n) +
+               " bytes, not a "
+               "whole number of floats");
       r.skip(std::uintmax_t(n));
     } else if (name == "type" && type == "string") {
       std::string t(std::size_t(n), '\0');

@@ -85,8 +85,8 @@ void write_exr_parts(const std::string& path, const std::vector<Image>& images, 
       for (std::size_t i = 0; i < images.size(); ++i) {
         headers.push_back(make_header(images[i], attributes));
         // OpenEXR requires one display window for all parts; each part's data window holds its own size.
-        headers.back().displayWindow() = Imath::Box2i(Imath::V2i(0, 0), Imath::V2i(int(images[0].cols) - 1,
-                                                                                   int(images[0].rows) - 1));
+        headers.back().displayWindow() =
+            Imath::Box2i(Imath::V2i(0, 0), Imath::V2i(int(images[0].cols) - 1, int(images[0].rows) - 1));
         headers.back().setName(names[i]);
         headers.back().setType(Imf::SCANLINEIMAGE);
       }
@@ -188,8 +188,8 @@ Image read_exr_part(const std::string& path, std::size_t part, ExrAttributes* at
   return guarded(path, [&] {
     Imf::MultiPartInputFile file(path.c_str());
     if (part >= std::size_t(file.parts()))
-      throw Error(path, "has " + std::to_string(file.parts()) + " part(s); part " + std::to_string(part) +
-                            " does not exist");
+      throw Error(path,
+                  "has " + std::to_string(file.parts()) + " part(s); part " + std::to_string(part) + " does not exist");
     Imf::InputPart in(file, int(part));
     return read_part(path, in, attributes);
   });

@@ -127,23 +127,24 @@ bool read_rows(png_structp png, png_infop info, png_bytep* rows, PngError* err) 
 void write_png(const std::string& path, const std::vector<std::uint8_t>& pixels, std::size_t rows, std::size_t cols,
                std::size_t channels) {
   if (channels < 1 || channels > 4)
-    throw Error(path, "expected 1 (gray), 2 (gray+alpha), 3 (RGB) or 4 (RGBA) channels, got " + std::to_string(channels));
+    throw Error(path,
+                "expected 1 (gray), 2 (gray+alpha), 3 (RGB) or 4 (RGBA) channels, got " + std::to_string(channels));
   if (rows == 0 || cols == 0) throw Error(path, "refusing to write an empty image");
   // libpng's own limit on the dimensions (PNG_USER_*_MAX defaults) and the 31-bit row size of the format.
   if (rows > 1000000 || cols > 1000000)
-    throw Error(path, "image of " + std::to_string(rows) + "×" + std::to_string(cols) + " exceeds the 1000000-pixel "
-                                                                                      "side limit");
+    throw Error(path, "image of " + std::to_string(rows) + "×" + std::to_string(cols) +
+                          " exceeds the 1000000-pixel "
+                          "side limit");
   if (pixels.size() != rows * cols * channels)
-    throw Error(path, "pixel data holds " + std::to_string(pixels.size()) + " bytes, expected rows × cols × channels = " +
-                          std::to_string(rows * cols * channels));
+    throw Error(path, "pixel data holds " + std::to_string(pixels.size()) +
+                          " bytes, expected rows × cols × channels = " + std::to_string(rows * cols * channels));
   static const int types[] = {PNG_COLOR_TYPE_GRAY, PNG_COLOR_TYPE_GRAY_ALPHA, PNG_COLOR_TYPE_RGB,
                               PNG_COLOR_TYPE_RGB_ALPHA};
   write_atomically(path, [&](const std::string& tmp) {
     File f(std::fopen(tmp.c_str(), "wb"));
     if (!f) throw Error(path, std::string("cannot open for writing: ") + std::strerror(errno));
     std::vector<png_bytep> row_ptr(rows);
-    for (std::size_t r = 0; r < rows; ++r)
-      row_ptr[r] = const_cast<png_bytep>(pixels.data() + r * cols * channels);
+    for (std::size_t r = 0; r < rows; ++r) row_ptr[r] = const_cast<png_bytep>(pixels.data() + r * cols * channels);
     PngError err{};
     if (!write_rows(f.get(), row_ptr.data(), png_uint_32(cols), png_uint_32(rows), types[channels - 1], &err))
       throw Error(path, std::string("cannot write PNG: ") + err.message);
@@ -202,7 +203,8 @@ PngSamples read_png_samples(const std::string& path) {
     std::uint16_t* dst = out.samples.data() + r * out.cols * out.channels;
     if (h.bit_depth == 16) {
       // PNG stores 16-bit samples big-endian.
-      for (std::size_t i = 0; i < out.cols * out.channels; ++i) dst[i] = std::uint16_t((row[2 * i] << 8) | row[2 * i + 1]);
+      for (std::size_t i = 0; i < out.cols * out.channels; ++i)
+        dst[i] = std::uint16_t((row[2 * i] << 8) | row[2 * i + 1]);
     } else {
       for (std::size_t i = 0; i < out.cols * out.channels; ++i) dst[i] = row[i];
     }
@@ -212,8 +214,7 @@ PngSamples read_png_samples(const std::string& path) {
 
 Image read_png(const std::string& path) {
   const PngSamples s = read_png_samples(path);
-  static const std::vector<std::vector<std::string>> names = {
-      {"Y"}, {"Y", "A"}, {"R", "G", "B"}, {"R", "G", "B", "A"}};
+  static const std::vector<std::vector<std::string>> names = {{"Y"}, {"Y", "A"}, {"R", "G", "B"}, {"R", "G", "B", "A"}};
   Image img(s.rows, s.cols, names.at(s.channels - 1));
   const double scale = 1.0 / (s.bit_depth == 16 ? 65535.0 : 255.0);
   for (std::size_t c = 0; c < s.channels; ++c) {

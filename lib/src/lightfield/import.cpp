@@ -29,7 +29,8 @@ std::string dims(std::size_t r, std::size_t c) { return std::to_string(r) + "×"
 ViewPattern ViewPattern::parse(const std::string& text, const std::string& what) {
   ViewPattern p;
   p.text_ = text;
-  if (text.empty()) throw Error(what, "empty pattern; expected e.g. 'input_Cam{index:03}.png' or '{row:02}_{col:02}.png'");
+  if (text.empty())
+    throw Error(what, "empty pattern; expected e.g. 'input_Cam{index:03}.png' or '{row:02}_{col:02}.png'");
   if (text.find('/') != std::string::npos)
     throw Error(what, "'" + text + "' contains '/'; the pattern names files inside the folder");
   bool seen[3] = {false, false, false};
@@ -54,8 +55,9 @@ ViewPattern ViewPattern::parse(const std::string& text, const std::string& what)
     else if (name == "index")
       f.field = 2;
     else
-      throw Error(what, "'" + text + "': unknown field {" + body + "}; expected {row}, {col} or {index}, each "
-                                     "optionally with a zero-padded width such as {index:03}");
+      throw Error(what, "'" + text + "': unknown field {" + body +
+                            "}; expected {row}, {col} or {index}, each "
+                            "optionally with a zero-padded width such as {index:03}");
     if (colon != std::string::npos) {
       const std::string spec = body.substr(colon + 1);
       // match() reads at most 18 digits per field (the most a size_t always holds), so a wider field could be
@@ -63,8 +65,8 @@ ViewPattern ViewPattern::parse(const std::string& text, const std::string& what)
       if (spec.size() < 2 || spec[0] != '0' || spec.size() > 3 ||
           !std::all_of(spec.begin() + 1, spec.end(), [](char c) { return c >= '0' && c <= '9'; }) ||
           std::stoi(spec.substr(1)) < 1 || std::stoi(spec.substr(1)) > 18)
-        throw Error(what, "'" + text + "': bad width '" + spec + "' in {" + body + "}; expected 0 and a width of 1 to 18, e.g. {" +
-                              name + ":03}");
+        throw Error(what, "'" + text + "': bad width '" + spec + "' in {" + body +
+                              "}; expected 0 and a width of 1 to 18, e.g. {" + name + ":03}");
       f.width = std::stoi(spec.substr(1));
     }
     if (seen[f.field]) throw Error(what, "'" + text + "': {" + name + "} appears twice");
@@ -79,8 +81,7 @@ ViewPattern ViewPattern::parse(const std::string& text, const std::string& what)
   if (!literal.empty()) p.pieces_.push_back({literal, -1, 0});
   if (seen[2] && (seen[0] || seen[1]))
     throw Error(what, "'" + text + "': use either {index} or {row} and {col}, not both");
-  if (!seen[2] && !(seen[0] && seen[1]))
-    throw Error(what, "'" + text + "': expected {row} and {col}, or {index}");
+  if (!seen[2] && !(seen[0] && seen[1])) throw Error(what, "'" + text + "': expected {row} and {col}, or {index}");
   p.uses_index_ = seen[2];
   return p;
 }
@@ -148,7 +149,8 @@ void ImportSettings::validate() const {
   if ((grid_rows == 0) != (grid_cols == 0)) throw Error("import.grid", "give both rows and columns, or neither");
   if (grid_rows != 0 && (grid_rows < 2 || grid_cols < 2 || grid_rows > 1024 || grid_cols > 1024))
     throw Error("import.grid", "expected 2 to 1024 views per axis, got " + dims(grid_rows, grid_cols));
-  if (index_base != 0 && index_base != 1) throw Error("import.index_base", "expected 0 or 1, got " + std::to_string(index_base));
+  if (index_base != 0 && index_base != 1)
+    throw Error("import.index_base", "expected 0 or 1, got " + std::to_string(index_base));
   if (bit_depth != 0 && bit_depth != 8 && bit_depth != 16)
     throw Error("import.bit_depth", "expected 8 or 16 (or 0 for either), got " + std::to_string(bit_depth));
   optics.validate();
@@ -156,11 +158,12 @@ void ImportSettings::validate() const {
   if (!std::isfinite(zero_disparity_px)) throw Error("import.zero_disparity_px", "must be finite");
   if (disparity_range && (!std::isfinite(disparity_range->first) || !std::isfinite(disparity_range->second) ||
                           disparity_range->first > disparity_range->second))
-    throw Error("import.disparity_range", "expected finite MIN ≤ MAX, got " + num(disparity_range->first) + ":" +
-                                              num(disparity_range->second));
+    throw Error("import.disparity_range",
+                "expected finite MIN ≤ MAX, got " + num(disparity_range->first) + ":" + num(disparity_range->second));
   if (disparity_range && !disparity_map.empty())
     throw Error("import.disparity_range", "give a disparity range or a disparity map, not both");
-  if (view_step < 1 || view_step > 1024) throw Error("import.view_step", "expected 1 to 1024, got " + std::to_string(view_step));
+  if (view_step < 1 || view_step > 1024)
+    throw Error("import.view_step", "expected 1 to 1024, got " + std::to_string(view_step));
   if ((block_rows == 0) != (block_cols == 0)) throw Error("import.block", "give both rows and columns, or neither");
   if (block_rows != 0 && (block_rows < 2 || block_cols < 2))
     throw Error("import.block", "expected at least 2 views per axis, got " + dims(block_rows, block_cols));
@@ -172,8 +175,9 @@ ExrAttributes ImportResult::attributes(const ImportSettings& s) const {
   std::ostringstream d;
   d << "folder=" << s.folder << " pattern=" << s.pattern << " grid=" << grid_rows << "x" << grid_cols
     << " base=" << s.index_base << (s.transpose ? " transpose" : "") << (s.flip_rows ? " flip-rows" : "")
-    << (s.flip_cols ? " flip-cols" : "") << " format=" << to_string(format) << (bit_depth ? "/" + std::to_string(bit_depth) : "")
-    << " transfer=" << to_string(transfer) << " view-step=" << s.view_step;
+    << (s.flip_cols ? " flip-cols" : "") << " format=" << to_string(format)
+    << (bit_depth ? "/" + std::to_string(bit_depth) : "") << " transfer=" << to_string(transfer)
+    << " view-step=" << s.view_step;
   if (s.block_rows) d << " view-block=" << s.block_rows << "x" << s.block_cols;
   d << " fit=" << to_string(s.fit) << " source=" << source_rows << "x" << source_cols
     << " zero-disparity=" << num(zero_disparity_px);
@@ -182,7 +186,8 @@ ExrAttributes ImportResult::attributes(const ImportSettings& s) const {
   a.floats["holocl.import.zero_disparity_px"] = zero_disparity_px;
   a.floats["holocl.import.mm_per_disparity_px"] = mm_per_disparity_px;
   if (disparity_range)
-    a.float_vectors["holocl.import.disparity_range_px"] = {float(disparity_range->first), float(disparity_range->second)};
+    a.float_vectors["holocl.import.disparity_range_px"] = {float(disparity_range->first),
+                                                           float(disparity_range->second)};
   return a;
 }
 
@@ -200,20 +205,22 @@ std::vector<std::size_t> centred_selection(std::size_t n, std::size_t k, std::si
       break;
     }
   if (m < 2)
-    throw Error("import.view_step", "every " + std::to_string(k) + "-th of the " + std::to_string(n) + " " + axis +
-                                        " about the centre leaves fewer than 2 views" +
-                                        (n % 2 == 0 && k % 2 == 0 ? " (an even step cannot be centred on an even count)" : ""));
+    throw Error("import.view_step",
+                "every " + std::to_string(k) + "-th of the " + std::to_string(n) + " " + axis +
+                    " about the centre leaves fewer than 2 views" +
+                    (n % 2 == 0 && k % 2 == 0 ? " (an even step cannot be centred on an even count)" : ""));
   std::vector<std::size_t> idx;
   const std::size_t start = (n - 1 - k * (m - 1)) / 2;
   for (std::size_t c = 0; c < m; ++c) idx.push_back(start + k * c);
   if (block == 0 || block == m) return idx;
   if (block > m)
-    throw Error("import.block", "a central block of " + std::to_string(block) + " " + axis + " from " + std::to_string(m) +
-                                    " available");
+    throw Error("import.block", "a central block of " + std::to_string(block) + " " + axis + " from " +
+                                    std::to_string(m) + " available");
   if ((m - block) % 2 != 0)
-    throw Error("import.block", "a block of " + std::to_string(block) + " of " + std::to_string(m) + " " + axis +
-                                    " cannot be centred (counts must have the same parity): the pupil centres would move "
-                                    "by half a view");
+    throw Error("import.block",
+                "a block of " + std::to_string(block) + " of " + std::to_string(m) + " " + axis +
+                    " cannot be centred (counts must have the same parity): the pupil centres would move "
+                    "by half a view");
   return std::vector<std::size_t>(idx.begin() + long((m - block) / 2), idx.begin() + long((m + block) / 2));
 }
 
@@ -288,7 +295,8 @@ std::vector<std::string> view_files(const ImportSettings& s, const ViewPattern& 
   std::sort(found.begin(), found.end(), [](const Found& a, const Found& b) { return a.name < b.name; });
   const std::string first_name = pattern.uses_index() ? pattern.format(base) : pattern.format(base, base);
   if (found.empty())
-    throw Error(s.folder, "no file matches the pattern '" + s.pattern + "' (its first view would be '" + first_name + "')");
+    throw Error(s.folder,
+                "no file matches the pattern '" + s.pattern + "' (its first view would be '" + first_name + "')");
   auto path_of = [&](const std::string& name) { return (folder / name).string(); };
   for (const Found& f : found)
     for (std::size_t v : f.v)
@@ -329,8 +337,8 @@ std::vector<std::string> view_files(const ImportSettings& s, const ViewPattern& 
     if (file_of[k].empty()) {
       const std::size_t r = k / C, c = k % C;
       const std::string name = pattern.uses_index() ? pattern.format(base + k) : pattern.format(base + r, base + c);
-      throw Error(path_of(name), "missing: view (row " + std::to_string(r) + ", column " + std::to_string(c) + ") of the " +
-                                     dims(R, C) + " grid; the pattern '" + s.pattern + "' matched " +
+      throw Error(path_of(name), "missing: view (row " + std::to_string(r) + ", column " + std::to_string(c) +
+                                     ") of the " + dims(R, C) + " grid; the pattern '" + s.pattern + "' matched " +
                                      std::to_string(found.size()) + " of " + std::to_string(R * C) + " files");
     }
 
@@ -393,14 +401,14 @@ void decode_views(const ImportSettings& s, const std::vector<std::string>& files
       v = &other;
       if (other.image.rows != H || other.image.cols != W || other.image.channels != first.image.channels)
         throw Error(files[k], "is " + dims(other.image.rows, other.image.cols) + " with " +
-                                      std::to_string(other.image.channels.size()) + " channel(s); the centre view " +
-                                      files[centre] + " is " + dims(H, W) + " with " +
-                                      std::to_string(first.image.channels.size()) + ": every view must match");
+                                  std::to_string(other.image.channels.size()) + " channel(s); the centre view " +
+                                  files[centre] + " is " + dims(H, W) + " with " +
+                                  std::to_string(first.image.channels.size()) + ": every view must match");
       if (other.format != first.format || other.bit_depth != first.bit_depth)
         throw Error(files[k], std::string("is ") + to_string(other.format) +
-                                      (other.bit_depth ? " " + std::to_string(other.bit_depth) + "-bit" : "") +
-                                      "; the centre view " + files[centre] + " is " + to_string(first.format) +
-                                      (first.bit_depth ? " " + std::to_string(first.bit_depth) + "-bit" : ""));
+                                  (other.bit_depth ? " " + std::to_string(other.bit_depth) + "-bit" : "") +
+                                  "; the centre view " + files[centre] + " is " + to_string(first.format) +
+                                  (first.bit_depth ? " " + std::to_string(first.bit_depth) + "-bit" : ""));
     }
     const double dy = -s.zero_disparity_px * (double(rows_kept[i]) - rc);
     const double dx = -s.zero_disparity_px * (double(cols_kept[j]) - cc);
@@ -458,8 +466,9 @@ ImportResult import_lightfield(const ImportSettings& s) {
   res.source_rows = H, res.source_cols = W;
   res.format = first.format;
   res.bit_depth = first.bit_depth;
-  res.transfer = s.transfer != Transfer::automatic ? s.transfer
-                                                   : (first.format == ImageFormat::exr ? Transfer::linear : Transfer::srgb);
+  res.transfer = s.transfer != Transfer::automatic
+                     ? s.transfer
+                     : (first.format == ImageFormat::exr ? Transfer::linear : Transfer::srgb);
 
   // 5. The spatial fit: the window of the source each view becomes, and the source pixel's size on the SLM.
   res.optics = s.optics;
@@ -475,8 +484,8 @@ ImportResult import_lightfield(const ImportSettings& s) {
   const double oy = 0.5 * double(H - win_r), ox = 0.5 * double(W - win_c);
   res.mm_per_disparity_px = s.optics.f1_mm * pitch_src_um * 1e-3 / b_src;
   if (res.disparity_range)
-    res.depth_range_mm = std::pair<double, double>{res.depth_mm(res.disparity_range->first),
-                                                   res.depth_mm(res.disparity_range->second)};
+    res.depth_range_mm =
+        std::pair<double, double>{res.depth_mm(res.disparity_range->first), res.depth_mm(res.disparity_range->second)};
 
   LightFieldGeometry g;
   g.view_rows = VR, g.view_cols = VC;

@@ -119,8 +119,8 @@ ViewImage read_view_image(const std::string& path, int bit_depth, Transfer trans
   v.format = sniff_image_format(path);
   auto demand = [&](int depth) {
     if (bit_depth != 0 && depth != bit_depth)
-      throw Error(path, std::string(depth == 8 ? "is an " : "is a ") + std::to_string(depth) + "-bit " + to_string(v.format) + " file; " +
-                            std::to_string(bit_depth) + "-bit samples were demanded");
+      throw Error(path, std::string(depth == 8 ? "is an " : "is a ") + std::to_string(depth) + "-bit " +
+                            to_string(v.format) + " file; " + std::to_string(bit_depth) + "-bit samples were demanded");
   };
   const Transfer integer_transfer = transfer == Transfer::automatic ? Transfer::srgb : transfer;
   if (v.format == ImageFormat::png) {
@@ -162,7 +162,8 @@ ViewImage read_view_image(const std::string& path, int bit_depth, Transfer trans
                                 std::to_string(i / img.cols) + ", column " + std::to_string(i % img.cols) +
                                 "); expected opaque views");
     }
-    Image out(img.rows, img.cols, keep.size() == 3 ? std::vector<std::string>{"R", "G", "B"} : std::vector<std::string>{"Y"});
+    Image out(img.rows, img.cols,
+              keep.size() == 3 ? std::vector<std::string>{"R", "G", "B"} : std::vector<std::string>{"Y"});
     for (std::size_t c = 0; c < keep.size(); ++c) {
       const float* s = img.channel(keep[c]);
       float* d = out.channel(c);
@@ -248,9 +249,8 @@ Image read_pfm(const std::string& path) {
   return img;
 }
 
-void write_lightfield_with_depth_range(const std::string& path, const LightField& lf,
-                                       std::pair<double, double> range, const ExrAttributes& extra,
-                                       LightFieldCompression compression) {
+void write_lightfield_with_depth_range(const std::string& path, const LightField& lf, std::pair<double, double> range,
+                                       const ExrAttributes& extra, LightFieldCompression compression) {
   if (!std::isfinite(range.first) || !std::isfinite(range.second) || range.first > range.second)
     throw Error(path, "depth range must be finite with min ≤ max, got [" + std::to_string(range.first) + ", " +
                           std::to_string(range.second) + "] mm");
@@ -323,8 +323,10 @@ std::optional<std::pair<double, double>> read_depth_range(const std::string& pat
 FocusRange choose_focus_range(const std::optional<std::pair<double, double>>& given,
                               const std::optional<std::pair<double, double>>& scene_depth_range) {
   FocusRange r;
-  if (given) std::tie(r.z_min_mm, r.z_max_mm) = *given, r.source = "given";
-  else if (scene_depth_range) std::tie(r.z_min_mm, r.z_max_mm) = *scene_depth_range, r.source = "the light field's depth range";
+  if (given)
+    std::tie(r.z_min_mm, r.z_max_mm) = *given, r.source = "given";
+  else if (scene_depth_range)
+    std::tie(r.z_min_mm, r.z_max_mm) = *scene_depth_range, r.source = "the light field's depth range";
   return r;
 }
 

@@ -37,8 +37,8 @@ LightFieldGeometry LightFieldGeometry::for_optics(const Optics& optics, std::siz
 
 void LightFieldGeometry::validate(const std::string& where) const {
   if (view_rows < 2 || view_cols < 2 || view_rows > 1024 || view_cols > 1024)
-    throw Error(where, "expected 2 to 1024 views per axis, got " + std::to_string(view_rows) + "×" +
-                           std::to_string(view_cols));
+    throw Error(
+        where, "expected 2 to 1024 views per axis, got " + std::to_string(view_rows) + "×" + std::to_string(view_cols));
   auto positive = [&](double v, const char* what, const char* unit) {
     if (!std::isfinite(v) || v <= 0)
       throw Error(where, std::string(what) + " must be a positive number of " + unit + ", got " + num(v));
@@ -65,8 +65,8 @@ void LightField::set_geometry(const LightFieldGeometry& g) {
 void LightField::validate(const std::string& where, bool check_pixels) const {
   geometry_.validate(where);
   if (rows_ == 0 || cols_ == 0 || rows_ > 65536 || cols_ > 65536)
-    throw Error(where, "expected 1 to 65536 pixels per axis, got " + std::to_string(rows_) + "×" +
-                           std::to_string(cols_));
+    throw Error(where,
+                "expected 1 to 65536 pixels per axis, got " + std::to_string(rows_) + "×" + std::to_string(cols_));
   const bool rgb = channels_ == std::vector<std::string>{"R", "G", "B"};
   if (!rgb && channels_.size() != 1) {
     std::string list;
@@ -93,8 +93,10 @@ bc::buffer LightField::upload(Device& device) const {
   const std::size_t bytes = data_.size() * sizeof(float);
   if (bytes == 0) throw Error("light field", "no pixels to upload");
   if (bytes > device.info().max_alloc_bytes)
-    throw Error("light field", "needs " + std::to_string(bytes >> 20) + " MiB on the device, more than its largest "
-                               "allocation of " + std::to_string(device.info().max_alloc_bytes >> 20) + " MiB");
+    throw Error("light field", "needs " + std::to_string(bytes >> 20) +
+                                   " MiB on the device, more than its largest "
+                                   "allocation of " +
+                                   std::to_string(device.info().max_alloc_bytes >> 20) + " MiB");
   bc::buffer b(device.context(), bytes, bc::buffer::read_only);
   device.queue().enqueue_write_buffer(b, 0, bytes, data_.data());
   return b;
@@ -164,8 +166,8 @@ LightField resample_views(const LightField& lf, std::size_t view_rows, std::size
 
 LightField resample_pixels(const LightField& lf, std::size_t rows, std::size_t cols) {
   if (rows == 0 || cols == 0 || rows > 65536 || cols > 65536)
-    throw Error("resample_pixels", "expected 1 to 65536 pixels per axis, got " + std::to_string(rows) + "×" +
-                                       std::to_string(cols));
+    throw Error("resample_pixels",
+                "expected 1 to 65536 pixels per axis, got " + std::to_string(rows) + "×" + std::to_string(cols));
   const double sy = double(lf.rows()) / double(rows), sx = double(lf.cols()) / double(cols);
   if (std::fabs(sy / sx - 1) > 5e-3)
     throw Error("resample_pixels", "resampling " + std::to_string(lf.rows()) + "×" + std::to_string(lf.cols()) +
@@ -231,12 +233,11 @@ LightField conform(LightField lf, const Optics& optics, const std::string& where
   const double slm_x = optics.pitch_um * double(optics.cols), slm_y = optics.pitch_um * double(optics.rows);
   // Within half an LF pixel per axis: Eq. 3 defines pitch = SLM size / LF pixels.
   if (std::fabs(fov_x - slm_x) > 0.5 * g.pitch_um || std::fabs(fov_y - slm_y) > 0.5 * g.pitch_um)
-    throw Error(where, "covers " + num(fov_y * 1e-3) + " × " + num(fov_x * 1e-3) + " mm (" +
-                           std::to_string(lf.rows()) + "×" + std::to_string(lf.cols()) + " pixels of " +
-                           num(g.pitch_um) + " µm) but the SLM covers " + num(slm_y * 1e-3) + " × " +
-                           num(slm_x * 1e-3) + " mm (" + std::to_string(optics.rows) + "×" +
-                           std::to_string(optics.cols) + " of " + num(optics.pitch_um) +
-                           " µm); give optics whose SLM matches the light field");
+    throw Error(where, "covers " + num(fov_y * 1e-3) + " × " + num(fov_x * 1e-3) + " mm (" + std::to_string(lf.rows()) +
+                           "×" + std::to_string(lf.cols()) + " pixels of " + num(g.pitch_um) +
+                           " µm) but the SLM covers " + num(slm_y * 1e-3) + " × " + num(slm_x * 1e-3) + " mm (" +
+                           std::to_string(optics.rows) + "×" + std::to_string(optics.cols) + " of " +
+                           num(optics.pitch_um) + " µm); give optics whose SLM matches the light field");
   LightField out = resample_pixels(lf, optics.rows, optics.cols);
   LightFieldGeometry og = out.geometry();
   og.pitch_um = optics.pitch_um;  // equal up to the half-pixel tolerance above; the SLM's value is the truth

@@ -43,8 +43,7 @@ const char* const kF1 = "lightfield.f1_mm";
 // OpenEXR compresses and decompresses line blocks on its global pool, which is empty unless someone sizes it; a
 // 1.1 GiB light field is worth both cores.
 void ensure_exr_threads() {
-  if (Imf::globalThreadCount() == 0)
-    Imf::setGlobalThreadCount(int(std::max(1u, std::thread::hardware_concurrency())));
+  if (Imf::globalThreadCount() == 0) Imf::setGlobalThreadCount(int(std::max(1u, std::thread::hardware_concurrency())));
 }
 
 // The centre view goes first, so tools that show a file's first part show the centre view.
@@ -86,8 +85,7 @@ PartHeader parse_header(const Imf::Header& h, const std::string& path, const std
     auto* s = dynamic_cast<const Imf::StringAttribute*>(a);
     if (!s) throw fail("attribute 'view' must be a string");
     std::size_t i = 0, j = 0;
-    if (!parse_view_name(s->value(), i, j))
-      throw fail("attribute 'view' is '" + s->value() + "', expected r<i>_c<j>");
+    if (!parse_view_name(s->value(), i, j)) throw fail("attribute 'view' is '" + s->value() + "', expected r<i>_c<j>");
     p.view = std::pair{i, j};
   }
   if (const Imf::Attribute* a = find_attribute(h, kViews)) {
@@ -173,10 +171,10 @@ void check_consistent(const PartHeader& first, const PartHeader& p, const std::s
 struct Source {
   bool folder = false;
   LightFieldInfo info;
-  std::vector<std::string> files;              // folder: file per slot; file: one entry
-  std::vector<int> part;                       // part index in files[slot]
-  std::vector<std::size_t> slot_of_view;       // view (i·C + j) → slot
-  std::vector<std::string> labels;             // per slot
+  std::vector<std::string> files;                  // folder: file per slot; file: one entry
+  std::vector<int> part;                           // part index in files[slot]
+  std::vector<std::size_t> slot_of_view;           // view (i·C + j) → slot
+  std::vector<std::string> labels;                 // per slot
   std::unique_ptr<Imf::MultiPartInputFile> multi;  // file mode: kept open for the pixels
 };
 
@@ -367,9 +365,10 @@ void write_lightfield(const std::string& path, const LightField& lf, const ExrAt
   lf.validate(path);
   if (lf.data().empty()) throw Error(path, "refusing to write a light field without pixels");
   // The container's own attributes and OpenEXR's required ones (a clash would corrupt the part list).
-  static const char* const required[] = {"name", "type", "channels", "compression", "dataWindow", "displayWindow",
-                                         "lineOrder", "pixelAspectRatio", "screenWindowCenter", "screenWindowWidth",
-                                         "chunkCount", "tiles", "version"};
+  static const char* const required[] = {
+      "name",          "type",      "channels",         "compression",        "dataWindow",
+      "displayWindow", "lineOrder", "pixelAspectRatio", "screenWindowCenter", "screenWindowWidth",
+      "chunkCount",    "tiles",     "version"};
   auto reserved = [&](const std::string& k) {
     bool clash = k == "view" || k.rfind("lightfield.", 0) == 0;
     for (const char* r : required) clash = clash || k == r;
@@ -409,15 +408,14 @@ void write_lightfield(const std::string& path, const LightField& lf, const ExrAt
         for (const auto& [k, v] : extra.float_vectors) h.insert(k, Imf::FloatVectorAttribute(v));
         headers.push_back(std::move(h));
       }
-      Imf::MultiPartOutputFile file(tmp.c_str(), headers.data(), int(headers.size()), false,
-                                    Imf::globalThreadCount());
+      Imf::MultiPartOutputFile file(tmp.c_str(), headers.data(), int(headers.size()), false, Imf::globalThreadCount());
       for (std::size_t k = 0; k < order.size(); ++k) {
         const auto [i, j] = order[k];
         Imf::OutputPart part(file, int(k));
         Imf::FrameBuffer fb;
         for (std::size_t c = 0; c < lf.channel_count(); ++c)
-          fb.insert(lf.channels()[c], Imf::Slice(Imf::FLOAT, (char*)lf.plane(i, j, c), sizeof(float),
-                                                 sizeof(float) * lf.cols()));
+          fb.insert(lf.channels()[c],
+                    Imf::Slice(Imf::FLOAT, (char*)lf.plane(i, j, c), sizeof(float), sizeof(float) * lf.cols()));
         part.setFrameBuffer(fb);
         part.writePixels(int(lf.rows()));
       }

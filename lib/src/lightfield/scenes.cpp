@@ -38,12 +38,18 @@ Rgb hsv(double h, double s, double v) {
   h = h - std::floor(h);
   const double c = v * s, hp = h * 6, x = c * (1 - std::fabs(std::fmod(hp, 2.0) - 1)), m = v - c;
   Rgb o{0, 0, 0};
-  if (hp < 1) o = {c, x, 0};
-  else if (hp < 2) o = {x, c, 0};
-  else if (hp < 3) o = {0, c, x};
-  else if (hp < 4) o = {0, x, c};
-  else if (hp < 5) o = {x, 0, c};
-  else o = {c, 0, x};
+  if (hp < 1)
+    o = {c, x, 0};
+  else if (hp < 2)
+    o = {x, c, 0};
+  else if (hp < 3)
+    o = {0, c, x};
+  else if (hp < 4)
+    o = {0, x, c};
+  else if (hp < 5)
+    o = {x, 0, c};
+  else
+    o = {c, 0, x};
   return {o.r + m, o.g + m, o.b + m};
 }
 
@@ -71,8 +77,10 @@ struct Canvas {
 Canvas make_canvas(const Scene& s, double x0, double y0, double x1, double y1) {
   const long m = long(s.margin);
   const long gr = long(s.grid_rows()), gc = long(s.grid_cols());
-  const long r0 = std::clamp(long(std::floor(y0)) - 2 + m, 0L, gr - 1), r1 = std::clamp(long(std::ceil(y1)) + 2 + m, 0L, gr - 1);
-  const long c0 = std::clamp(long(std::floor(x0)) - 2 + m, 0L, gc - 1), c1 = std::clamp(long(std::ceil(x1)) + 2 + m, 0L, gc - 1);
+  const long r0 = std::clamp(long(std::floor(y0)) - 2 + m, 0L, gr - 1),
+             r1 = std::clamp(long(std::ceil(y1)) + 2 + m, 0L, gr - 1);
+  const long c0 = std::clamp(long(std::floor(x0)) - 2 + m, 0L, gc - 1),
+             c1 = std::clamp(long(std::ceil(x1)) + 2 + m, 0L, gc - 1);
   Canvas cv;
   cv.row0 = r0;
   cv.col0 = c0;
@@ -158,11 +166,13 @@ void paint_leaves(Canvas& cv, SceneRng& rng, const Palette& pal, double rmin, do
     const double cx = rng.uniform(-ext, double(cv.cols) + ext), cy = rng.uniform(-ext, double(cv.rows) + ext);
     const Rgb col = pal.draw(rng);
     const double reach = rad + 0.5;
-    const long y0 = std::max(0L, long(std::ceil(cy - reach))), y1 = std::min(long(cv.rows) - 1, long(std::floor(cy + reach)));
+    const long y0 = std::max(0L, long(std::ceil(cy - reach))),
+               y1 = std::min(long(cv.rows) - 1, long(std::floor(cy + reach)));
     for (long y = y0; y <= y1; ++y) {
       const double dy = double(y) - cy;
       const double half = std::sqrt(std::max(0.0, reach * reach - dy * dy));
-      const long x0 = std::max(0L, long(std::ceil(cx - half))), x1 = std::min(long(cv.cols) - 1, long(std::floor(cx + half)));
+      const long x0 = std::max(0L, long(std::ceil(cx - half))),
+                 x1 = std::min(long(cv.cols) - 1, long(std::floor(cx + half)));
       for (long x = x0; x <= x1; ++x) {
         const double dx = double(x) - cx;
         const float a = float(std::clamp(reach - std::sqrt(dx * dx + dy * dy), 0.0, 1.0));
@@ -315,7 +325,8 @@ struct Layout {
                   Canvas cv = full_canvas(sc);
                   paint_leaves(cv, r, pal, lo, hi);
                   shade(cv, r, shading);
-                  if (checker_strength > 0) paint_pattern(cv, checker(checker_period), {0.05, 0.05, 0.05}, checker_strength);
+                  if (checker_strength > 0)
+                    paint_pattern(cv, checker(checker_period), {0.05, 0.05, 0.05}, checker_strength);
                   expose(cv, 0.4);
                   return cv;
                 }};
@@ -402,7 +413,8 @@ void plan_cards(Layout& L, std::vector<Plan>& plans) {
 void plan_targets(Layout& L, std::vector<Plan>& plans) {
   const Scene& s = L.s;
   const double W = L.W, H = L.H, M = L.M;
-  plans.push_back(L.ground(0.0, Palette{L.hue(), 0.1, 0.0, 0.25, 0.3, 0.8}, 0.25, std::max(4.0, std::round(M / 45)), 0.5));
+  plans.push_back(
+      L.ground(0.0, Palette{L.hue(), 0.1, 0.0, 0.25, 0.3, 0.8}, 0.25, std::max(4.0, std::round(M / 45)), 0.5));
   for (int k = 0; k < 5; ++k) {  // Siemens stars at 4 … 20 mm
     const double cx = (0.12 + 0.19 * k) * W, cy = 0.3 * H, rad = 0.12 * H;
     const Rgb light = hsv(L.hue(), 0.1, 0.92), dark = hsv(L.hue(), 0.4, 0.08);
@@ -418,10 +430,14 @@ void plan_targets(Layout& L, std::vector<Plan>& plans) {
                        fill(cv, paper);
                        auto top = bar_groups(cx - 0.9 * hx, 0, 1.8 * hx, true);
                        auto left = bar_groups(0, cy, 0.85 * hy, false);
-                       paint_pattern(cv, [=](double x, double y) {
-                         if (y < cy - 0.85 * hy || y > cy + 0.85 * hy) return 0.0;
-                         return y < cy - 0.05 * hy ? top(x, y) : (x < cx - 0.05 * hx && x > cx - 0.9 * hx ? left(x, y) : 0.0);
-                       }, ink);
+                       paint_pattern(
+                           cv,
+                           [=](double x, double y) {
+                             if (y < cy - 0.85 * hy || y > cy + 0.85 * hy) return 0.0;
+                             return y < cy - 0.05 * hy ? top(x, y)
+                                                       : (x < cx - 0.05 * hx && x > cx - 0.9 * hx ? left(x, y) : 0.0);
+                           },
+                           ink);
                        shade(cv, r, 0.1);
                        expose(cv, 0.45);
                        return cv;
@@ -450,8 +466,6 @@ std::vector<std::string> builtin_scenes() {
   return names;
 }
 
-
-
 std::size_t Scene::margin_needed(const LightFieldGeometry& g) const {
   double zmax = 0;
   for (const auto& L : layers) zmax = std::max(zmax, std::fabs(L.z_mm));
@@ -469,8 +483,8 @@ void Scene::validate() const {
     const std::string lw = where + " layer '" + L.name + "'";
     if (!std::isfinite(L.z_mm)) throw Error(lw, "depth must be finite");
     if (L.rows == 0 || L.cols == 0 || L.row0 + L.rows > grid_rows() || L.col0 + L.cols > grid_cols())
-      throw Error(lw, "box lies outside the " + std::to_string(grid_rows()) + "×" + std::to_string(grid_cols()) +
-                          " grid");
+      throw Error(lw,
+                  "box lies outside the " + std::to_string(grid_rows()) + "×" + std::to_string(grid_cols()) + " grid");
     if (L.alpha.size() != L.rows * L.cols || L.color.size() != channels.size() * L.rows * L.cols)
       throw Error(lw, "storage does not match its box and the scene's channels");
     for (std::size_t i = 0; i < L.alpha.size(); ++i) {
@@ -507,8 +521,8 @@ Scene make_scene(const std::string& name, const SceneOptions& o, const LightFiel
     throw Error("scene", "unknown built-in scene '" + name + "'; expected one of " + list);
   }
   if (o.rows < 16 || o.cols < 16 || o.rows > 16384 || o.cols > 16384)
-    throw Error("scene size", "expected 16 to 16384 pixels per axis, got " + std::to_string(o.rows) + "×" +
-                                  std::to_string(o.cols));
+    throw Error("scene size",
+                "expected 16 to 16384 pixels per axis, got " + std::to_string(o.rows) + "×" + std::to_string(o.cols));
   if (o.channels != 1 && o.channels != 3)
     throw Error("scene channels", "expected 1 (grey) or 3 (R, G, B), got " + std::to_string(o.channels));
   if (!std::isfinite(o.plane_z_mm) || std::fabs(o.plane_z_mm) > 50)
@@ -553,9 +567,8 @@ LightField render_scene(const Scene& s, const LightFieldGeometry& g) {
   LightField lf(g, s.rows, s.cols, s.channels);
   std::vector<std::size_t> order(s.layers.size());
   std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return s.layers[a].z_mm < s.layers[b].z_mm;
-  });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return s.layers[a].z_mm < s.layers[b].z_mm; });
   const std::size_t nc = s.channels.size(), W = s.cols, block = 16;
   const std::size_t blocks = (s.rows + block - 1) / block;
   detail::parallel_for(g.views() * blocks, [&](std::size_t item) {

@@ -17,8 +17,8 @@ CoherentModel::CoherentModel(Device& device, const Optics& optics, Precision pre
     : device_(device), optics_(optics), precision_(precision), frames_(frames) {
   optics_.validate();
   if (frames_ < 1 || frames_ > max_frames)
-    throw Error("CoherentModel(frames)", "expected 1 to " + std::to_string(max_frames) + " frames, got " +
-                                             std::to_string(frames_));
+    throw Error("CoherentModel(frames)",
+                "expected 1 to " + std::to_string(max_frames) + " frames, got " + std::to_string(frames_));
   device_.require(precision_, "CoherentModel");
   const std::size_t C = optics_.channels(), M = optics_.grid_rows() * optics_.grid_cols();
   const std::size_t rs = real_size(precision_), L = optics_.lines();
@@ -39,17 +39,19 @@ CoherentModel::CoherentModel(Device& device, const Optics& optics, Precision pre
     auto mib = [](std::size_t b) { return std::to_string((b + (1 << 20) - 1) >> 20) + " MiB"; };
     std::string what = std::to_string(C) + " channel(s) of a " + std::to_string(optics_.grid_rows()) + "×" +
                        std::to_string(optics_.grid_cols()) + " " + to_string(precision_) + " grid";
-    if (nm > 1) what += " in " + std::to_string(nm) + " modes (" + std::to_string(frames_) + " frames × " +
-                        std::to_string(L) + " spectral lines)";
+    if (nm > 1)
+      what += " in " + std::to_string(nm) + " modes (" + std::to_string(frames_) + " frames × " + std::to_string(L) +
+              " spectral lines)";
     if (spectrum > info.max_alloc_bytes)
-      throw Error("CoherentModel(optics)", "one spectrum buffer for " + what + " needs " + mib(spectrum) +
-                                               ", more than the device's largest allocation of " +
-                                               mib(info.max_alloc_bytes) + " (CL_DEVICE_MAX_MEM_ALLOC_SIZE)",
+      throw Error("CoherentModel(optics)",
+                  "one spectrum buffer for " + what + " needs " + mib(spectrum) +
+                      ", more than the device's largest allocation of " + mib(info.max_alloc_bytes) +
+                      " (CL_DEVICE_MAX_MEM_ALLOC_SIZE)",
                   "CL_INVALID_BUFFER_SIZE");
     if (total > info.global_mem_bytes)
-      throw Error("CoherentModel(optics)", "the model's buffers for " + what + " need " + mib(total) +
-                                               ", more than the device's " + mib(info.global_mem_bytes) +
-                                               " of global memory (CL_DEVICE_GLOBAL_MEM_SIZE)",
+      throw Error("CoherentModel(optics)",
+                  "the model's buffers for " + what + " need " + mib(total) + ", more than the device's " +
+                      mib(info.global_mem_bytes) + " of global memory (CL_DEVICE_GLOBAL_MEM_SIZE)",
                   "CL_OUT_OF_RESOURCES");
   }
   // One batched plan transforms every channel at once: same FFT count per channel, fewer launches.
@@ -134,9 +136,10 @@ void CoherentModel::check_phase(const bc::buffer& b, const char* what) const {
 void CoherentModel::check_image(const bc::buffer& b, const char* what) const {
   const std::size_t need = image_size() * real_size(precision_);
   if (b.get() == nullptr || b.size() < need)
-    throw Error(what, "expected a buffer of " + std::to_string(optics_.channels()) + "×" + std::to_string(optics_.rows) +
-                          "×" + std::to_string(optics_.cols) + " " + to_string(precision_) + " values (" +
-                          std::to_string(need) + " bytes), got " + std::to_string(b.get() ? b.size() : 0) + " bytes");
+    throw Error(what, "expected a buffer of " + std::to_string(optics_.channels()) + "×" +
+                          std::to_string(optics_.rows) + "×" + std::to_string(optics_.cols) + " " +
+                          to_string(precision_) + " values (" + std::to_string(need) + " bytes), got " +
+                          std::to_string(b.get() ? b.size() : 0) + " bytes");
 }
 
 void CoherentModel::set_pupil_args(bc::kernel& k, unsigned i, const Pupil& p, std::size_t line) {
@@ -234,8 +237,8 @@ void CoherentModel::view(const Pupil& pupil, bc::buffer& intensity) {
 
 void CoherentModel::view_frame(std::size_t frame, const Pupil& pupil, bc::buffer& intensity) {
   if (frame >= frames_)
-    throw Error("CoherentModel::view_frame(frame)", "expected a frame in [0, " + std::to_string(frames_ - 1) +
-                                                        "], got " + std::to_string(frame));
+    throw Error("CoherentModel::view_frame(frame)",
+                "expected a frame in [0, " + std::to_string(frames_ - 1) + "], got " + std::to_string(frame));
   if (single_mode()) return view(pupil, intensity);
   pupil.validate(optics_);
   check_image(intensity, "CoherentModel::view_frame(intensity)");
@@ -326,8 +329,8 @@ PrunePlan CoherentModel::prune_plan(const Pupil& p) const {
 
 void CoherentModel::residual(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols, double coef,
                              const bc::buffer& scale, const bc::buffer& target, const bc::buffer& v) {
-  set_args(k_residual_, precision_, int(rows), int(cols), int(mrows), int(mcols), int(optics_.channels()),
-           int(stride_), RealArg{coef}, scale, target, v, partials_);
+  set_args(k_residual_, precision_, int(rows), int(cols), int(mrows), int(mcols), int(optics_.channels()), int(stride_),
+           RealArg{coef}, scale, target, v, partials_);
   launch_2d(device_.queue(), k_residual_, stride_, mrows * optics_.channels());
 }
 
@@ -403,8 +406,8 @@ void reserve(bc::buffer& b, const bc::context& ctx, std::size_t bytes) {
 
 std::size_t CoherentModel::device_bytes() const {
   std::size_t n = 0;
-  for (const bc::buffer* b :
-       {&target_, &scale_, &partials_, &image_, &small_t_, &small_treal_, &small_image_, &rowspec_, &colspec_, &energy_})
+  for (const bc::buffer* b : {&target_, &scale_, &partials_, &image_, &small_t_, &small_treal_, &small_image_,
+                              &rowspec_, &colspec_, &energy_})
     if (b->get() != nullptr) n += b->size();
   for (const auto* list : {&lambda_, &alpha_, &spectrum_, &work_, &adjoint_, &small_, &centre_})
     for (const bc::buffer& b : *list)
@@ -465,7 +468,8 @@ void CoherentModel::set_band_args(bc::kernel& k, unsigned i, const Pupil& p, con
   set_pupil_args(k, i, p, line);
 }
 
-double CoherentModel::band_limited_target(const PrunePlan& plan, FftPlan& small_fft, std::vector<double>& host_partials) {
+double CoherentModel::band_limited_target(const PrunePlan& plan, FftPlan& small_fft,
+                                          std::vector<double>& host_partials) {
   auto& q = device_.queue();
   const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols();
   const std::size_t ms = plan.rows, ns = plan.cols;
@@ -584,9 +588,9 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
                                             const std::vector<Pupil>& pupils, const std::vector<bc::buffer>& targets,
                                             bc::buffer& grad_phase) {
   if (targets.size() != pupils.size())
-    throw Error("CoherentModel::loss_and_gradient(targets)", "expected one target per pupil (" +
-                                                                 std::to_string(pupils.size()) + "), got " +
-                                                                 std::to_string(targets.size()));
+    throw Error(
+        "CoherentModel::loss_and_gradient(targets)",
+        "expected one target per pupil (" + std::to_string(pupils.size()) + "), got " + std::to_string(targets.size()));
   for (std::size_t j = 0; j < targets.size(); ++j)
     check_image(targets[j], ("CoherentModel::loss_and_gradient(targets[" + std::to_string(j) + "])").c_str());
   return loss_and_gradient(
@@ -713,7 +717,8 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
 
   phase_gradient(phase, grad_phase);
   if (!std::isfinite(out.loss))
-    throw Error("CoherentModel::loss_and_gradient", "the loss is not finite (NaN or Inf in the phase, targets or scale)");
+    throw Error("CoherentModel::loss_and_gradient",
+                "the loss is not finite (NaN or Inf in the phase, targets or scale)");
   return out;
 }
 
@@ -730,8 +735,8 @@ void CoherentModel::view_vjp(const bc::buffer& phase, const std::vector<Pupil>& 
     pupils[j].validate(optics_, "pupil " + std::to_string(j));
     check_image(grad_images[j], ("CoherentModel::view_vjp(grad_images[" + std::to_string(j) + "])").c_str());
   }
-  if (!k_weight_field_.get()) k_weight_field_ = device_.programs().kernel("intensity.cl", "weight_field", precision_,
-                                                                        vec_define(vec_));
+  if (!k_weight_field_.get())
+    k_weight_field_ = device_.programs().kernel("intensity.cl", "weight_field", precision_, vec_define(vec_));
   set_phase(phase);
   auto& q = device_.queue();
   const std::size_t C = optics_.channels(), mrows = optics_.grid_rows(), mcols = optics_.grid_cols();

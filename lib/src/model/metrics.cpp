@@ -41,8 +41,9 @@ Metrics::Metrics(Device& device, Precision precision, std::size_t channels, std:
     throw Error("Metrics(channels)", "expected 1 to 8 channels, got " + std::to_string(channels_));
   if (rows_ < ssim_window || cols_ < ssim_window)
     throw Error("Metrics(rows, cols)", "SSIM with an " + std::to_string(ssim_window) + "×" +
-                                           std::to_string(ssim_window) + " window needs images of at least that size, got " +
-                                           std::to_string(rows_) + "×" + std::to_string(cols_));
+                                           std::to_string(ssim_window) +
+                                           " window needs images of at least that size, got " + std::to_string(rows_) +
+                                           "×" + std::to_string(cols_));
   if (rows_ * channels_ > std::size_t(std::numeric_limits<int>::max()) || cols_ > 1u << 20)
     throw Error("Metrics(rows, cols)", "image too large for the metric kernels' int indices");
   stride_ = std::min<std::size_t>(stride_, cols_);
@@ -98,8 +99,10 @@ double Metrics::peak(const bc::buffer& intensity, const bc::buffer& target) {
     throw Error("Metrics::compare", s.str());
   }
   if (!(peak > 0))
-    throw Error("Metrics::compare(target)", "the target's peak (maximum over all channels) must be > 0 to normalize "
-                                            "by it, got " + std::to_string(peak));
+    throw Error("Metrics::compare(target)",
+                "the target's peak (maximum over all channels) must be > 0 to normalize "
+                "by it, got " +
+                    std::to_string(peak));
   return peak;
 }
 
@@ -137,13 +140,13 @@ ImageMetrics Metrics::compare(const bc::buffer& intensity, const bc::buffer& tar
 
   const int W = int(ssim_window);
   const std::size_t vrows = rows_ - ssim_window + 1, vcols = cols_ - ssim_window + 1;
-  set_args(k_h_, precision_, int(rows_), int(cols_), int(channels_), W, RealArg{inv_peak}, scale_, window_,
-           intensity, target, planes_);
+  set_args(k_h_, precision_, int(rows_), int(cols_), int(channels_), W, RealArg{inv_peak}, scale_, window_, intensity,
+           target, planes_);
   launch_2d(q, k_h_, vcols, rows_ * channels_);
   constexpr double L = 1.0;  // dynamic range after normalization by the target's peak
   const double c1 = (ssim_k1 * L) * (ssim_k1 * L), c2 = (ssim_k2 * L) * (ssim_k2 * L);
-  set_args(k_v_, precision_, int(rows_), int(cols_), int(channels_), W, int(stride_), RealArg{c1}, RealArg{c2},
-           window_, planes_, partials_);
+  set_args(k_v_, precision_, int(rows_), int(cols_), int(channels_), W, int(stride_), RealArg{c1}, RealArg{c2}, window_,
+           planes_, partials_);
   m.channel_ssim = channel_totals(k_v_, vrows);
   double mean = 0;
   for (double& s : m.channel_ssim) {

@@ -124,8 +124,10 @@ std::vector<ViewWeight> view_weights(const LightFieldGeometry& g, const Pupil& p
     if (!std::isfinite(v)) throw Error(what, std::string(k) + " must be a finite number of mm");
   if (pupil.d <= 0) throw Error(what, "diameter d must be > 0 mm, got " + num(pupil.d));
   if (pupil.kind != PupilKind::disk || pupil.soft_mm != 0 || pupil.filter_radius_mm != 0)
-    throw Error(what, "light-field refocusing has weights for binary disk pupils only (kind=disk, no soft=, no "
-                      "filter=); got " + pupil.to_string());
+    throw Error(what,
+                "light-field refocusing has weights for binary disk pupils only (kind=disk, no soft=, no "
+                "filter=); got " +
+                    pupil.to_string());
   const double b = g.baseline_mm, r = 0.5 * pupil.d;
   std::vector<ViewWeight> out;
   for (std::size_t i = 0; i < g.view_rows; ++i) {
@@ -194,8 +196,10 @@ void Refocuser::init(Device& device, const LightField& lf, RefocusOptions option
   if (rows_ * cols_ > (std::size_t(1) << 31)) throw Error("light field", "views above 2^31 pixels are not supported");
   const std::size_t bytes = lf.data().size() * sizeof(float);
   if (bytes > device.info().max_alloc_bytes)
-    throw Error("light field", "needs " + std::to_string(bytes >> 20) + " MiB on the device, more than its largest "
-                               "allocation of " + std::to_string(device.info().max_alloc_bytes >> 20) + " MiB");
+    throw Error("light field", "needs " + std::to_string(bytes >> 20) +
+                                   " MiB on the device, more than its largest "
+                                   "allocation of " +
+                                   std::to_string(device.info().max_alloc_bytes >> 20) + " MiB");
   names_.clear();
   if (channels_ == lf_channels_)
     names_ = lf.channels();

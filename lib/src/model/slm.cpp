@@ -30,7 +30,10 @@ Quantize parse_quantize(const std::string& t, const std::string& what) {
 }
 
 SlmModel::SlmModel(Device& device, const Optics& optics, Precision precision, std::size_t frames)
-    : device_(device), optics_(optics), precision_(precision), frames_(frames),
+    : device_(device),
+      optics_(optics),
+      precision_(precision),
+      frames_(frames),
       n_(frames * optics.channels() * optics.rows * optics.cols) {
   optics_.validate();
   const SlmCoder coder(optics_);

@@ -51,8 +51,10 @@ void Optics::validate() const {
       throw Error("optics." + key, s.str());
     }
   };
-  if (rows == 0 || rows > 32768) throw Error("optics.slm.rows", "expected an integer in [1, 32768], got " + std::to_string(rows));
-  if (cols == 0 || cols > 32768) throw Error("optics.slm.cols", "expected an integer in [1, 32768], got " + std::to_string(cols));
+  if (rows == 0 || rows > 32768)
+    throw Error("optics.slm.rows", "expected an integer in [1, 32768], got " + std::to_string(rows));
+  if (cols == 0 || cols > 32768)
+    throw Error("optics.slm.cols", "expected an integer in [1, 32768], got " + std::to_string(cols));
   positive(pitch_um, "slm.pitch_um", "µm");
   positive(f1_mm, "f1_mm", "mm");
   // Beyond these the eyebox λ·f1/pitch and the kernels' float frequencies overflow or underflow to Inf/0.

@@ -19,7 +19,8 @@ bool Pupil::overlaps_eyebox(const Optics& optics, std::size_t c) const {
 }
 
 void Pupil::validate(const Optics& optics, const std::string& what) const {
-  for (auto [v, k] : {std::pair{x, "x"}, {y, "y"}, {z, "z"}, {d, "d"}, {soft_mm, "soft"}, {filter_radius_mm, "filter"}}) {
+  for (auto [v, k] :
+       {std::pair{x, "x"}, {y, "y"}, {z, "z"}, {d, "d"}, {soft_mm, "soft"}, {filter_radius_mm, "filter"}}) {
     if (!std::isfinite(v)) throw Error(what, std::string(k) + " must be a finite number of mm");
     // Beyond a kilometre the kernels' float arithmetic (z·λ·f², 2π·x·f) has no significant digits left.
     if (std::fabs(v) > 1e6) {

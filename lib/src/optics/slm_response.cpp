@@ -35,7 +35,8 @@ std::vector<double> SlmResponse::gaussian_taps() const {
 }
 
 void SlmResponse::validate(std::size_t channels) const {
-  if (bits < 1 || bits > 8) throw Error("optics.slm.bits", "expected an integer in [1, 8], got " + std::to_string(bits));
+  if (bits < 1 || bits > 8)
+    throw Error("optics.slm.bits", "expected an integer in [1, 8], got " + std::to_string(bits));
   if (!lut.empty()) {
     if (lut.size() != channels)
       throw Error("optics.slm.lut", "expected one table per wavelength (" + std::to_string(channels) + "), got " +
@@ -49,8 +50,8 @@ void SlmResponse::validate(std::size_t channels) const {
         if (!std::isfinite(lut[c][k]) || std::fabs(lut[c][k]) > 1e3)
           throw Error(key + "[" + std::to_string(k) + "]", "expected a finite phase in radians, got " + num(lut[c][k]));
         if (k > 0 && !(lut[c][k] > lut[c][k - 1]))
-          throw Error(key + "[" + std::to_string(k) + "]", "expected strictly increasing phases, got " +
-                                                               num(lut[c][k]) + " after " + num(lut[c][k - 1]));
+          throw Error(key + "[" + std::to_string(k) + "]",
+                      "expected strictly increasing phases, got " + num(lut[c][k]) + " after " + num(lut[c][k - 1]));
       }
     }
   }
@@ -69,8 +70,8 @@ void SlmResponse::validate(std::size_t channels) const {
       total += kernel[i];
     }
     if (std::fabs(total - 1) > 1e-6)
-      throw Error("optics.slm.fringing.kernel", "expected a normalized kernel (entries summing to 1), got a sum of " +
-                                                    num(total));
+      throw Error("optics.slm.fringing.kernel",
+                  "expected a normalized kernel (entries summing to 1), got a sum of " + num(total));
     for (std::size_t i = 0; i < n; ++i)
       for (std::size_t j = 0; j < n; ++j)
         if (std::fabs(kernel[i * n + j] - kernel[(n - 1 - i) * n + (n - 1 - j)]) > 1e-9)
@@ -103,7 +104,8 @@ std::vector<std::vector<double>> read_lut_csv(const std::string& path, std::size
     while (s >> tok) {
       char* end = nullptr;
       const double v = std::strtod(tok.c_str(), &end);
-      if (end == tok.c_str() || *end) throw Error(path + ":" + std::to_string(ln), "expected a number, got '" + tok + "'");
+      if (end == tok.c_str() || *end)
+        throw Error(path + ":" + std::to_string(ln), "expected a number, got '" + tok + "'");
       row.push_back(v);
     }
     if (channels == 0) channels = row.size(), lut.resize(channels);  // 0: as many columns as the first line

@@ -65,13 +65,16 @@ void EvalSettings::validate() const {
   if (families.empty()) throw Error("evaluate.families", "expected at least one pupil family");
   std::set<Family> seen;
   for (Family f : families)
-    if (!seen.insert(f).second) throw Error("evaluate.families", std::string("family '") + to_string(f) + "' given twice");
+    if (!seen.insert(f).second)
+      throw Error("evaluate.families", std::string("family '") + to_string(f) + "' given twice");
   if (count < 1 || count > 10000)
     throw Error("evaluate.count", "expected 1 to 10000 pupils per family, got " + std::to_string(count));
   if (light_field_grid < 1 || light_field_grid > 100)
-    throw Error("evaluate.light_field_grid", "expected 1 to 100 positions per axis, got " + std::to_string(light_field_grid));
+    throw Error("evaluate.light_field_grid",
+                "expected 1 to 100 positions per axis, got " + std::to_string(light_field_grid));
   auto finite = [](double v, const char* key, const char* unit) {
-    if (!std::isfinite(v)) throw Error(std::string("evaluate.") + key, std::string("expected a finite number (") + unit + ")");
+    if (!std::isfinite(v))
+      throw Error(std::string("evaluate.") + key, std::string("expected a finite number (") + unit + ")");
   };
   finite(z_min_mm, "z_min_mm", "mm");
   finite(z_max_mm, "z_max_mm", "mm");
@@ -127,7 +130,8 @@ std::vector<Pupil> family_pupils(Family family, const Optics& optics, const Eval
       const double d = E * s.light_field_d_frac, h = E / 2 - d / 2;
       const std::size_t n = s.light_field_grid;
       for (std::size_t r = 0; r < n; ++r)
-        for (std::size_t c = 0; c < n; ++c) out.push_back(make(linspace(-h, h, c, n), linspace(-h, h, r, n), z_mid, d, s));
+        for (std::size_t c = 0; c < n; ++c)
+          out.push_back(make(linspace(-h, h, c, n), linspace(-h, h, r, n), z_mid, d, s));
       break;
     }
     case Family::random: {
@@ -160,8 +164,8 @@ EvalResult evaluate(CoherentModel& model, const bc::buffer& phase, const std::ve
   const Optics& optics = model.optics();
   const std::size_t C = optics.channels();
   if (scale.size() != C)
-    throw Error("evaluate(scale)", "expected one scale per channel (" + std::to_string(C) + "), got " +
-                                       std::to_string(scale.size()));
+    throw Error("evaluate(scale)",
+                "expected one scale per channel (" + std::to_string(C) + "), got " + std::to_string(scale.size()));
   for (std::size_t c = 0; c < C; ++c)
     if (!std::isfinite(scale[c])) throw Error("evaluate(scale[" + std::to_string(c) + "])", "expected a finite number");
   if (!targets) throw Error("evaluate(targets)", "expected a target provider");
@@ -199,7 +203,8 @@ EvalResult evaluate(CoherentModel& model, const bc::buffer& phase, const std::ve
   for (Family f : settings.families) {
     std::vector<double> psnr, ssim, psnr_ls, ssim_ls;
     for (const auto& r : result.pupils)
-      if (r.family == f) psnr.push_back(r.psnr), ssim.push_back(r.ssim), psnr_ls.push_back(r.psnr_ls), ssim_ls.push_back(r.ssim_ls);
+      if (r.family == f)
+        psnr.push_back(r.psnr), ssim.push_back(r.ssim), psnr_ls.push_back(r.psnr_ls), ssim_ls.push_back(r.ssim_ls);
     FamilyStats s;
     s.family = f;
     s.count = psnr.size();
@@ -253,7 +258,12 @@ std::string eval_json(const EvalResult& result, const EvalSettings& settings) {
         {"psnr", "10*log10(1/MSE) over all channels and pixels"},
         {"psnr_cap_db", psnr_cap_db},
         {"ssim",
-         {{"window", ssim_window}, {"sigma", ssim_sigma}, {"k1", ssim_k1}, {"k2", ssim_k2}, {"L", 1.0}, {"borders", "valid"},
+         {{"window", ssim_window},
+          {"sigma", ssim_sigma},
+          {"k1", ssim_k1},
+          {"k2", ssim_k2},
+          {"L", 1.0},
+          {"borders", "valid"},
           {"channels", "mean of per-channel SSIM"}}},
         {"ls_scale", "s*_c = sum(I*T)/sum(I^2) per channel and pupil"}}},
   };

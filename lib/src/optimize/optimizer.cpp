@@ -27,29 +27,32 @@ constexpr EnumName<Method> kMethods[] = {
 
 const char* to_string(Method m) { return enum_to_string(kMethods, m); }
 
-Method parse_method(const std::string& text, const std::string& what) { return parse_enum(kMethods, text, what, "method"); }
+Method parse_method(const std::string& text, const std::string& what) {
+  return parse_enum(kMethods, text, what, "method");
+}
 
 void OptimizeSettings::validate() const {
   if (iterations == 0) throw Error("OptimizeSettings.iterations", "must be ≥ 1");
-  if (pupils == 0 || pupils > 64) throw Error("OptimizeSettings.pupils", "expected 1 to 64 pupils per iteration, got " + std::to_string(pupils));
+  if (pupils == 0 || pupils > 64)
+    throw Error("OptimizeSettings.pupils", "expected 1 to 64 pupils per iteration, got " + std::to_string(pupils));
   if (frames == 0 || frames > CoherentModel::max_frames)
-    throw Error("OptimizeSettings.frames", "expected 1 to " + std::to_string(CoherentModel::max_frames) + " frames, got " +
-                                std::to_string(frames));
+    throw Error("OptimizeSettings.frames", "expected 1 to " + std::to_string(CoherentModel::max_frames) +
+                                               " frames, got " + std::to_string(frames));
   phase_adam.validate("OptimizeSettings.phase_adam");
   scale_adam.validate("OptimizeSettings.scale_adam");
-  if (!(init_sigma >= 0) || !std::isfinite(init_sigma)) throw Error("OptimizeSettings.init_sigma", "must be a finite number ≥ 0");
+  if (!(init_sigma >= 0) || !std::isfinite(init_sigma))
+    throw Error("OptimizeSettings.init_sigma", "must be a finite number ≥ 0");
   sampler.validate("OptimizeSettings.sampler");
   if (focal_planes == 0) throw Error("OptimizeSettings.focal_planes", "must be ≥ 1");
-  if (!(stft_filter_frac > 0 && stft_filter_frac <= 2)) throw Error("OptimizeSettings.stft_filter_frac", "must be in (0, 2]");
+  if (!(stft_filter_frac > 0 && stft_filter_frac <= 2))
+    throw Error("OptimizeSettings.stft_filter_frac", "must be in (0, 2]");
   if (!(time_budget_s >= 0) || !std::isfinite(time_budget_s))
     throw Error("OptimizeSettings.time_budget_s", "must be a finite number of seconds ≥ 0 (0 = no budget)");
   if (!(plateau_tol > 0)) throw Error("OptimizeSettings.plateau_tol", "must be > 0");
 }
 
 namespace {
-double now_s() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+double now_s() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 // Mean energy of a Hann window of width 2b per b² of Fourier plane: (∫cos⁴(πx/2b)dx / b)² = (3/4)².
 // STFT targets are views scaled by it, so that they carry the brightness the window passes (as a disk's Σw does).
 constexpr double kHannEnergy = 0.5625;
@@ -89,8 +92,7 @@ std::vector<Pupil> Optimizer::next_pupils() {
   const double Eb = optics_.eyebox_min_mm();
   std::vector<Pupil> out;
   switch (settings_.method) {
-    case Method::slfh:
-      return sampler_.sample(B);
+    case Method::slfh: return sampler_.sample(B);
     case Method::focal_stack: {
       const std::size_t J = settings_.focal_planes;
       for (std::size_t k = 0; k < B; ++k, ++cursor_) {
@@ -220,8 +222,8 @@ std::size_t Optimizer::run(const ProgressFn& progress, const std::atomic<bool>* 
     rec.iteration = iteration_;
     rec.wall_s = elapsed_s_;
     rec.loss = r.loss;
-    if (settings_.probe_every && (iteration_ % settings_.probe_every == 0 || iteration_ == 1 ||
-                                  iteration_ == settings_.iterations))
+    if (settings_.probe_every &&
+        (iteration_ % settings_.probe_every == 0 || iteration_ == 1 || iteration_ == settings_.iterations))
       rec.probe_psnr = probe_psnr();
     history_.push_back(rec);
     if (progress && !progress(rec, scale_)) {
@@ -267,8 +269,8 @@ std::string Optimizer::fingerprint() const {
     << settings_.phase_adam.beta1 << "," << settings_.phase_adam.beta2 << "," << settings_.phase_adam.eps
     << ";lr_s=" << settings_.scale_adam.lr << ";sigma=" << settings_.init_sigma << ";d=" << settings_.sampler.d_min_frac
     << "," << settings_.sampler.d_max_frac << ";z=" << settings_.sampler.z_min_mm << "," << settings_.sampler.z_max_mm
-    << ";prune=" << settings_.prune << ";J=" << settings_.focal_planes << ";stft=" << settings_.stft_filter_frac << ";scene=" << scene_.name()
-    << ";optics=" << optics_.to_json();
+    << ";prune=" << settings_.prune << ";J=" << settings_.focal_planes << ";stft=" << settings_.stft_filter_frac
+    << ";scene=" << scene_.name() << ";optics=" << optics_.to_json();
   if (settings_.frames > 1) s << ";K=" << settings_.frames;  // absent for one frame: older checkpoints still match
   if (settings_.quantize != Quantize::none) s << ";quantize=" << to_string(settings_.quantize);
   return s.str();
@@ -348,7 +350,8 @@ void Optimizer::resume(const std::string& path) {
   get(in, el, path);
   const std::size_t C = optics_.channels(), bytes = model_.phase_size() * real_size(settings_.precision);
   auto sc = get_bytes(in, path, C * 8), sm = get_bytes(in, path, C * 8), sv = get_bytes(in, path, C * 8);
-  if (sc.size() != C * 8 || sm.size() != C * 8 || sv.size() != C * 8) throw Error(path, "scale records have the wrong size");
+  if (sc.size() != C * 8 || sm.size() != C * 8 || sv.size() != C * 8)
+    throw Error(path, "scale records have the wrong size");
   get(in, ts, path);
   get(in, tp, path);
   auto adam = get_bytes(in, path, 2 * bytes), phase = get_bytes(in, path, bytes);
@@ -369,7 +372,8 @@ void Optimizer::resume(const std::string& path) {
         std::memcpy(&f, b.data() + k, 4);
         v = f;
       }
-      if (!std::isfinite(v)) throw Error(path, std::string(what) + " holds a non-finite value; the checkpoint is corrupt");
+      if (!std::isfinite(v))
+        throw Error(path, std::string(what) + " holds a non-finite value; the checkpoint is corrupt");
     }
   };
   finite(phase, "the phase record");

@@ -17,9 +17,9 @@ LightFieldTargets::LightFieldTargets(Device& device, const LightField& lf, const
                                      std::string name, RefocusOptions options)
     : refocuser_(device, lf, precision, with_channels(options, optics)), name_(std::move(name)) {
   if (lf.rows() != optics.rows || lf.cols() != optics.cols)
-    throw Error("light field '" + name_ + "'",
-                "is " + std::to_string(lf.rows()) + "×" + std::to_string(lf.cols()) + " pixels but the SLM is " +
-                    std::to_string(optics.rows) + "×" + std::to_string(optics.cols) + " (conform it first)");
+    throw Error("light field '" + name_ + "'", "is " + std::to_string(lf.rows()) + "×" + std::to_string(lf.cols()) +
+                                                   " pixels but the SLM is " + std::to_string(optics.rows) + "×" +
+                                                   std::to_string(optics.cols) + " (conform it first)");
 }
 
 void LightFieldTargets::refocus(const Pupil& pupil, bc::buffer& target) { refocuser_.refocus(pupil, target); }

@@ -30,7 +30,9 @@ struct Canvas {
   Canvas(int r, int c, Rgb bg) : rows(r), cols(c), px(std::size_t(r) * std::size_t(c) * 3), cx1(c), cy1(r) {
     for (std::size_t i = 0; i < px.size(); i += 3) std::copy(bg.begin(), bg.end(), px.begin() + std::ptrdiff_t(i));
   }
-  void clip(int x0, int y0, int x1, int y1) { cx0 = std::max(0, x0), cy0 = std::max(0, y0), cx1 = std::min(cols, x1), cy1 = std::min(rows, y1); }
+  void clip(int x0, int y0, int x1, int y1) {
+    cx0 = std::max(0, x0), cy0 = std::max(0, y0), cx1 = std::min(cols, x1), cy1 = std::min(rows, y1);
+  }
   void unclip() { cx0 = 0, cy0 = 0, cx1 = cols, cy1 = rows; }
   void set(int x, int y, Rgb c) {
     if (x < cx0 || y < cy0 || x >= cx1 || y >= cy1) return;
@@ -252,8 +254,12 @@ Raster render_line_plot(const LinePlot& plot, const std::string& what) {
 
   const Axis xa = linear_axis(xr.lo, xr.hi, false);
   const bool have_left = !lr.empty(), have_right = !rr.empty();
-  const Axis la = !have_left ? linear_axis(0, 1, true) : plot.log_left ? log_axis(lr.lo, lr.hi) : linear_axis(lr.lo, lr.hi, true);
-  const Axis ra = rr.empty() ? linear_axis(0, 1, true) : plot.log_right ? log_axis(rr.lo, rr.hi) : linear_axis(rr.lo, rr.hi, true);
+  const Axis la = !have_left      ? linear_axis(0, 1, true)
+                  : plot.log_left ? log_axis(lr.lo, lr.hi)
+                                  : linear_axis(lr.lo, lr.hi, true);
+  const Axis ra = rr.empty()       ? linear_axis(0, 1, true)
+                  : plot.log_right ? log_axis(rr.lo, rr.hi)
+                                   : linear_axis(rr.lo, rr.hi, true);
 
   const int W = int(plot.width), H = int(plot.height), pad = 10;
   const int title_h = plot.title.empty() ? 0 : text_h + pad;
@@ -261,8 +267,8 @@ Raster render_line_plot(const LinePlot& plot, const std::string& what) {
   const int top = pad + title_h + legend_h + cap_h / 2;
   const int bottom = H - (pad + (plot.x_label.empty() ? 0 : text_h + pad) + text_h + 8);
   const int left = pad + (plot.left_label.empty() ? 0 : text_h + pad) + (have_left ? tick_label_width(la) : 0) + 10;
-  const int right = have_right ? W - (pad + (plot.right_label.empty() ? 0 : text_h + pad) + tick_label_width(ra) + 10)
-                               : W - 3 * pad;
+  const int right =
+      have_right ? W - (pad + (plot.right_label.empty() ? 0 : text_h + pad) + tick_label_width(ra) + 10) : W - 3 * pad;
   if (right - left < 60 || bottom - top < 40)
     throw Error(what, "plot of " + std::to_string(W) + "×" + std::to_string(H) +
                           " pixels leaves no room for the axes and labels");
@@ -362,10 +368,11 @@ Prepared prepare(const Tile& t, const TileGridStyle& style, const std::string& n
   const Image& im = t.image;
   const std::size_t C = im.channels.size();
   if (im.rows == 0 || im.cols == 0) throw Error(what, name + " is an empty image");
-  if (C != 1 && C != 3) throw Error(what, name + " has " + std::to_string(C) + " channels; expected 1 (gray) or 3 (RGB)");
+  if (C != 1 && C != 3)
+    throw Error(what, name + " has " + std::to_string(C) + " channels; expected 1 (gray) or 3 (RGB)");
   if (im.data.size() != im.pixels() * C)
-    throw Error(what, name + ": data holds " + std::to_string(im.data.size()) + " values, expected rows × cols × channels = " +
-                          std::to_string(im.pixels() * C));
+    throw Error(what, name + ": data holds " + std::to_string(im.data.size()) +
+                          " values, expected rows × cols × channels = " + std::to_string(im.pixels() * C));
   double own = 0;
   for (std::size_t i = 0; i < im.data.size(); ++i) {
     if (!std::isfinite(im.data[i])) {
@@ -377,13 +384,12 @@ Prepared prepare(const Tile& t, const TileGridStyle& style, const std::string& n
     own = std::max(own, double(im.data[i]));
   }
   if (!std::isfinite(t.peak) || t.peak < 0)
-    throw Error(what, name + ": peak must be a finite number ≥ 0 (0 = the tile's own maximum), got " +
-                          std::to_string(t.peak));
+    throw Error(
+        what, name + ": peak must be a finite number ≥ 0 (0 = the tile's own maximum), got " + std::to_string(t.peak));
   const double peak = t.peak > 0 ? t.peak : own > 0 ? own : 1.0;
   auto ceil_div = [](std::size_t a, std::size_t b) { return b == 0 ? std::size_t(1) : (a + b - 1) / b; };
-  const std::size_t f = std::max<std::size_t>(
-      {1, style.max_tile_rows ? ceil_div(im.rows, style.max_tile_rows) : 1,
-       style.max_tile_cols ? ceil_div(im.cols, style.max_tile_cols) : 1});
+  const std::size_t f = std::max<std::size_t>({1, style.max_tile_rows ? ceil_div(im.rows, style.max_tile_rows) : 1,
+                                               style.max_tile_cols ? ceil_div(im.cols, style.max_tile_cols) : 1});
   Prepared p{ceil_div(im.rows, f), ceil_div(im.cols, f), {}};
   p.rgb.resize(p.rows * p.cols * 3);
   for (std::size_t y = 0; y < p.rows; ++y)
@@ -426,8 +432,9 @@ Raster render_tile_grid(const std::vector<std::vector<Tile>>& rows, const TileGr
   long long W = gap, H = gap;
   for (int w : col_w) W += w + gap;
   for (int h : row_h) H += h + gap;
-  if (W * H > (1LL << 28)) throw Error(what, "the grid would be " + std::to_string(W) + "×" + std::to_string(H) +
-                                                 " pixels; reduce TileGridStyle::max_tile_rows/cols");
+  if (W * H > (1LL << 28))
+    throw Error(what, "the grid would be " + std::to_string(W) + "×" + std::to_string(H) +
+                          " pixels; reduce TileGridStyle::max_tile_rows/cols");
   Canvas cv(int(H), int(W), Rgb{32, 32, 32});
   int y = gap;
   for (std::size_t r = 0; r < rows.size(); ++r) {

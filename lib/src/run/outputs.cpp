@@ -101,8 +101,8 @@ PhaseFile read_phase_exr(const std::string& path, const Optics* optics) {
   f.frames = parts.size();
   const std::string where0 = parts.size() == 1 ? path : path + " (part " + parts[0] + ")";
   if (parts.size() > 1 && parts[0] != frame_part_name(0))
-    throw Error(path, "is a multi-part file whose first part is '" + parts[0] + "'; expected frame parts frame0 … frame" +
-                          std::to_string(parts.size() - 1));
+    throw Error(path, "is a multi-part file whose first part is '" + parts[0] +
+                          "'; expected frame parts frame0 … frame" + std::to_string(parts.size() - 1));
   check_phase_part(where0, img, f.optics);
   f.phase = std::move(img.data);
   // Every further frame must agree with the first: same size, channels and optics.
@@ -196,8 +196,7 @@ std::string metrics_json(const RunFacts& f, const std::vector<double>& scale, co
   j["focus_range_mm"] = {f.z_min_mm, f.z_max_mm};
   j["frames"] = f.frames;
   if (f.pupil_d_max_mm > 0) j["pupil_diameters_mm"] = {f.pupil_d_min_mm, f.pupil_d_max_mm};
-  if (!f.spectrum.fwhm_nm.empty())
-    j["spectrum"] = {{"fwhm_nm", f.spectrum.fwhm_nm}, {"lines", f.spectrum.lines}};
+  if (!f.spectrum.fwhm_nm.empty()) j["spectrum"] = {{"fwhm_nm", f.spectrum.fwhm_nm}, {"lines", f.spectrum.lines}};
   if (f.device_memory_bytes) j["device_memory_bytes"] = f.device_memory_bytes;
   if (!f.quantize.empty()) j["slm"] = {{"bits", f.slm_bits}, {"quantize", f.quantize}};
   j["scale"] = scale;
@@ -248,8 +247,8 @@ void write_views_png(const std::string& path, CoherentModel& model, const bc::bu
     Image first = download_image(model, img);
     apply_scale(first);
     l2 << "mean of " << model.frames() << " frames " << std::fixed << r.psnr << " dB";
-    rows.push_back({Tile{t, "target " + label.str(), peak}, Tile{first, "frame 0 alone", peak},
-                    Tile{sim, l2.str(), peak}});
+    rows.push_back(
+        {Tile{t, "target " + label.str(), peak}, Tile{first, "frame 0 alone", peak}, Tile{sim, l2.str(), peak}});
   }
   write_tile_grid(path, rows);
 }

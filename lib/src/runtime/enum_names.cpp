@@ -13,9 +13,10 @@ std::string choice_list(const char* const* names, std::size_t count) {
   return s;
 }
 
-void throw_unknown_name(const std::string& what, const std::string& text, const char* const* names,
-                        std::size_t count, const char* noun) {
-  if (noun) throw Error(what, "unknown " + std::string(noun) + " '" + text + "'; expected " + choice_list(names, count));
+void throw_unknown_name(const std::string& what, const std::string& text, const char* const* names, std::size_t count,
+                        const char* noun) {
+  if (noun)
+    throw Error(what, "unknown " + std::string(noun) + " '" + text + "'; expected " + choice_list(names, count));
   throw Error(what, "expected " + choice_list(names, count) + ", got '" + text + "'");
 }
 

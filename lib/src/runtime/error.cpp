@@ -26,8 +26,7 @@ Error::Error(std::string where, std::string message, std::string code, std::stri
 std::string cl_error_name(int code) {
   switch (code) {
 #define HOLOCL_CASE(x) \
-  case x:              \
-    return #x;
+  case x: return #x;
     HOLOCL_CASE(CL_SUCCESS)
     HOLOCL_CASE(CL_DEVICE_NOT_FOUND)
     HOLOCL_CASE(CL_DEVICE_NOT_AVAILABLE)
@@ -88,8 +87,7 @@ std::string cl_error_name(int code) {
     HOLOCL_CASE(CL_INVALID_LINKER_OPTIONS)
     HOLOCL_CASE(CL_INVALID_DEVICE_PARTITION_COUNT)
 #undef HOLOCL_CASE
-    default:
-      return "CL_UNKNOWN_ERROR(" + std::to_string(code) + ")";
+    default: return "CL_UNKNOWN_ERROR(" + std::to_string(code) + ")";
   }
 }
 

@@ -63,7 +63,8 @@ std::vector<unsigned char> load_entry(const fs::path& path) {
 }
 
 std::string entry_header(const std::vector<unsigned char>& bin) {
-  const std::uint64_t n = bin.size(), h = fnv1a(std::string_view(reinterpret_cast<const char*>(bin.data()), bin.size()));
+  const std::uint64_t n = bin.size(),
+                      h = fnv1a(std::string_view(reinterpret_cast<const char*>(bin.data()), bin.size()));
   std::string out(kEntryMagic, 8);
   out.append(reinterpret_cast<const char*>(&n), 8);
   out.append(reinterpret_cast<const char*>(&h), 8);

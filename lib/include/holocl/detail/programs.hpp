@@ -37,8 +37,7 @@ class Programs {
 
   /// The program of `file` prefixed by common.cl, built for `precision` with extra `defines`
   /// ("-DVEC=8"). Build failures throw holocl::Error with the build log.
-  boost::compute::program program(const std::string& file, Precision precision,
-                                  const std::string& defines = {});
+  boost::compute::program program(const std::string& file, Precision precision, const std::string& defines = {});
   boost::compute::kernel kernel(const std::string& file, const std::string& name, Precision precision,
                                 const std::string& defines = {});
 

@@ -12,13 +12,13 @@
 namespace holocl {
 
 struct KernelParams {
-  int vec = 1;  ///< HOLOCL_VEC: neighbouring elements per work-item in the math-heavy kernels (1, 2, 4, 8)
-  std::string source;  ///< where `vec` came from ("table: pthread", "default GPU", "HOLOCL_VEC")
-  int refocus_vec = 8;          ///< RF_VEC: pixels per work-item of refocus.cl
-  int refocus_segment = 256;    ///< RF_SEG: pixels per work-item of refocus_rows
-  bool refocus_per_row = true;  ///< refocus_rows (taps outermost, CPUs) rather than refocus (one pixel per item)
-  int band_run = 32;            ///< HOLOCL_BAND_RUN: bins per work-item of band_columns and band_rows
-  int partial_stride = 64;      ///< work-items per row of the residual kernels' partial sums
+  int vec = 1;          ///< HOLOCL_VEC: neighbouring elements per work-item in the math-heavy kernels (1, 2, 4, 8)
+  std::string source;   ///< where `vec` came from ("table: pthread", "default GPU", "HOLOCL_VEC")
+  int refocus_vec = 8;  ///< RF_VEC: pixels per work-item of refocus.cl
+  int refocus_segment = 256;        ///< RF_SEG: pixels per work-item of refocus_rows
+  bool refocus_per_row = true;      ///< refocus_rows (taps outermost, CPUs) rather than refocus (one pixel per item)
+  int band_run = 32;                ///< HOLOCL_BAND_RUN: bins per work-item of band_columns and band_rows
+  int partial_stride = 64;          ///< work-items per row of the residual kernels' partial sums
   double prune_max_fraction = 0.3;  ///< CoherentModel's prune bar: a pupil prunes at most at this share of pixels
 };
 
