@@ -660,9 +660,10 @@ BOOST_AUTO_TEST_CASE(catalogue_rows_all_have_tests) {
   for (auto it = std::sregex_iterator(doc.begin(), doc.end(), doc_row); it != std::sregex_iterator(); ++it) {
     BOOST_TEST(listed.insert((*it)[1].str()).second, "row " << (*it)[1].str() << " appears twice in the catalogue");
   }
-  // C++: row("<id>", ...) or BOOST_TEST_CONTEXT("catalogue row <id>"); shell: a line `row <id> ...`,
+  // C++: row("<id>", ...) (the id may start the next line) or BOOST_TEST_CONTEXT("catalogue row <id>"); shell: a
+  // line `row <id> ...`,
   // `VAR=value device_row <id> ...` or `fault <id> ...`.
-  const std::regex cpp_row(R"re((?:row\(|BOOST_TEST_CONTEXT\()"(?:catalogue row )?([A-Z]+[0-9]+)")re"),
+  const std::regex cpp_row(R"re((?:row\(|BOOST_TEST_CONTEXT\()\s*"(?:catalogue row )?([A-Z]+[0-9]+)")re"),
       sh_row(R"re(\n(?:[A-Z_]+=[^ ]* )*(?:row|device_row|fault) ([A-Z]+[0-9]+) )re");
   for (const char* f :
        {"test/test_bad_inputs.cpp", "test/test_faults.cpp", "bindings/python/tests/test_bad_inputs.py"}) {

@@ -207,7 +207,12 @@ BOOST_AUTO_TEST_CASE(kernel_cache_survives_damage_and_a_full_disk) {
       BOOST_CHECK_NO_THROW(p.program("adam.cl", Precision::f32));
       BOOST_TEST(p.stats().built_from_source == 1u);
       BOOST_TEST(p.stats().loaded_from_disk == 0u);
-      BOOST_TEST(slurp(entry.string()).size() == good.size());
+      // The replacement is a whole entry: the next Programs loads it instead of building (its bytes need not equal
+      // the first build's, PoCL's binaries carry the work-group variants compiled so far).
+      Programs again(device().context(), device().device(), cache.string());
+      BOOST_CHECK_NO_THROW(again.program("adam.cl", Precision::f32));
+      BOOST_TEST(again.stats().loaded_from_disk == 1u);
+      BOOST_TEST(again.stats().built_from_source == 0u);
     }
   {
     Programs p(device().context(), device().device(), cache.string());

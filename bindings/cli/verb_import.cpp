@@ -26,6 +26,27 @@ const std::map<std::string, std::string>& option_of() {
   return m;
 }
 
+// What the import did, on stderr: files, grid, views, fit, baseline, pitch, the disparity-to-depth map, times.
+void print_import_report(const ImportResult& r, const ImportSettings& s, double read_s, double write_s) {
+  const LightField& lf = r.lightfield;
+  std::fprintf(stderr,
+               "import: %zu files (%s%s, %s decoding) of %zux%zu from a %zux%zu grid -> %zux%zu views of %zux%zu %s "
+               "(fit %s), baseline %.4f mm, pitch %.3f um\n",
+               r.files.size(), to_string(r.format),
+               r.bit_depth ? (" " + std::to_string(r.bit_depth) + "-bit").c_str() : "", to_string(r.transfer),
+               r.source_rows, r.source_cols, r.grid_rows, r.grid_cols, lf.view_rows(), lf.view_cols(), lf.rows(),
+               lf.cols(), lf.channel_count() == 3 ? "RGB" : "grey", to_string(s.fit), lf.geometry().baseline_mm,
+               lf.geometry().pitch_um);
+  std::fprintf(stderr, "import: z = (d - %g) * %.5f mm per pixel of disparity", r.zero_disparity_px,
+               r.mm_per_disparity_px);
+  if (r.depth_range_mm)
+    std::fprintf(stderr, "; disparity %.4g..%.4g px -> depth range %.4g..%.4g mm (%s)\n", r.disparity_range->first,
+                 r.disparity_range->second, r.depth_range_mm->first, r.depth_range_mm->second, kDepthRangeAttribute);
+  else
+    std::fprintf(stderr, "; no disparity range given: no depth range stored (optimize will use 0..20 mm)\n");
+  std::fprintf(stderr, "import: read %.2f s, write %.2f s; peak RSS %.0f MiB\n", read_s, write_s, peak_rss_mib());
+}
+
 int import_verb(int argc, char** argv) {
   Args a(
       "import",
@@ -108,23 +129,7 @@ int import_verb(int argc, char** argv) {
   else
     write_lightfield(out, r.lightfield, attrs, compression);
   const double t2 = now_s();
-  const LightField& lf = r.lightfield;
-  std::fprintf(stderr,
-               "import: %zu files (%s%s, %s decoding) of %zux%zu from a %zux%zu grid -> %zux%zu views of %zux%zu %s "
-               "(fit %s), baseline %.4f mm, pitch %.3f um\n",
-               r.files.size(), to_string(r.format),
-               r.bit_depth ? (" " + std::to_string(r.bit_depth) + "-bit").c_str() : "", to_string(r.transfer),
-               r.source_rows, r.source_cols, r.grid_rows, r.grid_cols, lf.view_rows(), lf.view_cols(), lf.rows(),
-               lf.cols(), lf.channel_count() == 3 ? "RGB" : "grey", to_string(s.fit), lf.geometry().baseline_mm,
-               lf.geometry().pitch_um);
-  std::fprintf(stderr, "import: z = (d - %g) * %.5f mm per pixel of disparity", r.zero_disparity_px,
-               r.mm_per_disparity_px);
-  if (r.depth_range_mm)
-    std::fprintf(stderr, "; disparity %.4g..%.4g px -> depth range %.4g..%.4g mm (%s)\n", r.disparity_range->first,
-                 r.disparity_range->second, r.depth_range_mm->first, r.depth_range_mm->second, kDepthRangeAttribute);
-  else
-    std::fprintf(stderr, "; no disparity range given: no depth range stored (optimize will use 0..20 mm)\n");
-  std::fprintf(stderr, "import: read %.2f s, write %.2f s; peak RSS %.0f MiB\n", t1 - t0, t2 - t1, peak_rss_mib());
+  print_import_report(r, s, t1 - t0, t2 - t1);
   std::cout << "wrote " << out << "\n";
   return 0;
 }

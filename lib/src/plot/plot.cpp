@@ -243,14 +243,21 @@ void draw_legend(Canvas& cv, const LinePlot& plot, bool have_left, int y, int W,
 }
 }  // namespace
 
-Raster render_line_plot(const LinePlot& plot, const std::string& what) {
+namespace {
+// Every check before drawing: the size, each series' values, something to plot. Fills the data ranges.
+void check_line_plot(const LinePlot& plot, const std::string& what, Range& xr, Range& lr, Range& rr) {
   if (plot.width < 320 || plot.height < 200 || plot.width > 8192 || plot.height > 8192)
     throw Error(what, "plot size must be between 320×200 and 8192×8192 pixels, got " + std::to_string(plot.width) +
                           "×" + std::to_string(plot.height));
-  Range xr, lr, rr;
   check_series(plot.left, "left", plot.log_left, what, xr, lr);
   check_series(plot.right, "right", plot.log_right, what, xr, rr);
   if (xr.empty()) throw Error(what, "nothing to plot: every series is empty");
+}
+}  // namespace
+
+Raster render_line_plot(const LinePlot& plot, const std::string& what) {
+  Range xr, lr, rr;
+  check_line_plot(plot, what, xr, lr, rr);
 
   const Axis xa = linear_axis(xr.lo, xr.hi, false);
   const bool have_left = !lr.empty(), have_right = !rr.empty();
