@@ -117,34 +117,15 @@ void SlmModel::convolve(const bc::buffer& in, bc::buffer& out, bool adjoint) {
     // Separable: columns then rows forward; the adjoint of a product is the product of adjoints in reverse order
     // (the two passes commute here, but the order is kept exact anyway).
     auto pass = [&](const bc::buffer& src, bc::buffer& dst, int axis) {
-      bc::kernel& k = k_fringe1_;
-      k.set_arg(0, rows);
-      k.set_arg(1, cols);
-      k.set_arg(2, images);
-      k.set_arg(3, axis);
-      k.set_arg(4, radius_);
-      k.set_arg(5, edge);
-      k.set_arg(6, int(adjoint));
-      k.set_arg(7, taps_);
-      k.set_arg(8, src);
-      k.set_arg(9, dst);
-      launch_2d(q, k, optics_.cols, optics_.rows * std::size_t(images));
+      set_args(k_fringe1_, precision_, rows, cols, images, axis, radius_, edge, int(adjoint), taps_, src, dst);
+      launch_2d(q, k_fringe1_, optics_.cols, optics_.rows * std::size_t(images));
     };
     pass(in, tmp_, adjoint ? 1 : 0);
     pass(tmp_, out, adjoint ? 0 : 1);
     return;
   }
-  bc::kernel& k = k_fringe2_;
-  k.set_arg(0, rows);
-  k.set_arg(1, cols);
-  k.set_arg(2, images);
-  k.set_arg(3, radius_);
-  k.set_arg(4, edge);
-  k.set_arg(5, int(adjoint));
-  k.set_arg(6, taps_);
-  k.set_arg(7, in);
-  k.set_arg(8, out);
-  launch_2d(q, k, optics_.cols, optics_.rows * std::size_t(images));
+  set_args(k_fringe2_, precision_, rows, cols, images, radius_, edge, int(adjoint), taps_, in, out);
+  launch_2d(q, k_fringe2_, optics_.cols, optics_.rows * std::size_t(images));
 }
 
 void SlmModel::fringe_forward(const bc::buffer& in, bc::buffer& out) {
