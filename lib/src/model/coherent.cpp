@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "holocl/error.hpp"
+#include "holocl/detail/kernel_args.hpp"
 #include "holocl/detail/launch.hpp"
 #include "holocl/detail/programs.hpp"
 #include "holocl/detail/tuning.hpp"
@@ -143,19 +144,7 @@ void CoherentModel::check_image(const bc::buffer& b, const char* what) const {
 }
 
 void CoherentModel::set_pupil_args(bc::kernel& k, unsigned i, const Pupil& p, std::size_t line) {
-  k.set_arg(i++, int(optics_.grid_rows()));
-  k.set_arg(i++, int(optics_.grid_cols()));
-  k.set_arg(i++, int(optics_.channels()));
-  k.set_arg(i++, lambda_.at(line));
-  set_real_arg(k, i++, optics_.pitch_mm(), precision_);
-  set_real_arg(k, i++, optics_.f1_mm, precision_);
-  set_real_arg(k, i++, p.x, precision_);
-  set_real_arg(k, i++, p.y, precision_);
-  set_real_arg(k, i++, p.z, precision_);
-  set_real_arg(k, i++, p.d, precision_);
-  set_real_arg(k, i++, p.soft_mm, precision_);
-  set_real_arg(k, i++, p.filter_radius_mm, precision_);
-  k.set_arg(i++, int(p.kind == PupilKind::hann ? 1 : 0));
+  kernel_args::pupil(k, i, optics_, lambda_.at(line), p, precision_);
 }
 
 void CoherentModel::set_phase(const bc::buffer& phase) {
@@ -163,13 +152,7 @@ void CoherentModel::set_phase(const bc::buffer& phase) {
   const int C = int(optics_.channels());
   const std::size_t gx = optics_.grid_cols() / vec_, gy = optics_.grid_rows() * C;
   if (single_mode()) {
-    k_field_.set_arg(0, int(optics_.rows));
-    k_field_.set_arg(1, int(optics_.cols));
-    k_field_.set_arg(2, int(optics_.grid_rows()));
-    k_field_.set_arg(3, int(optics_.grid_cols()));
-    k_field_.set_arg(4, C);
-    k_field_.set_arg(5, phase);
-    k_field_.set_arg(6, spectrum_[0]);
+    kernel_args::phase_to_field(k_field_, kernel_args::field_grid(optics_), phase, spectrum_[0]);
     launch_2d(device_.queue(), k_field_, gx, gy);
     fft_->forward(device_.queue(), spectrum_[0]);
     fft_count_ += C;
@@ -194,9 +177,7 @@ void CoherentModel::set_phase(const bc::buffer& phase) {
 }
 
 void CoherentModel::apply_pupil(std::size_t mode, const Pupil& p, bc::buffer& out) {
-  k_apply_.set_arg(0, spectrum_[mode]);
-  k_apply_.set_arg(1, out);
-  set_pupil_args(k_apply_, 2, p, modes_[mode].line);
+  kernel_args::apply_pupil(k_apply_, spectrum_[mode], out, optics_, lambda_.at(modes_[mode].line), p, precision_);
   launch_2d(device_.queue(), k_apply_, optics_.grid_cols() / vec_, optics_.grid_rows() * optics_.channels());
 }
 
@@ -259,8 +240,7 @@ void CoherentModel::view_frame(std::size_t frame, const Pupil& pupil, bc::buffer
 void CoherentModel::pupil_gain(const Pupil& pupil, bc::buffer& out) {
   const std::size_t need = optics_.channels() * optics_.grid_rows() * optics_.grid_cols() * 2 * real_size(precision_);
   if (out.size() < need) throw Error("CoherentModel::pupil_gain(out)", "buffer smaller than the computational grid");
-  k_gain_.set_arg(0, out);
-  set_pupil_args(k_gain_, 1, pupil);
+  kernel_args::pupil_gain(k_gain_, out, optics_, lambda_.at(0), pupil, precision_);
   launch_2d(device_.queue(), k_gain_, optics_.grid_cols() / vec_, optics_.grid_rows() * optics_.channels());
 }
 
@@ -329,8 +309,8 @@ PrunePlan CoherentModel::prune_plan(const Pupil& p) const {
 
 void CoherentModel::residual(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols, double coef,
                              const bc::buffer& scale, const bc::buffer& target, const bc::buffer& v) {
-  set_args(k_residual_, precision_, int(rows), int(cols), int(mrows), int(mcols), int(optics_.channels()), int(stride_),
-           RealArg{coef}, scale, target, v, partials_);
+  const kernel_args::FieldGrid g{int(rows), int(cols), int(mrows), int(mcols), int(optics_.channels())};
+  kernel_args::residual_adjoint(k_residual_, precision_, g, int(stride_), coef, scale, target, v, partials_);
   launch_2d(device_.queue(), k_residual_, stride_, mrows * optics_.channels());
 }
 
@@ -349,10 +329,8 @@ void CoherentModel::weight_field(std::size_t rows, std::size_t cols, std::size_t
 }
 
 void CoherentModel::accumulate_adjoint(std::size_t mode, const Pupil& p, bool add) {
-  k_accumulate_.set_arg(0, work_[mode]);
-  k_accumulate_.set_arg(1, adjoint_[mode]);
-  k_accumulate_.set_arg(2, int(add));
-  set_pupil_args(k_accumulate_, 3, p, modes_[mode].line);
+  kernel_args::accumulate_adjoint(k_accumulate_, work_[mode], adjoint_[mode], add, optics_,
+                                  lambda_.at(modes_[mode].line), p, precision_);
   launch_2d(device_.queue(), k_accumulate_, optics_.grid_cols() / vec_, optics_.grid_rows() * optics_.channels());
 }
 
@@ -646,8 +624,7 @@ void CoherentModel::phase_gradient(const bc::buffer& phase, bc::buffer& grad_pha
   if (nm == 1) {
     fft_->inverse(q, adjoint_[0]);
     fft_count_ += C;
-    set_args(k_grad_, precision_, int(optics_.rows), int(optics_.cols), int(mrows), int(mcols), int(C), phase,
-             adjoint_[0], grad_phase);
+    kernel_args::phase_gradient(k_grad_, kernel_args::field_grid(optics_), phase, adjoint_[0], grad_phase);
     launch_2d(q, k_grad_, optics_.cols / vec_, optics_.rows * C);
   } else {
     // Each mode's adjoint into its frame's slice; a frame's further lines add to it.
