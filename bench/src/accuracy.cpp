@@ -91,12 +91,12 @@ double rel_l2(const std::vector<double>& a, const std::vector<double>& ref) {
 int run(int argc, char** argv) {
   Cli cli("bench_accuracy", "Error of one loss_and_gradient against its time, per precision/FFT/vector width/pruning.");
   cli.add_common();
-  add_slm_size_options(cli, 540, 960, 270, 480);
+  add_slm_size_options(cli, kHalfHd);
   if (!cli.parse(argc, argv)) return 0;
   Device dev = Device::select(cli.get("device"));
   if (printed_slug(cli, dev)) return 0;
   const bool quick = cli.has("quick");
-  const Optics o = slm_optics(cli, 540, 960, 270, 480);
+  const Optics o = slm_optics(cli, kHalfHd);
   // 24 variants timed in turns: 5 (quick) / 10 turns keep the suite's budget; the spread is in min/max.
   const int reps = int(cli.get_int("repeats", quick ? 5 : 10, 1, 100000));
   const std::string dir = results_dir(cli, dev);
@@ -248,9 +248,7 @@ int run(int argc, char** argv) {
     md << "**Taken under load**: other processes used " << percent(others)
        << " of all CPUs while these were timed; times are inflated alike, since the variants took turns.\n\n";
   md << t.str() << "\n![error against time](accuracy.png)\n";
-  atomic_write(dir + "/accuracy.json", root.dump(2, true) + "\n");
-  atomic_write(dir + "/accuracy.md", md.str());
-  std::cout << md.str() << "\nwrote " << dir << "/accuracy.json and accuracy.md\n";
+  write_results(dir, "accuracy", root, md.str());
   return 0;
 }
 

@@ -220,9 +220,7 @@ int run(int argc, char** argv) {
     md << " Host L3 reported: " << l3 / (1024 * 1024) << " MiB, so rows whose three arrays fit in it may be "
        << "cache-resident rather than DRAM bandwidth.";
   md << " Load average (1 min) " << fmt(load0) << " at start, " << fmt(load_average()) << " at end.\n\n" << t.str();
-  atomic_write(dir + "/bandwidth.json", root.dump(2, true) + "\n");
-  atomic_write(dir + "/bandwidth.md", md.str());
-  std::cout << md.str() << "\nwrote " << dir << "/bandwidth.json and bandwidth.md\n";
+  write_results(dir, "bandwidth", root, md.str());
   return 0;
 }
 

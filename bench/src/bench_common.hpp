@@ -19,13 +19,16 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <thread>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
 #include "holocl/detail/host_fft.hpp"
+#include "holocl/detail/kernel_args.hpp"
 #include "holocl/detail/launch.hpp"
 #include "holocl/detail/options.hpp"
 #include "holocl/detail/programs.hpp"
@@ -39,134 +42,66 @@
 namespace holocl::bench {
 
 // ---------------------------------------------------------------------------------------------- JSON
-// A small ordered JSON value: results are diffed in git, so keys keep their insertion order and every row of
-// a "rows" array is printed on one line.
+// Results are nlohmann ordered_json (keys keep their insertion order: results are diffed in git). This thin
+// builder adds the chaining the benches use and one printing rule nlohmann has not: every row of an array is
+// printed on one line, so one measurement is one diff line. Numbers keep 6 significant digits, and a NaN or an
+// infinity becomes null (JSON has neither; a reader sees "not measured" rather than a parse error).
 class Json {
  public:
-  enum class Kind { null, boolean, number, string, array, object };
   Json() = default;
   Json(std::nullptr_t) {}
-  Json(bool b) : kind_(Kind::boolean), bool_(b) {}
-  Json(double d) : kind_(Kind::number), num_(d) {}
-  Json(int i) : kind_(Kind::number), num_(double(i)), integer_(true) {}
-  Json(long i) : kind_(Kind::number), num_(double(i)), integer_(true) {}
-  Json(long long i) : kind_(Kind::number), num_(double(i)), integer_(true) {}
-  Json(unsigned i) : kind_(Kind::number), num_(double(i)), integer_(true) {}
-  Json(unsigned long i) : kind_(Kind::number), num_(double(i)), integer_(true) {}
-  Json(unsigned long long i) : kind_(Kind::number), num_(double(i)), integer_(true) {}
-  Json(const char* s) : kind_(Kind::string), str_(s) {}
-  Json(std::string s) : kind_(Kind::string), str_(std::move(s)) {}
+  Json(bool b) : v_(b) {}
+  Json(double d) : v_(std::isfinite(d) ? nlohmann::ordered_json(six_digits(d)) : nlohmann::ordered_json()) {}
+  template <class I, class = std::enable_if_t<std::is_integral_v<I> && !std::is_same_v<I, bool>>>
+  Json(I i) : v_(i) {}
+  Json(const char* s) : v_(s) {}
+  Json(std::string s) : v_(std::move(s)) {}
 
-  static Json array() {
-    Json j;
-    j.kind_ = Kind::array;
-    return j;
-  }
-  static Json object() {
-    Json j;
-    j.kind_ = Kind::object;
-    return j;
-  }
-  template <class T>
-  static Json array_of(const std::vector<T>& v) {
-    Json j = array();
-    for (const auto& x : v) j.push(Json(x));
-    return j;
-  }
+  static Json array() { return Json(nlohmann::ordered_json::array()); }
+  static Json object() { return Json(nlohmann::ordered_json::object()); }
 
   Json& push(Json v) {
-    items_.emplace_back(std::string(), std::move(v));
+    v_.push_back(std::move(v.v_));
     return *this;
   }
   Json& set(const std::string& key, Json v) {
-    for (auto& kv : items_)
-      if (kv.first == key) {
-        kv.second = std::move(v);
-        return *this;
-      }
-    items_.emplace_back(key, std::move(v));
+    v_[key] = std::move(v.v_);
     return *this;
   }
 
-  std::string dump(int indent = 0, bool compact_children = false) const {
+  /// `indent` spaces per level (0: one line); with `compact_rows`, objects and arrays inside an array on one line.
+  std::string dump(int indent = 0, bool compact_rows = false) const {
     std::ostringstream o;
-    write(o, indent, 0, compact_children);
+    write(o, v_, indent, 0, compact_rows);
     return o.str();
   }
 
  private:
-  static void escape(std::ostream& o, const std::string& s) {
-    o << '"';
-    for (unsigned char c : s) {
-      switch (c) {
-        case '"': o << "\\\""; break;
-        case '\\': o << "\\\\"; break;
-        case '\n': o << "\\n"; break;
-        case '\t': o << "\\t"; break;
-        case '\r': o << "\\r"; break;
-        default:
-          if (c < 0x20) {
-            char buf[8];
-            std::snprintf(buf, sizeof buf, "\\u%04x", c);
-            o << buf;
-          } else {
-            o << c;
-          }
-      }
-    }
-    o << '"';
+  explicit Json(nlohmann::ordered_json v) : v_(std::move(v)) {}
+  static double six_digits(double d) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.6g", d);
+    return std::strtod(buf, nullptr);
   }
-  void write(std::ostream& o, int indent, int depth, bool compact_children) const {
-    switch (kind_) {
-      case Kind::null: o << "null"; return;
-      case Kind::boolean: o << (bool_ ? "true" : "false"); return;
-      case Kind::number: {
-        if (!std::isfinite(num_)) {
-          o << "null";  // JSON has no inf/nan; a reader sees "not measured" rather than a parse error
-        } else if (integer_) {
-          o << static_cast<long long>(num_);
-        } else {
-          char buf[32];
-          std::snprintf(buf, sizeof buf, "%.6g", num_);
-          o << buf;
-        }
-        return;
-      }
-      case Kind::string: escape(o, str_); return;
-      case Kind::array:
-      case Kind::object: {
-        const bool obj = kind_ == Kind::object;
-        o << (obj ? '{' : '[');
-        if (items_.empty()) {
-          o << (obj ? '}' : ']');
-          return;
-        }
-        const bool pretty = indent > 0;
-        for (std::size_t i = 0; i < items_.size(); ++i) {
-          if (i) o << ',';
-          if (pretty) o << '\n' << std::string(std::size_t(indent * (depth + 1)), ' ');
-          if (obj) {
-            escape(o, items_[i].first);
-            o << (pretty ? ": " : ":");
-          }
-          const Json& v = items_[i].second;
-          // Elements of an array (the rows of a table) go on one line each: one measurement per diff line.
-          const bool child_compact = compact_children && !obj && (v.kind_ == Kind::object || v.kind_ == Kind::array);
-          v.write(o, child_compact ? 0 : indent, depth + 1, compact_children);
-        }
-        if (pretty) o << '\n' << std::string(std::size_t(indent * depth), ' ');
-        o << (obj ? '}' : ']');
-        return;
-      }
+  static void write(std::ostream& o, const nlohmann::ordered_json& v, int indent, int depth, bool compact_rows) {
+    if (!v.is_structured() || v.empty() || indent == 0) {
+      o << v.dump();
+      return;
     }
+    const bool obj = v.is_object();
+    const std::string pad(std::size_t(indent * (depth + 1)), ' ');
+    o << (obj ? '{' : '[');
+    bool first = true;
+    for (auto it = v.begin(); it != v.end(); ++it) {
+      o << (first ? "" : ",") << '\n' << pad;
+      first = false;
+      if (obj) o << nlohmann::ordered_json(it.key()).dump() << ": ";
+      write(o, *it, compact_rows && !obj ? 0 : indent, depth + 1, compact_rows);
+    }
+    o << '\n' << std::string(std::size_t(indent * depth), ' ') << (obj ? '}' : ']');
   }
 
-  Kind kind_ = Kind::null;
-  bool bool_ = false;
-  double num_ = 0;
-  bool integer_ = false;
-  std::string str_;
-  std::vector<std::pair<std::string, Json>> items_;
+  nlohmann::ordered_json v_;
 };
 
 // --------------------------------------------------------------------------------------------- files
@@ -191,6 +126,14 @@ inline void atomic_write(const std::string& path, const std::string& text) {
     fs::remove(tmp, ec);
     throw Error(path, "cannot rename " + tmp + " into place");
   }
+}
+
+/// The end of every bench: <dir>/<name>.json (rows one per line) and <dir>/<name>.md, each written atomically,
+/// and the Markdown echoed to stdout with where both went.
+inline void write_results(const std::string& dir, const std::string& name, const Json& root, const std::string& md) {
+  atomic_write(dir + "/" + name + ".json", root.dump(2, true) + "\n");
+  atomic_write(dir + "/" + name + ".md", md);
+  std::cout << md << "\nwrote " << dir << "/" + name + ".json and " + name + ".md\n";
 }
 
 inline std::string read_text(const std::string& path) {
@@ -289,20 +232,27 @@ class Cli {
 };
 
 /// The SLM size options of the benches that run the model: --rows/--cols, defaulting to full or (--quick) quick.
-inline void add_slm_size_options(Cli& cli, std::size_t full_rows, std::size_t full_cols, std::size_t quick_rows,
-                                 std::size_t quick_cols) {
-  cli.value("rows", "N",
-            "SLM rows (default " + std::to_string(full_rows) + "; " + std::to_string(quick_rows) + " with --quick)");
-  cli.value("cols", "N",
-            "SLM columns (default " + std::to_string(full_cols) + "; " + std::to_string(quick_cols) + " with --quick)");
+/// A bench's default SLM size, and its smaller one under --quick.
+struct SlmSize {
+  std::size_t rows, cols, quick_rows, quick_cols;
+};
+inline constexpr SlmSize kFullHd{1080, 1920, 540, 960};
+inline constexpr SlmSize kHalfHd{540, 960, 270, 480};
+
+inline void add_slm_size_options(Cli& cli, const SlmSize& size) {
+  cli.value(
+      "rows", "N",
+      "SLM rows (default " + std::to_string(size.rows) + "; " + std::to_string(size.quick_rows) + " with --quick)");
+  cli.value(
+      "cols", "N",
+      "SLM columns (default " + std::to_string(size.cols) + "; " + std::to_string(size.quick_cols) + " with --quick)");
 }
 /// The prototype optics at the size add_slm_size_options() asked for.
-inline Optics slm_optics(const Cli& cli, std::size_t full_rows, std::size_t full_cols, std::size_t quick_rows,
-                         std::size_t quick_cols) {
+inline Optics slm_optics(const Cli& cli, const SlmSize& size) {
   const bool quick = cli.has("quick");
   Optics o;
-  o.rows = std::size_t(cli.get_int("rows", static_cast<long long>(quick ? quick_rows : full_rows), 1, 16384));
-  o.cols = std::size_t(cli.get_int("cols", static_cast<long long>(quick ? quick_cols : full_cols), 1, 16384));
+  o.rows = std::size_t(cli.get_int("rows", static_cast<long long>(quick ? size.quick_rows : size.rows), 1, 16384));
+  o.cols = std::size_t(cli.get_int("cols", static_cast<long long>(quick ? size.quick_cols : size.cols), 1, 16384));
   o.validate();
   return o;
 }

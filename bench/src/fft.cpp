@@ -436,9 +436,7 @@ int run(int argc, char** argv) {
     md << "Written to `" << choice_path << "` (FftPlanner::choice_file()), which `auto` reads"
        << (forced ? std::string("; HOLOCL_FFT=") + forced + " was set and overrides it" : std::string()) << ".\n";
 
-  atomic_write(dir + "/fft.json", root.dump(2, true) + "\n");
-  atomic_write(dir + "/fft.md", md.str());
-  std::cout << md.str() << "\nwrote " << dir << "/fft.json and fft.md\n";
+  write_results(dir, "fft", root, md.str());
   return 0;
 }
 

@@ -45,13 +45,13 @@ struct Row {
 int run(int argc, char** argv) {
   Cli cli("bench_iteration", "Seconds per SLFH iteration (loss + adjoint gradient + Adam) against the FFT floor.");
   cli.add_common();
-  add_slm_size_options(cli, 1080, 1920, 540, 960);
+  add_slm_size_options(cli, kFullHd);
   cli.value("pupils", "LIST", "pupils per iteration B, comma-separated (default 1,4)");
   if (!cli.parse(argc, argv)) return 0;
   Device dev = Device::select(cli.get("device"));
   if (printed_slug(cli, dev)) return 0;
   const bool quick = cli.has("quick");
-  const Optics o = slm_optics(cli, 1080, 1920, 540, 960);
+  const Optics o = slm_optics(cli, kFullHd);
   std::vector<std::size_t> Bs;
   {
     std::stringstream ss(cli.get("pupils", "1,4"));
@@ -166,9 +166,7 @@ int run(int argc, char** argv) {
      << "timed alone through the model's own plan (all channels batched, on an OpenCL buffer, the same backend); "
      << "`rest s` = the median less that: the pointwise kernels, reductions, target copies and host work.\n\n"
      << t.str();
-  atomic_write(dir + "/iteration.json", root.dump(2, true) + "\n");
-  atomic_write(dir + "/iteration.md", md.str());
-  std::cout << md.str() << "\nwrote " << dir << "/iteration.json and iteration.md\n";
+  write_results(dir, "iteration", root, md.str());
   return 0;
 }
 

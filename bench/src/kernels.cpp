@@ -21,12 +21,12 @@ struct Row {
 int run(int argc, char** argv) {
   Cli cli("bench_kernels", "Each SLFH kernel alone: time, GB/s and fraction of the measured device bandwidth.");
   cli.add_common();
-  add_slm_size_options(cli, 1080, 1920, 540, 960);
+  add_slm_size_options(cli, kFullHd);
   if (!cli.parse(argc, argv)) return 0;
   Device dev = Device::select(cli.get("device"));
   if (printed_slug(cli, dev)) return 0;
   const bool quick = cli.has("quick");
-  const Optics o = slm_optics(cli, 1080, 1920, 540, 960);
+  const Optics o = slm_optics(cli, kFullHd);
   const int reps = repeats(cli);
   const std::size_t C = o.channels(), N = o.rows * o.cols, n = C * N;
   const std::string dir = results_dir(cli, dev);
@@ -67,15 +67,13 @@ int run(int argc, char** argv) {
     const int zero = 0;
     for (auto* b : {&phase, &grad, &target, &U, &V, &A, &am, &av})
       dev.queue().enqueue_fill_buffer(*b, &zero, 1, 0, b->size());
-    std::vector<double> lv{o.wavelength_mm(0), o.wavelength_mm(1), o.wavelength_mm(2)}, sv(C, 1.0);
-    if (p == Precision::f32) {
-      std::vector<float> lf(lv.begin(), lv.end()), sf(sv.begin(), sv.end());
-      dev.queue().enqueue_write_buffer(lam, 0, C * 4, lf.data());
-      dev.queue().enqueue_write_buffer(scale, 0, C * 4, sf.data());
-    } else {
-      dev.queue().enqueue_write_buffer(lam, 0, C * 8, lv.data());
-      dev.queue().enqueue_write_buffer(scale, 0, C * 8, sv.data());
-    }
+    write_reals(dev.queue(), lam, {o.wavelength_mm(0), o.wavelength_mm(1), o.wavelength_mm(2)}, p);
+    write_reals(dev.queue(), scale, std::vector<double>(C, 1.0), p);
+    Pupil pupil;
+    pupil.x = 2.0;
+    pupil.y = -1.0;
+    pupil.z = 10.0;
+    pupil.d = 0.25 * o.eyebox_min_mm();
     for (int w : std::vector<int>{1, best}) {
       if (w == 1 && best == 1 && !rows.empty() && rows.back().precision == to_string(p)) continue;
       const int width = vector_width_for(w, o.cols);
@@ -86,43 +84,13 @@ int run(int argc, char** argv) {
       auto apply = pr.kernel("spectrum.cl", "apply_pupil", p, def);
       auto acc = pr.kernel("spectrum.cl", "accumulate_adjoint", p, def);
       auto res = pr.kernel("intensity.cl", "residual_adjoint", p, def);
-      const int R = int(o.rows), Cc = int(o.cols);
-      for (int i : {0, 2}) field.set_arg(unsigned(i), R);
-      for (int i : {1, 3}) field.set_arg(unsigned(i), Cc);
-      field.set_arg(4, int(C));
-      field.set_arg(5, phase);
-      field.set_arg(6, U);
-      for (int i : {0, 2}) gradk.set_arg(unsigned(i), R);
-      for (int i : {1, 3}) gradk.set_arg(unsigned(i), Cc);
-      gradk.set_arg(4, int(C));
-      gradk.set_arg(5, phase);
-      gradk.set_arg(6, A);
-      gradk.set_arg(7, grad);
-      auto pupil_args = [&](bc::kernel& k, unsigned i) {
-        k.set_arg(i++, R);
-        k.set_arg(i++, Cc);
-        k.set_arg(i++, int(C));
-        k.set_arg(i++, lam);
-        for (double v : {o.pitch_mm(), o.f1_mm, 2.0, -1.0, 10.0, 0.25 * o.eyebox_min_mm(), 0.0, 0.0})
-          set_real_arg(k, i++, v, p);
-        k.set_arg(i++, 0);
-      };
-      apply.set_arg(0, U);
-      apply.set_arg(1, V);
-      pupil_args(apply, 2);
-      acc.set_arg(0, V);
-      acc.set_arg(1, A);
-      acc.set_arg(2, 1);
-      pupil_args(acc, 3);
-      for (int i : {0, 2}) res.set_arg(unsigned(i), R);
-      for (int i : {1, 3}) res.set_arg(unsigned(i), Cc);
-      res.set_arg(4, int(C));
-      res.set_arg(5, 64);
-      set_real_arg(res, 6, 1e-6, p);
-      res.set_arg(7, scale);
-      res.set_arg(8, target);
-      res.set_arg(9, V);
-      res.set_arg(10, partials);
+      // The model's own argument lists (padding 1: the grid is the SLM), for a mid-sized off-axis pupil.
+      const kernel_args::FieldGrid grid = kernel_args::field_grid(o);
+      kernel_args::phase_to_field(field, grid, phase, U);
+      kernel_args::phase_gradient(gradk, grid, phase, A, grad);
+      kernel_args::apply_pupil(apply, U, V, o, lam, pupil, p);
+      kernel_args::accumulate_adjoint(acc, V, A, true, o, lam, pupil, p);
+      kernel_args::residual_adjoint(res, p, grid, 64, 1e-6, scale, target, V, partials);
       auto add = [&](const char* name, double bytes_per_elem, auto launch) {
         std::cerr << "bench_kernels: " << name << " " << to_string(p) << " width " << width << "\n";
         rows.push_back({name, to_string(p), width, time_it(dev, reps, launch), bytes_per_elem * double(n)});
@@ -131,17 +99,9 @@ int run(int argc, char** argv) {
       // bytes a pupil kernel must move are counted over the vector chunks with any bin inside the pupil.
       {
         auto gain = pr.kernel("spectrum.cl", "pupil_gain", p, def);
-        gain.set_arg(0, V);
-        pupil_args(gain, 1);
+        kernel_args::pupil_gain(gain, V, o, lam, pupil, p);
         launch_2d(dev.queue(), gain, o.cols / width, o.rows * C);
-        std::vector<double> g(2 * n);
-        if (p == Precision::f32) {
-          std::vector<float> f(2 * n);
-          dev.queue().enqueue_read_buffer(V, 0, f.size() * 4, f.data());
-          std::copy(f.begin(), f.end(), g.begin());
-        } else {
-          dev.queue().enqueue_read_buffer(V, 0, g.size() * 8, g.data());
-        }
+        const std::vector<double> g = read_reals(dev.queue(), V, 2 * n, p);
         std::size_t chunks = 0, active = 0;
         for (std::size_t i = 0; i < n; i += std::size_t(width), ++chunks) {
           bool any = false;
@@ -155,9 +115,7 @@ int run(int argc, char** argv) {
       add("phase_to_field", rs + 2 * rs, [&] { launch_2d(dev.queue(), field, o.cols / width, o.rows * C); });
       if (w == best) {
         auto apply_dense = pr.kernel("spectrum.cl", "apply_pupil", p, def + " -DHOLOCL_PUPIL_SKIP=0");
-        apply_dense.set_arg(0, U);
-        apply_dense.set_arg(1, V);
-        pupil_args(apply_dense, 2);
+        kernel_args::apply_pupil(apply_dense, U, V, o, lam, pupil, p);
         add("apply_pupil (P·H·U), dense", 4 * rs,
             [&] { launch_2d(dev.queue(), apply_dense, o.cols / width, o.rows * C); });
       }
@@ -166,10 +124,7 @@ int run(int argc, char** argv) {
       add("residual_adjoint", 5 * rs, [&] { launch_2d(dev.queue(), res, 64, o.rows * C); });
       if (w == best) {
         auto acc_dense = pr.kernel("spectrum.cl", "accumulate_adjoint", p, def + " -DHOLOCL_PUPIL_SKIP=0");
-        acc_dense.set_arg(0, V);
-        acc_dense.set_arg(1, A);
-        acc_dense.set_arg(2, 1);
-        pupil_args(acc_dense, 3);
+        kernel_args::accumulate_adjoint(acc_dense, V, A, true, o, lam, pupil, p);
         add("accumulate_adjoint, dense", 6 * rs,
             [&] { launch_2d(dev.queue(), acc_dense, o.cols / width, o.rows * C); });
       }
@@ -301,9 +256,7 @@ int run(int argc, char** argv) {
        << "the pupil does not reach (rows above), which saves more on top.\n\n"
        << ft.str();
   }
-  atomic_write(dir + "/kernels.json", root.dump(2, true) + "\n");
-  atomic_write(dir + "/kernels.md", md.str());
-  std::cout << md.str() << "\nwrote " << dir << "/kernels.json and kernels.md\n";
+  write_results(dir, "kernels", root, md.str());
   return 0;
 }
 

@@ -31,7 +31,7 @@ int run(int argc, char** argv) {
           "Pupil-band-limited evaluation and scene-driven pruning: speed-ups per pupil size, per "
           "scene, per saving.");
   cli.add_common();
-  add_slm_size_options(cli, 1080, 1920, 540, 960);
+  add_slm_size_options(cli, kFullHd);
   cli.value("max-fraction", "F",
             "prune pupils whose small grid has at most this share of the pixels (≤ 0.5; "
             "default the model's); 0.5 measures the pruned path at every size it can take");
@@ -39,7 +39,7 @@ int run(int argc, char** argv) {
   Device dev = Device::select(cli.get("device"));
   if (printed_slug(cli, dev)) return 0;
   const bool quick = cli.has("quick");
-  const Optics o = slm_optics(cli, 1080, 1920, 540, 960);
+  const Optics o = slm_optics(cli, kFullHd);
   const int reps = quick ? 8 : 10;
   const std::string dir = results_dir(cli, dev);
   Json m = meta(dev, cli, "pruning");
@@ -385,9 +385,7 @@ int run(int argc, char** argv) {
      << "Views with zero weight are never read: `bench_kernels` times the refocus by views touched. Kernels and "
      << "buffers: the pruned path's kernels are in the program the full path builds (no further build) and its "
      << "buffers are allocated on the first pruned pupil (`holocl optimize` prints the peak device memory).\n";
-  atomic_write(dir + "/pruning.json", root.dump(2, true) + "\n");
-  atomic_write(dir + "/pruning.md", md.str());
-  std::cout << md.str() << "\nwrote " << dir << "/pruning.json and pruning.md\n";
+  write_results(dir, "pruning", root, md.str());
   return 0;
 }
 
