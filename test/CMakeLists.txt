@@ -53,4 +53,6 @@ set_tests_properties(package_consumer PROPERTIES ENVIRONMENT "${HOLOCL_TEST_ENV}
 find_program(HOLOCL_CHECK_PYTHON NAMES python3 REQUIRED)
 add_test(NAME layers_include_order COMMAND ${HOLOCL_CHECK_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/check-layers.py)
 add_test(NAME doc_references COMMAND ${HOLOCL_CHECK_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/check-doc-refs.py)
+# The tuning table's generated rows match bench/results (bench/tune.py regenerates them; bench/run does).
+add_test(NAME tuning_table_current COMMAND ${HOLOCL_CHECK_PYTHON} ${PROJECT_SOURCE_DIR}/bench/tune.py --check)
 add_test(NAME function_length COMMAND ${HOLOCL_CHECK_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/check-function-length.py)

@@ -9,32 +9,12 @@ namespace holocl {
 
 namespace {
 
-// The table. A row applies to a device when its type ("cpu", "gpu" or "any") matches and its vendor and name
-// substrings (empty: any) occur in the device's; among the rows of one parameter the most specific applies (name
-// over vendor over type over "any"), the later of two equally specific ones. Every parameter has an "any" row.
-// Where the values come from:
-//   vec              bench_kernels (bench/results/<device>/kernels.md): PoCL's pthread CPU device runs the float8
-//                    forms of the sincos/pupil kernels 10–50× faster than scalar ones; GPUs coalesce best with one
-//                    element per work-item.
-//   refocus_*        bench_refocus: per-row segments of 256 pixels keep the accumulator in L1 on CPUs and still
-//                    give a 1080-row image thousands of work-items; GPUs run one pixel per work-item.
-//   band_run         bench_pruning: runs of 32 bins per work-item of the band passes.
-//   partial_stride   work-items per row of the residual's compensated partial sums (C·rows·stride pairs summed
-//                    on the host in double).
-//   prune_max_fraction  bench_pruning at 1080×1920×3 on PoCL: a pruned pupil 1.22× faster at 0.28 of the pixels
-//                    and 0.87× at 0.44 (docs/pruning.md).
+// The table (rows, and where their values come from): tuning_table.inc. A row applies to a device when its type
+// ("cpu", "gpu" or "any") matches and its vendor and name substrings (empty: any) occur in the device's; among the
+// rows of one parameter the most specific applies (name over vendor over type over "any"), the later of two
+// equally specific ones. Every parameter has an "any" row.
 const TuningEntry kTable[] = {
-    {"vec", "cpu", "", "", 8},
-    {"vec", "gpu", "", "", 1},
-    {"vec", "any", "", "pthread", 8},
-    {"refocus_vec", "cpu", "", "", 8},
-    {"refocus_vec", "gpu", "", "", 1},
-    {"refocus_segment", "any", "", "", 256},
-    {"refocus_per_row", "cpu", "", "", 1},
-    {"refocus_per_row", "gpu", "", "", 0},
-    {"band_run", "any", "", "", 32},
-    {"partial_stride", "any", "", "", 64},
-    {"prune_max_fraction", "any", "", "", 0.3},
+#include "tuning_table.inc"
 };
 
 // 0: no match; otherwise larger is more specific.
