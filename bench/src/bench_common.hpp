@@ -128,6 +128,22 @@ inline void atomic_write(const std::string& path, const std::string& text) {
   }
 }
 
+/// The inputs every timed loss_and_gradient of the benches starts from: a phase φ ~ N(0, π²) and a target
+/// ~ U(0, 0.5) on the model's image, from one seed (float32), and a gradient buffer.
+struct RandomInputs {
+  boost::compute::buffer phase, grad, target;
+};
+inline RandomInputs random_inputs(Device& dev, const CoherentModel& model, std::uint64_t seed = 1) {
+  Rng rng(seed);
+  std::vector<float> ph(model.image_size()), tg(model.image_size());
+  for (auto& v : ph) v = float(M_PI * rng.normal());
+  for (auto& v : tg) v = float(0.5 * rng.uniform());
+  RandomInputs in{model.make_image(), model.make_image(), model.make_image()};
+  dev.queue().enqueue_write_buffer(in.phase, 0, ph.size() * 4, ph.data());
+  dev.queue().enqueue_write_buffer(in.target, 0, tg.size() * 4, tg.data());
+  return in;
+}
+
 /// The end of every bench: <dir>/<name>.json (rows one per line) and <dir>/<name>.md, each written atomically,
 /// and the Markdown echoed to stdout with where both went.
 inline void write_results(const std::string& dir, const std::string& name, const Json& root, const std::string& md) {

@@ -69,13 +69,8 @@ int run(int argc, char** argv) {
     CoherentModel model(dev, o, Precision::f32, b);
     DeviceAdam adam(dev, Precision::f32, model.image_size(), AdamSettings{});
     HostAdam sadam(o.channels(), AdamSettings{1.0});
-    Rng rng(1);
-    std::vector<float> ph(model.image_size()), tg(model.image_size());
-    for (auto& v : ph) v = float(M_PI * rng.normal());
-    for (auto& v : tg) v = float(0.5 * rng.uniform());
-    bc::buffer phase = model.make_image(), grad = model.make_image(), target = model.make_image();
-    dev.queue().enqueue_write_buffer(phase, 0, ph.size() * 4, ph.data());
-    dev.queue().enqueue_write_buffer(target, 0, tg.size() * 4, tg.data());
+    RandomInputs in = random_inputs(dev, model);
+    bc::buffer &phase = in.phase, &grad = in.grad, &target = in.target;
     PupilSampler sampler(o, SamplerSettings{}, 3);
     std::vector<double> scale(o.channels(), 1.0);
     // The target is a fixed image copied per pupil: this bench isolates the coherent model and Adam; the

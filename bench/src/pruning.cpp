@@ -52,13 +52,8 @@ int run(int argc, char** argv) {
     if (v.empty() || *end != '\0' || !(max_fraction >= 0 && max_fraction <= 0.5))
       throw Error("--max-fraction", "expected a number in [0, 0.5], got '" + v + "'");
   }
-  Rng rng(1);
-  std::vector<float> ph(model.image_size()), tg(model.image_size());
-  for (auto& v : ph) v = float(M_PI * rng.normal());
-  for (auto& v : tg) v = float(0.5 * rng.uniform());
-  bc::buffer phase = model.make_image(), grad = model.make_image(), target = model.make_image();
-  dev.queue().enqueue_write_buffer(phase, 0, ph.size() * 4, ph.data());
-  dev.queue().enqueue_write_buffer(target, 0, tg.size() * 4, tg.data());
+  RandomInputs in = random_inputs(dev, model);
+  bc::buffer &phase = in.phase, &grad = in.grad, &target = in.target;
   const std::vector<double> scale(o.channels(), 1.0);
   // Configurations timed round-robin, each run closed by a finish, min per configuration: the machine's
   // run-to-run noise (±20 % on medians here) hits every configuration alike, and the min is what the code costs.
@@ -206,6 +201,7 @@ int run(int argc, char** argv) {
   scenes.push_back({"layers", 3, true});
   double eye_speedup = NAN;
   const CpuSample c2 = cpu_sample();
+  Rng rng(2);  // the scenes' phases, one stream across the scenes
   for (const auto& [name, channels, eye] : scenes) {
     const Optics so_optics = channels == 1 ? mono_of(o) : o;
     const LightFieldGeometry g = LightFieldGeometry::for_optics(so_optics, 7, 7);
@@ -301,9 +297,8 @@ int run(int argc, char** argv) {
     // One channel for a grey scene: the per-pupil work of a mono model against the RGB one (pruning off).
     const Optics mo = mono_of(o);
     CoherentModel mm(dev, mo, Precision::f32);
-    bc::buffer mph = mm.make_image(), mgr = mm.make_image(), mtg = mm.make_image();
-    dev.queue().enqueue_write_buffer(mph, 0, mm.image_size() * 4, ph.data());
-    dev.queue().enqueue_write_buffer(mtg, 0, mm.image_size() * 4, tg.data());
+    RandomInputs mono = random_inputs(dev, mm);
+    bc::buffer &mph = mono.phase, &mgr = mono.grad, &mtg = mono.target;
     Pupil p;
     p.d = Eb / 4;
     p.z = 10;

@@ -7,8 +7,7 @@ namespace holocl::kernel_args {
 namespace bc = boost::compute;
 
 FieldGrid field_grid(const Optics& optics) {
-  return {int(optics.rows), int(optics.cols), int(optics.grid_rows()), int(optics.grid_cols()),
-          int(optics.channels())};
+  return {int(optics.rows), int(optics.cols), int(optics.grid_rows()), int(optics.grid_cols()), int(optics.channels())};
 }
 
 void phase_to_field(bc::kernel& k, const FieldGrid& g, const bc::buffer& phase, const bc::buffer& spectrum) {
@@ -46,8 +45,8 @@ void accumulate_adjoint(bc::kernel& k, const bc::buffer& w, const bc::buffer& ac
   pupil(k, 3, optics, lambda_mm, p, precision);
 }
 
-void pupil_gain(bc::kernel& k, const bc::buffer& out, const Optics& optics, const bc::buffer& lambda_mm,
-                const Pupil& p, Precision precision) {
+void pupil_gain(bc::kernel& k, const bc::buffer& out, const Optics& optics, const bc::buffer& lambda_mm, const Pupil& p,
+                Precision precision) {
   k.set_arg(0, out);
   pupil(k, 1, optics, lambda_mm, p, precision);
 }
