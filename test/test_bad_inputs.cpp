@@ -18,9 +18,6 @@
 #include "holocl/outputs.hpp"
 #include "support/support.hpp"
 
-namespace fs = std::filesystem;
-using namespace holocl;
-
 namespace {
 
 using namespace holocl::test;  // row(), Match, scratch(), slurp(), spit()

@@ -8,10 +8,6 @@
 
 #include "support/support.hpp"
 
-namespace bc = boost::compute;
-using namespace holocl;
-using holocl::test::device;
-
 namespace {
 
 std::vector<double> view(CoherentModel& m, const std::vector<double>& phase, const Pupil& pupil) {

@@ -13,11 +13,7 @@
 #include "holocl/metrics.hpp"
 #include "support/support.hpp"
 
-namespace bc = boost::compute;
 namespace bdata = boost::unit_test::data;
-namespace fs = std::filesystem;
-using namespace holocl;
-using holocl::test::device;
 
 namespace {
 

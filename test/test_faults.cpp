@@ -18,11 +18,6 @@
 #include "holocl/outputs.hpp"
 #include "support/support.hpp"
 
-namespace fs = std::filesystem;
-namespace bc = boost::compute;
-using namespace holocl;
-using holocl::test::device;
-
 namespace {
 
 using namespace holocl::test;  // row(), Match, scratch(), slurp()

@@ -7,10 +7,7 @@
 
 #include "support/support.hpp"
 
-namespace bc = boost::compute;
 namespace bdata = boost::unit_test::data;
-using namespace holocl;
-using holocl::test::device;
 
 namespace {
 

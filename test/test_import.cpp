@@ -19,10 +19,6 @@
 #include "holocl/import.hpp"
 #include "support/support.hpp"
 
-namespace fs = std::filesystem;
-using namespace holocl;
-using holocl::test::device;
-
 namespace {
 
 using test::scratch;

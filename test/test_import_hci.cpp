@@ -22,9 +22,6 @@
 #include "holocl/import.hpp"
 #include "support/support.hpp"
 
-namespace fs = std::filesystem;
-using namespace holocl;
-
 namespace {
 
 // The repository root is two levels above this file; the data lives beside the repository.

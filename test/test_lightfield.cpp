@@ -16,11 +16,7 @@
 
 #include "support/support.hpp"
 
-namespace bc = boost::compute;
 namespace bdata = boost::unit_test::data;
-namespace fs = std::filesystem;
-using namespace holocl;
-using holocl::test::device;
 
 namespace {
 

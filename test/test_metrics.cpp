@@ -8,10 +8,7 @@
 #include "holocl/metrics.hpp"
 #include "support/support.hpp"
 
-namespace bc = boost::compute;
 namespace bdata = boost::unit_test::data;
-using namespace holocl;
-using holocl::test::device;
 
 namespace {
 

@@ -8,10 +8,6 @@
 
 #include "support/support.hpp"
 
-namespace bc = boost::compute;
-using namespace holocl;
-using holocl::test::device;
-
 namespace {
 
 Optics make_optics(std::size_t rows, std::size_t cols, std::vector<double> wl, int padding = 1,

@@ -7,10 +7,6 @@
 
 #include "support/support.hpp"
 
-namespace bc = boost::compute;
-using namespace holocl;
-using holocl::test::device;
-
 namespace {
 
 // Textbook Adam (Kingma & Ba, Alg. 1 with eps on the bias-corrected root) on f = x² + 10·y², long double.

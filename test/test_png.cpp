@@ -15,9 +15,6 @@
 #include "holocl/png.hpp"
 #include "support/support.hpp"
 
-namespace fs = std::filesystem;
-using namespace holocl;
-
 namespace {
 
 // One scratch directory per test process, removed when the program ends.

@@ -7,10 +7,6 @@
 
 #include "support/support.hpp"
 
-namespace bc = boost::compute;
-using namespace holocl;
-using holocl::test::device;
-
 namespace {
 
 struct Case {

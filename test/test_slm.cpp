@@ -13,11 +13,6 @@
 #include "holocl/png.hpp"
 #include "support/support.hpp"
 
-namespace bc = boost::compute;
-namespace fs = std::filesystem;
-using namespace holocl;
-using holocl::test::device;
-
 namespace {
 
 Optics make_optics(std::size_t rows, std::size_t cols, std::size_t channels, int padding, double sigma = 0,

@@ -7,10 +7,6 @@
 
 #include "support/support.hpp"
 
-namespace bc = boost::compute;
-using namespace holocl;
-using holocl::test::device;
-
 namespace {
 
 Optics optics(std::size_t rows, std::size_t cols, std::vector<double> wl = {660, 520, 440}, double pitch_um = 8.0) {

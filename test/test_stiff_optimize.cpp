@@ -9,10 +9,6 @@
 #include "holocl/targets.hpp"
 #include "support/support.hpp"
 
-namespace bc = boost::compute;
-using namespace holocl;
-using holocl::test::device;
-
 namespace {
 
 Optics small_rgb() {

@@ -16,6 +16,11 @@
 #include "holocl/detail/tuning.hpp"
 #include "holocl/holocl.hpp"
 
+// Every suite names Boost.Compute and std::filesystem the same short way and speaks in holocl's terms (the
+// aliases and using-directives below), so a test file starts with what it tests.
+namespace bc = boost::compute;
+namespace fs = std::filesystem;
+
 namespace holocl::test {
 
 /// The program's one device (HOLOCL_DEVICE honoured), created on first use.
@@ -110,3 +115,6 @@ std::string row(const char* id, F&& call, const std::string& expected, Match mat
 }
 
 }  // namespace holocl::test
+
+using namespace holocl;
+using holocl::test::device;

@@ -72,3 +72,16 @@ def cli():
 def write_optics(path, optics):
     pathlib.Path(path).write_text(optics.to_json())
     return path
+
+
+def worst_fd_error(loss, x, grad, points, h=1e-6):
+    """max over `points` (indices into x) of |central difference of loss − grad| / max|grad|: the adjoint checks'
+    one measure, in double."""
+    worst = 0.0
+    for i in points:
+        plus, minus = x.copy(), x.copy()
+        plus[i] += h
+        minus[i] -= h
+        fd = (loss(plus) - loss(minus)) / (2 * h)
+        worst = max(worst, abs(fd - grad[i]) / np.abs(grad).max())
+    return worst

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import holocl
-from conftest import small_optics
+from conftest import small_optics, worst_fd_error
 
 P = holocl.Pupil(x=0.4, y=-0.3, z=3.0, d=2.5)
 PUPILS = [holocl.Pupil(x=0.31, y=-0.17, z=0.0, d=3.1, soft_mm=0.6), holocl.Pupil(x=-0.71, y=0.29, z=-2.3, d=1.93)]
@@ -76,14 +76,8 @@ def test_k_frame_spectral_gradient_against_finite_differences_in_double(rng, fp6
         return holocl.loss_and_gradient(ph, s, PUPILS, targets, optics=o).loss
 
     h = 1e-6
-    g = r.grad_phase
-    worst = 0.0
-    for k, y, x in [(0, 0, 0), (0, 7, 13), (0, 15, 19), (1, 3, 4), (1, 11, 2), (1, 8, 10)]:
-        plus, minus = phase.copy(), phase.copy()
-        plus[k, 0, y, x] += h
-        minus[k, 0, y, x] -= h
-        fd = (L(plus) - L(minus)) / (2 * h)
-        worst = max(worst, abs(fd - g[k, 0, y, x]) / np.abs(g).max())
+    points = [(0, 0, 0, 0), (0, 0, 7, 13), (0, 0, 15, 19), (1, 0, 3, 4), (1, 0, 11, 2), (1, 0, 8, 10)]
+    worst = worst_fd_error(L, phase, r.grad_phase, points, h)
     print(f"\n[K=2, M=3 adjoint] worst |fd − g| / max|g| = {worst:.2e}")
     assert worst < 1e-6, worst
     fd = (L(phase, [scale[0] + h]) - L(phase, [scale[0] - h])) / (2 * h)

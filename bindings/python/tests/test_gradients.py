@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import holocl
-from conftest import small_optics
+from conftest import small_optics, worst_fd_error
 
 SOFT = [
     holocl.Pupil(x=0.31, y=-0.17, z=0.0, d=3.1, soft_mm=0.6),
@@ -35,14 +35,8 @@ def test_gradient_against_finite_differences_in_double(rng, fp64, padding):
         return holocl.loss_and_gradient(ph, s, pupils, targets, optics=o).loss
 
     h = 1e-6
-    g = r.grad_phase
-    worst = 0.0
-    for c, y, x in [(0, 0, 0), (0, 7, 13), (1, 15, 19), (1, 3, 4), (0, 11, 2), (1, 8, 10)]:
-        plus, minus = phase.copy(), phase.copy()
-        plus[c, y, x] += h
-        minus[c, y, x] -= h
-        fd = (L(plus) - L(minus)) / (2 * h)
-        worst = max(worst, abs(fd - g[c, y, x]) / np.abs(g).max())
+    points = [(0, 0, 0), (0, 7, 13), (1, 15, 19), (1, 3, 4), (0, 11, 2), (1, 8, 10)]
+    worst = worst_fd_error(L, phase, r.grad_phase, points, h)
     assert worst < 1e-6, worst
     for c in range(o.channels):
         sp, sm = list(scale), list(scale)
