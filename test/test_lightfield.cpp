@@ -23,13 +23,7 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 
 LightFieldGeometry geom(std::size_t R, std::size_t C, double b, double pitch_um = 8.0, double f1 = 400.0) {
-  LightFieldGeometry g;
-  g.view_rows = R;
-  g.view_cols = C;
-  g.baseline_mm = b;
-  g.pitch_um = pitch_um;
-  g.f1_mm = f1;
-  return g;
+  return LightFieldGeometry{R, C, b, pitch_um, f1};
 }
 
 Pupil pupil(double x, double y, double z, double d) {

@@ -101,12 +101,7 @@ PyImage make_image(nb::handle data, const std::optional<std::vector<std::string>
 
 LightFieldGeometry make_geometry(std::size_t view_rows, std::size_t view_cols, double baseline_mm, double pitch_um,
                                  double f1_mm) {
-  LightFieldGeometry g;
-  g.view_rows = view_rows;
-  g.view_cols = view_cols;
-  g.baseline_mm = baseline_mm;
-  g.pitch_um = pitch_um;
-  g.f1_mm = f1_mm;
+  LightFieldGeometry g{view_rows, view_cols, baseline_mm, pitch_um, f1_mm};
   check_args([&] { g.validate("geometry"); });
   return g;
 }
