@@ -298,13 +298,7 @@ Image Refocuser::refocus_image(const Pupil& pupil) {
   bc::buffer t(device_->context(), target_elements() * real_size(precision_));
   refocus(pupil, t);
   Image img(rows_, cols_, names_);
-  if (precision_ == Precision::f32) {
-    device_->queue().enqueue_read_buffer(t, 0, img.data.size() * sizeof(float), img.data.data());
-  } else {
-    std::vector<double> d(img.data.size());
-    device_->queue().enqueue_read_buffer(t, 0, d.size() * sizeof(double), d.data());
-    std::copy(d.begin(), d.end(), img.data.begin());
-  }
+  read_floats(device_->queue(), t, img.data, precision_);
   return img;
 }
 

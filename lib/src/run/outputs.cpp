@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "holocl/detail/atomic_file.hpp"
+#include "holocl/detail/launch.hpp"
 #include "holocl/error.hpp"
 #include "holocl/image.hpp"
 #include "holocl/plot.hpp"
@@ -36,13 +37,7 @@ void write_text(const std::string& path, const std::string& text) {
 Image download_image(CoherentModel& m, const bc::buffer& b) {
   const Optics& o = m.optics();
   Image img(o.rows, o.cols, channel_names(o));
-  if (m.precision() == Precision::f32) {
-    m.device().queue().enqueue_read_buffer(b, 0, img.data.size() * 4, img.data.data());
-  } else {
-    std::vector<double> d(img.data.size());
-    m.device().queue().enqueue_read_buffer(b, 0, d.size() * 8, d.data());
-    std::copy(d.begin(), d.end(), img.data.begin());
-  }
+  read_floats(m.device().queue(), b, img.data, m.precision());
   return img;
 }
 }  // namespace

@@ -57,4 +57,13 @@ std::vector<double> read_reals(bc::command_queue& q, const bc::buffer& b, std::s
   return out;
 }
 
+void read_floats(bc::command_queue& q, const bc::buffer& b, std::vector<float>& out, Precision p) {
+  if (p == Precision::f32) {
+    q.enqueue_read_buffer(b, 0, out.size() * sizeof(float), out.data());
+  } else {
+    const std::vector<double> d = read_reals(q, b, out.size(), p);
+    std::copy(d.begin(), d.end(), out.begin());
+  }
+}
+
 }  // namespace holocl

@@ -50,5 +50,8 @@ void write_reals(boost::compute::command_queue& queue, boost::compute::buffer& b
                  Precision precision);
 std::vector<double> read_reals(boost::compute::command_queue& queue, const boost::compute::buffer& buffer,
                                std::size_t n, Precision precision);
+/// The first out.size() reals of `buffer` into floats (an image's storage), without a double copy for f32.
+void read_floats(boost::compute::command_queue& queue, const boost::compute::buffer& buffer, std::vector<float>& out,
+                 Precision precision);
 
 }  // namespace holocl
