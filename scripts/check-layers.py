@@ -29,7 +29,6 @@ HEADER_LAYERS = {
     "version.hpp": "runtime",  # generated from version.hpp.in
     "holocl.hpp": "api",  # the umbrella header: above everything it exports
     "detail/fftw.hpp": "fft",  # FFTW's float/double API as one template (the FFTW backend, bench_fft)
-    "detail/options.hpp": "runtime",  # the --name[=value] grammar (CLI, bench)
 }
 
 INCLUDE_RE = re.compile(r'^\s*#\s*include\s+"([^"]+)"')

@@ -30,7 +30,7 @@
 #include "holocl/detail/host_fft.hpp"
 #include "holocl/detail/kernel_args.hpp"
 #include "holocl/detail/launch.hpp"
-#include "holocl/detail/options.hpp"
+#include "options.hpp"  // bindings/cli: the CLI's option grammar, shared
 #include "holocl/detail/programs.hpp"
 #include "holocl/detail/tuning.hpp"
 #include "holocl/holocl.hpp"

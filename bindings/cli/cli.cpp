@@ -10,7 +10,7 @@
 #include <iostream>
 #include <sstream>
 
-#include "holocl/detail/options.hpp"
+#include "options.hpp"
 #include "holocl/error.hpp"
 
 namespace holocl::cli {
