@@ -84,9 +84,12 @@ struct IterationRecord {
 /// Per-iteration callback: return false to stop after this iteration.
 using ProgressFn = std::function<bool(const IterationRecord&, const std::vector<double>& scale)>;
 
+class PupilSchedule;
+
 class Optimizer {
  public:
   Optimizer(Device& device, const Optics& optics, TargetSource& scene, OptimizeSettings settings);
+  ~Optimizer();
 
   /// Runs until the iteration count, the time budget or the plateau rule stops it, `progress` returns false, or
   /// `*interrupt` becomes true (Ctrl-C). Returns the number of iterations done in this call.
@@ -132,7 +135,6 @@ class Optimizer {
   void resume(const std::string& path);
 
  private:
-  void fill_target(std::size_t j, const Pupil& p, boost::compute::buffer& t);
   /// One loss and gradient through the SLM model (optimizer_slm.cpp): φ → φ_shown → L → ∂L/∂φ into grad_.
   LossResult slm_loss_and_gradient(const std::vector<Pupil>& pupils, const TargetFn& targets);
   std::string fingerprint() const;
@@ -152,11 +154,11 @@ class Optimizer {
   std::vector<double> scale_;
   std::vector<Pupil> probe_;
   std::vector<IterationRecord> history_;
-  std::size_t iteration_ = 0, cursor_ = 0;
+  std::size_t iteration_ = 0;
   double elapsed_s_ = 0;
   std::size_t scale_projections_ = 0;
   std::string stop_reason_;
-  std::vector<std::pair<std::size_t, std::size_t>> stft_views_;
+  std::unique_ptr<PupilSchedule> schedule_;  ///< the method's pupils and targets (optimize/schedule.hpp)
 };
 
 }  // namespace holocl

@@ -15,6 +15,7 @@
 #include "holocl/image.hpp"
 #include "holocl/detail/launch.hpp"
 #include "holocl/detail/programs.hpp"
+#include "optimize/schedule.hpp"
 
 namespace bc = boost::compute;
 
@@ -53,9 +54,6 @@ void OptimizeSettings::validate() const {
 
 namespace {
 double now_s() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
-// Mean energy of a Hann window of width 2b per b² of Fourier plane: (∫cos⁴(πx/2b)dx / b)² = (3/4)².
-// STFT targets are views scaled by it, so that they carry the brightness the window passes (as a disk's Σw does).
-constexpr double kHannEnergy = 0.5625;
 }  // namespace
 
 Optimizer::Optimizer(Device& device, const Optics& optics, TargetSource& scene, OptimizeSettings settings)
@@ -83,68 +81,17 @@ Optimizer::Optimizer(Device& device, const Optics& optics, TargetSource& scene, 
   scale_.assign(optics_.channels(), 1.0);
   PupilSampler probe_sampler(optics_, settings_.sampler, settings_.seed ^ 0x9e3779b97f4a7c15ull);
   probe_ = probe_sampler.sample(settings_.probe_pupils);
-  for (std::size_t i = 0; i < scene_.view_rows(); ++i)
-    for (std::size_t j = 0; j < scene_.view_cols(); ++j) stft_views_.emplace_back(i, j);
+  schedule_ = make_schedule(device_, optics_, settings_, scene_, sampler_);
 }
 
-std::vector<Pupil> Optimizer::next_pupils() {
-  const std::size_t B = settings_.pupils;
-  const double Eb = optics_.eyebox_min_mm();
-  std::vector<Pupil> out;
-  switch (settings_.method) {
-    case Method::slfh: return sampler_.sample(B);
-    case Method::focal_stack: {
-      const std::size_t J = settings_.focal_planes;
-      for (std::size_t k = 0; k < B; ++k, ++cursor_) {
-        const std::size_t plane = cursor_ % J;
-        Pupil p;
-        p.d = 0.5 * Eb;
-        p.z = J == 1 ? settings_.sampler.z_min_mm
-                     : settings_.sampler.z_min_mm +
-                           (settings_.sampler.z_max_mm - settings_.sampler.z_min_mm) * double(plane) / double(J - 1);
-        out.push_back(p);
-      }
-      return out;
-    }
-    case Method::stft: {
-      const double b = scene_.baseline_mm();
-      for (std::size_t k = 0; k < B; ++k, ++cursor_) {
-        const auto [i, j] = stft_views_[cursor_ % stft_views_.size()];
-        Pupil p;
-        p.kind = PupilKind::hann;
-        p.x = (double(j) - 0.5 * double(scene_.view_cols() - 1)) * b;
-        p.y = (double(i) - 0.5 * double(scene_.view_rows() - 1)) * b;
-        p.d = 2 * b;
-        p.filter_radius_mm = settings_.stft_filter_frac * 0.5 * Eb;
-        out.push_back(p);
-      }
-      return out;
-    }
-  }
-  return out;
-}
+Optimizer::~Optimizer() = default;
+
+std::vector<Pupil> Optimizer::next_pupils() { return schedule_->next(settings_.pupils); }
 
 std::size_t Optimizer::device_bytes() const {
   return model_.device_bytes() + scene_.device_bytes() + phase_adam_.device_bytes() + phase_.size() + grad_.size() +
          probe_image_.size() + probe_target_.size() + slm_.device_bytes() +
          (shown_.get() ? shown_.size() + grad_shown_.size() : 0);
-}
-
-void Optimizer::fill_target(std::size_t, const Pupil& p, bc::buffer& t) {
-  if (settings_.method != Method::stft) {
-    scene_.refocus(p, t);
-    return;
-  }
-  // Recover the view from the window's centre (exact: centres are on the view grid by construction).
-  const double b = scene_.baseline_mm();
-  const auto j = std::size_t(std::lround(p.x / b + 0.5 * double(scene_.view_cols() - 1)));
-  const auto i = std::size_t(std::lround(p.y / b + 0.5 * double(scene_.view_rows() - 1)));
-  scene_.view(i, j, t);
-  bc::kernel k = device_.programs().kernel("blas.cl", "rscale", settings_.precision);
-  k.set_arg(0, int(model_.image_size()));
-  set_real_arg(k, 1, kHannEnergy, settings_.precision);
-  k.set_arg(2, t);
-  launch_1d(device_.queue(), k, model_.image_size());
 }
 
 double Optimizer::probe_psnr() {
@@ -184,7 +131,7 @@ double Optimizer::probe_psnr() {
 std::size_t Optimizer::run(const ProgressFn& progress, const std::atomic<bool>* interrupt) {
   std::size_t done = 0;
   stop_reason_.clear();
-  const TargetFn targets = [this](std::size_t j, const Pupil& p, bc::buffer& t) { fill_target(j, p, t); };
+  const TargetFn targets = [this](std::size_t, const Pupil& p, bc::buffer& t) { schedule_->target(p, t); };
   while (true) {
     if (iteration_ >= settings_.iterations) {
       stop_reason_ = "iterations";
@@ -317,7 +264,7 @@ void Optimizer::save_checkpoint(const std::string& path) const {
     const std::string fp = fingerprint();
     put_bytes(o, fp.data(), fp.size());
     put(o, std::uint64_t(iteration_));
-    put(o, std::uint64_t(cursor_));
+    put(o, std::uint64_t(schedule_->cursor));
     put(o, elapsed_s_);
     put_bytes(o, scale_.data(), scale_.size() * 8);
     put_bytes(o, scale_adam.m().data(), scale_adam.m().size() * 8);
@@ -393,7 +340,7 @@ void Optimizer::resume(const std::string& path) {
   history_.resize(hist.size() / sizeof(IterationRecord));
   std::memcpy(history_.data(), hist.data(), hist.size());
   iteration_ = std::size_t(it);
-  cursor_ = std::size_t(cur);
+  schedule_->cursor = std::size_t(cur);
   elapsed_s_ = el;
 }
 
