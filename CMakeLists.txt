@@ -26,6 +26,13 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3 fftw3f)
 find_path(VKFFT_INCLUDE_DIR vkFFT.h REQUIRED)
 find_package(Threads REQUIRED)
+# MPI (docs/scaling.md): on by default where CMake's FindMPI finds it; without it Comm is one rank.
+find_package(MPI COMPONENTS C QUIET)
+option(HOLOCL_MPI "Build with MPI (Open MPI): optimizations across ranks under mpirun" ${MPI_C_FOUND})
+if(HOLOCL_MPI AND NOT MPI_C_FOUND)
+  message(FATAL_ERROR "HOLOCL_MPI is ON but no MPI was found: install libopenmpi-dev openmpi-bin or pass -DHOLOCL_MPI=OFF")
+endif()
+message(STATUS "holocl: HOLOCL_MPI=${HOLOCL_MPI}")
 
 add_subdirectory(lib)
 if(HOLOCL_BUILD_CLI)

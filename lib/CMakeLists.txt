@@ -33,6 +33,12 @@ target_compile_options(holocl PRIVATE -Wall -Wextra)
 target_link_libraries(holocl PUBLIC OpenCL::OpenCL Boost::headers
   PRIVATE clFFT OpenEXR::OpenEXR OpenEXR::OpenEXRCore PNG::PNG JPEG::JPEG PkgConfig::FFTW3 fftw3_threads fftw3f_threads Threads::Threads)
 
+if(HOLOCL_MPI)
+  # Private: only runtime/comm.cpp includes mpi.h; the public headers do not need it.
+  target_compile_definitions(holocl PRIVATE HOLOCL_MPI)
+  target_link_libraries(holocl PRIVATE MPI::MPI_C)
+endif()
+
 install(TARGETS holocl EXPORT holoclTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -13,6 +13,7 @@ PACKAGES=(
   libpng-dev
   libjpeg-dev
   nlohmann-json3-dev
+  libopenmpi-dev openmpi-bin
   clang-format-14
 )
 

@@ -54,3 +54,23 @@ find_program(HOLOCL_CHECK_PYTHON NAMES python3 REQUIRED)
 add_test(NAME layers_include_order COMMAND ${HOLOCL_CHECK_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/check-layers.py)
 add_test(NAME doc_references COMMAND ${HOLOCL_CHECK_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/check-doc-refs.py)
 add_test(NAME function_length COMMAND ${HOLOCL_CHECK_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/check-function-length.py)
+
+# Issue 19: two ranks under mpirun (docs/scaling.md). Open MPI refuses to run as root (CI does) unless told, and
+# --oversubscribe lets two ranks share fewer cores. Without MPI the tests are reported as skipped, with the reason.
+set(HOLOCL_MPI_TESTS mpi_optimizer)
+if(HOLOCL_MPI)
+  set(HOLOCL_MPI_ENV ${HOLOCL_TEST_ENV} "OMPI_ALLOW_RUN_AS_ROOT=1" "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1"
+      "OMPI_MCA_btl=self,vader" "OMPI_MCA_btl_vader_single_copy_mechanism=none")
+  set(HOLOCL_MPIRUN ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe ${MPIEXEC_PREFLAGS})
+  add_executable(test_mpi mpi/test_mpi.cpp)
+  target_link_libraries(test_mpi PRIVATE holocl_test_support MPI::MPI_C)
+  target_include_directories(test_mpi PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
+  add_test(NAME mpi_optimizer COMMAND ${HOLOCL_MPIRUN} $<TARGET_FILE:test_mpi> ${MPIEXEC_POSTFLAGS}
+           --log_level=test_suite --report_level=short)
+  set_tests_properties(${HOLOCL_MPI_TESTS} PROPERTIES ENVIRONMENT "${HOLOCL_MPI_ENV}" TIMEOUT 600)
+else()
+  foreach(name IN LISTS HOLOCL_MPI_TESTS)
+    add_test(NAME ${name} COMMAND bash -c "echo 'skipped: holocl was built without MPI (HOLOCL_MPI=OFF)'; exit 77")
+    set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77)
+  endforeach()
+endif()

@@ -22,6 +22,7 @@
 
 #include "holocl/adam.hpp"
 #include "holocl/coherent.hpp"
+#include "holocl/comm.hpp"
 #include "holocl/sampler.hpp"
 #include "holocl/slm.hpp"
 
@@ -86,13 +87,25 @@ using ProgressFn = std::function<bool(const IterationRecord&, const std::vector<
 
 class Optimizer {
  public:
-  Optimizer(Device& device, const Optics& optics, TargetSource& scene, OptimizeSettings settings);
+  /// `comm`: the ranks this optimization runs on (docs/scaling.md). Every rank builds the same Optimizer (same
+  /// settings, optics and scene) on its own device and calls the same methods; each iteration's B pupils are split
+  /// across the ranks, their loss and gradients all-reduced, and every rank takes the same Adam step. Rank 0 alone
+  /// probes, writes checkpoints and decides when to stop.
+  Optimizer(Device& device, const Optics& optics, TargetSource& scene, OptimizeSettings settings, Comm comm = {});
 
   /// Runs until the iteration count, the time budget or the plateau rule stops it, `progress` returns false, or
   /// `*interrupt` becomes true (Ctrl-C). Returns the number of iterations done in this call.
   std::size_t run(const ProgressFn& progress = {}, const std::atomic<bool>* interrupt = nullptr);
 
   std::size_t iteration() const noexcept { return iteration_; }
+  const Comm& comm() const noexcept { return comm_; }
+  /// Seconds this rank spent, over its runs, waiting for the other ranks to finish their pupils (a barrier before
+  /// each reduction: load imbalance) and in the reductions (the gradient's device → host → device copies and
+  /// the all-reduce itself). Both 0 on one rank.
+  double wait_seconds() const noexcept { return wait_s_; }
+  double reduce_seconds() const noexcept { return reduce_s_; }
+  /// Pupils [first, last) of a batch of B that this rank evaluates: the rank's contiguous share.
+  std::pair<std::size_t, std::size_t> pupil_share(std::size_t B) const noexcept;
   const std::vector<double>& scale() const noexcept { return scale_; }
   const std::vector<IterationRecord>& history() const noexcept { return history_; }
   const std::string& stop_reason() const noexcept { return stop_reason_; }
@@ -126,8 +139,10 @@ class Optimizer {
   std::vector<Pupil> next_pupils();
 
   /// Checkpoint: phase, scale, both Adam states, the pupil sampler's RNG state, the iteration, the history and
-  /// a fingerprint of the settings and optics; written atomically. resume() refuses a checkpoint whose
-  /// fingerprint differs (other optics, method, B, seed, precision...) and then continues bit for bit.
+  /// a fingerprint of the settings and optics; written atomically, by rank 0 only (other ranks return at once).
+  /// resume() refuses a checkpoint whose fingerprint differs (other optics, method, B, seed, precision...) and
+  /// then continues bit for bit; rank 0 reads the file and sends it to the others, so any number of ranks resumes
+  /// any checkpoint (the rank count is not part of the state).
   void save_checkpoint(const std::string& path) const;
   void resume(const std::string& path);
 
@@ -135,9 +150,16 @@ class Optimizer {
   void fill_target(std::size_t j, const Pupil& p, boost::compute::buffer& t);
   /// One loss and gradient through the SLM model (optimizer_slm.cpp): φ → φ_shown → L → ∂L/∂φ into grad_.
   LossResult slm_loss_and_gradient(const std::vector<Pupil>& pupils, const TargetFn& targets);
+  /// This rank's share of the batch, then the all-reduce of L, ∂L/∂s and ∂L/∂φ (optimizer_mpi.cpp).
+  LossResult batch_loss_and_gradient(const std::vector<Pupil>& pupils, const TargetFn& targets);
+  /// Rank 0's stop reason for every rank ("" = go on): ranks that stopped apart would wait on each other forever.
+  std::string agreed_stop(std::string reason) const;
+  /// The checkpoint's bytes, read by rank 0 and broadcast.
+  std::string read_checkpoint(const std::string& path) const;
   std::string fingerprint() const;
 
   Device& device_;
+  Comm comm_;
   Optics optics_;
   TargetSource& scene_;
   OptimizeSettings settings_;
@@ -153,7 +175,7 @@ class Optimizer {
   std::vector<Pupil> probe_;
   std::vector<IterationRecord> history_;
   std::size_t iteration_ = 0, cursor_ = 0;
-  double elapsed_s_ = 0;
+  double elapsed_s_ = 0, wait_s_ = 0, reduce_s_ = 0;
   std::size_t scale_projections_ = 0;
   std::string stop_reason_;
   std::vector<std::pair<std::size_t, std::size_t>> stft_views_;

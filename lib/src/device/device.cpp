@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <sstream>
 
+#include "holocl/comm.hpp"
 #include "holocl/error.hpp"
 #include "holocl/fft.hpp"
 #include "holocl/detail/programs.hpp"
@@ -89,6 +90,19 @@ std::string describe_devices() {
   return s.str();
 }
 
+namespace {
+// Entries of a comma-separated list, blanks around them dropped.
+std::vector<std::string> split_list(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream s(text);
+  for (std::string item; std::getline(s, item, ',');) out.push_back(trim(item));
+  return out;
+}
+bool all_digits(const std::string& s) {
+  return !s.empty() && std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c); });
+}
+}  // namespace
+
 Device Device::select(const std::string& filter_in) {
   std::string filter = filter_in;
   std::string source = "filter";
@@ -100,20 +114,37 @@ Device Device::select(const std::string& filter_in) {
   }
   auto devices = all();
   if (devices.empty()) throw Error("Device::select", "no OpenCL device found\n" + describe_devices());
+  // Several ranks of one node (docs/scaling.md): rank l takes entry l of a list, and the l-th of the devices that
+  // one entry (or the default rule) matches, so that ranks spread over a node's GPUs.
+  const std::size_t local = std::size_t(launcher_local_rank());
+  std::vector<bc::device> matches;
   if (!filter.empty()) {
-    const std::string f = lower(filter);
-    for (const auto& d : devices) {
-      if (lower(d.name()).find(f) != std::string::npos || lower(d.platform().name()).find(f) != std::string::npos)
-        return Device(d);
+    const auto entries = split_list(filter);
+    const std::string entry = entries[local % entries.size()];
+    if (all_digits(entry)) {
+      const std::size_t i = std::size_t(std::stoull(entry.substr(0, 9)));
+      if (i >= devices.size())
+        throw Error(source + "=" + filter,
+                    "device index " + entry + " does not exist; devices that exist:\n" + describe_devices());
+      return Device(devices[i]);
     }
-    throw Error(
-        source + "=" + filter,
-        "no OpenCL device's platform or device name contains this text; devices that exist:\n" + describe_devices());
+    const std::string f = lower(entry);
+    for (const auto& d : devices)
+      if (lower(d.name()).find(f) != std::string::npos || lower(d.platform().name()).find(f) != std::string::npos)
+        matches.push_back(d);
+    if (matches.empty())
+      throw Error(source + "=" + filter,
+                  "no OpenCL device's platform or device name contains '" + entry +
+                      "' (a list: one entry per node-local rank; a number: the device's index); devices that "
+                      "exist:\n" +
+                      describe_devices());
+    return Device(matches[entries.size() > 1 ? 0 : local % matches.size()]);
   }
-  for (const auto& d : devices)
-    if (d.type() & CL_DEVICE_TYPE_GPU) return Device(d);
-  for (const auto& d : devices)
-    if (d.type() & CL_DEVICE_TYPE_CPU) return Device(d);
+  for (cl_device_type type : {cl_device_type(CL_DEVICE_TYPE_GPU), cl_device_type(CL_DEVICE_TYPE_CPU)}) {
+    for (const auto& d : devices)
+      if (d.type() & type) matches.push_back(d);
+    if (!matches.empty()) return Device(matches[local % matches.size()]);
+  }
   return Device(devices.front());
 }
 

@@ -58,8 +58,9 @@ double now_s() { return std::chrono::duration<double>(std::chrono::steady_clock:
 constexpr double kHannEnergy = 0.5625;
 }  // namespace
 
-Optimizer::Optimizer(Device& device, const Optics& optics, TargetSource& scene, OptimizeSettings settings)
+Optimizer::Optimizer(Device& device, const Optics& optics, TargetSource& scene, OptimizeSettings settings, Comm comm)
     : device_(device),
+      comm_(std::move(comm)),
       optics_(optics),
       scene_(scene),
       settings_((settings.validate(), settings)),
@@ -185,23 +186,22 @@ std::size_t Optimizer::run(const ProgressFn& progress, const std::atomic<bool>* 
   std::size_t done = 0;
   stop_reason_.clear();
   const TargetFn targets = [this](std::size_t j, const Pupil& p, bc::buffer& t) { fill_target(j, p, t); };
+  std::string pending;  // a stop the callback asked for, applied at the top of the loop on every rank
   while (true) {
-    if (iteration_ >= settings_.iterations) {
-      stop_reason_ = "iterations";
-      break;
+    std::string reason = pending;
+    if (!pending.empty()) {
+    } else if (iteration_ >= settings_.iterations) {
+      reason = "iterations";
+    } else if (settings_.time_budget_s > 0 && elapsed_s_ >= settings_.time_budget_s) {
+      reason = "time budget";
+    } else if (interrupt && interrupt->load()) {
+      reason = "interrupted";
     }
-    if (settings_.time_budget_s > 0 && elapsed_s_ >= settings_.time_budget_s) {
-      stop_reason_ = "time budget";
-      break;
-    }
-    if (interrupt && interrupt->load()) {
-      stop_reason_ = "interrupted";
-      break;
-    }
+    stop_reason_ = agreed_stop(reason);
+    if (!stop_reason_.empty()) break;
     const double t0 = now_s();
     const std::vector<Pupil> pupils = next_pupils();
-    LossResult r = slm_.identity(settings_.quantize) ? model_.loss_and_gradient(phase_, scale_, pupils, targets, grad_)
-                                                     : slm_loss_and_gradient(pupils, targets);
+    LossResult r = batch_loss_and_gradient(pupils, targets);
     phase_adam_.step(phase_, grad_, "∂L/∂φ at iteration " + std::to_string(iteration_ + 1));
     const std::vector<double> before = scale_;
     scale_adam_.step(scale_, r.grad_scale);
@@ -222,14 +222,15 @@ std::size_t Optimizer::run(const ProgressFn& progress, const std::atomic<bool>* 
     rec.iteration = iteration_;
     rec.wall_s = elapsed_s_;
     rec.loss = r.loss;
-    if (settings_.probe_every &&
+    if (comm_.is_root() && settings_.probe_every &&
         (iteration_ % settings_.probe_every == 0 || iteration_ == 1 || iteration_ == settings_.iterations))
       rec.probe_psnr = probe_psnr();
     history_.push_back(rec);
     if (progress && !progress(rec, scale_)) {
-      stop_reason_ = "callback";
-      break;
+      pending = "callback";
+      continue;
     }
+    // The losses are all-reduced, bitwise equal on every rank: every rank reaches the same verdict.
     if (settings_.plateau && history_.size() >= 2 * settings_.plateau) {
       auto mean = [&](std::size_t from) {
         double s = 0;
@@ -304,6 +305,7 @@ std::vector<unsigned char> get_bytes(std::istream& in, const std::string& path, 
 }  // namespace
 
 void Optimizer::save_checkpoint(const std::string& path) const {
+  if (!comm_.is_root()) return;
   const std::size_t bytes = model_.phase_size() * real_size(settings_.precision);
   std::vector<unsigned char> phase(bytes);
   device_.queue().enqueue_read_buffer(phase_, 0, bytes, phase.data());
@@ -334,8 +336,7 @@ void Optimizer::save_checkpoint(const std::string& path) const {
 }
 
 void Optimizer::resume(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path, "cannot open the checkpoint");
+  std::istringstream in(read_checkpoint(path), std::ios::binary);
   char magic[8];
   in.read(magic, 8);
   if (!in || std::memcmp(magic, kMagic, 8) != 0) throw Error(path, "not a holocl checkpoint");
