@@ -57,7 +57,7 @@ add_test(NAME function_length COMMAND ${HOLOCL_CHECK_PYTHON} ${PROJECT_SOURCE_DI
 
 # Issue 19: two ranks under mpirun (docs/scaling.md). Open MPI refuses to run as root (CI does) unless told, and
 # --oversubscribe lets two ranks share fewer cores. Without MPI the tests are reported as skipped, with the reason.
-set(HOLOCL_MPI_TESTS mpi_optimizer)
+set(HOLOCL_MPI_TESTS mpi_optimizer cli_mpi)
 if(HOLOCL_MPI)
   set(HOLOCL_MPI_ENV ${HOLOCL_TEST_ENV} "OMPI_ALLOW_RUN_AS_ROOT=1" "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1"
       "OMPI_MCA_btl=self,vader" "OMPI_MCA_btl_vader_single_copy_mechanism=none")
@@ -67,6 +67,8 @@ if(HOLOCL_MPI)
   target_include_directories(test_mpi PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
   add_test(NAME mpi_optimizer COMMAND ${HOLOCL_MPIRUN} $<TARGET_FILE:test_mpi> ${MPIEXEC_POSTFLAGS}
            --log_level=test_suite --report_level=short)
+  add_test(NAME cli_mpi COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/cli_mpi.sh $<TARGET_FILE:holocl_cli>
+           ${CMAKE_CURRENT_BINARY_DIR}/cli_mpi ${MPIEXEC_EXECUTABLE})
   set_tests_properties(${HOLOCL_MPI_TESTS} PROPERTIES ENVIRONMENT "${HOLOCL_MPI_ENV}" TIMEOUT 600)
 else()
   foreach(name IN LISTS HOLOCL_MPI_TESTS)

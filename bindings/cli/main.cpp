@@ -3,6 +3,7 @@
 #include <iostream>
 
 #include "cli.hpp"
+#include "holocl/comm.hpp"
 #include "holocl/error.hpp"
 #include "holocl/version.hpp"
 
@@ -32,13 +33,22 @@ int main(int argc, char** argv) {
     usage();
     return 2;
   }
+  // MPI is initialized only under an MPI launcher (Comm::world): a plain run never starts MPI's runtime.
+  holocl::Comm world;
+  std::string failure;
   try {
+    world = holocl::Comm::world();
+    if (world.size() > 1 && verb != "optimize")
+      throw holocl::Error("mpirun", "only `holocl optimize` runs across ranks; run `holocl " + verb +
+                                        "` as one process (without mpirun or with -np 1)");
     return it->second.run(argc - 2, argv + 2);
   } catch (const holocl::Error& e) {
-    std::cerr << "holocl " << verb << ": error: " << cli_message(e) << "\n";
-    return 1;
+    failure = "holocl " + verb + ": error: " + cli_message(e);
   } catch (const std::exception& e) {
-    std::cerr << "holocl " << verb << ": error: " << e.what() << "\n";
-    return 1;
+    failure = "holocl " + verb + ": error: " + e.what();
   }
+  // A rank that fails alone would leave the others waiting in a collective: the whole job ends with it.
+  if (world.size() > 1) world.abort(1, failure);
+  std::cerr << failure << "\n";
+  return 1;
 }

@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <csignal>
+#include <cstdarg>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -22,6 +23,16 @@ namespace holocl::cli {
 namespace {
 
 std::atomic<bool> g_interrupt{false};
+bool g_quiet = false;  // under mpirun, ranks other than 0: rank 0 speaks for the job
+
+// A progress or information line on stderr.
+__attribute__((format(printf, 1, 2))) void note(const char* format, ...) {
+  if (g_quiet) return;
+  std::va_list args;
+  va_start(args, format);
+  std::vfprintf(stderr, format, args);
+  va_end(args);
+}
 
 extern "C" void on_signal(int) {
   // The first Ctrl-C (or SIGTERM) asks for a clean stop with outputs; a second one kills as usual.
@@ -219,12 +230,12 @@ ProgressFn progress_printer(const Args& a, Optimizer& opt, std::size_t ck_every)
     const double now = now_s();
     if (st->tty) {
       const int width = 24, filled = int(width * double(r.iteration) / double(total));
-      std::fprintf(stderr, "\r[%s%s] %zu/%zu loss %.4e probe %.2f dB %.2f it/s ETA %s   ",
-                   std::string(std::size_t(filled), '#').c_str(), std::string(std::size_t(width - filled), '.').c_str(),
-                   r.iteration, total, r.loss, st->last_psnr, rate, fmt_time(eta).c_str());
+      note("\r[%s%s] %zu/%zu loss %.4e probe %.2f dB %.2f it/s ETA %s   ",
+           std::string(std::size_t(filled), '#').c_str(), std::string(std::size_t(width - filled), '.').c_str(),
+           r.iteration, total, r.loss, st->last_psnr, rate, fmt_time(eta).c_str());
     } else if (now - st->last_print >= 5 || r.iteration == total || r.iteration == st->start_it + 1) {
-      std::fprintf(stderr, "iteration %zu/%zu loss %.4e probe %.2f dB %.2f it/s ETA %s\n", r.iteration, total, r.loss,
-                   st->last_psnr, rate, fmt_time(eta).c_str());
+      note("iteration %zu/%zu loss %.4e probe %.2f dB %.2f it/s ETA %s\n", r.iteration, total, r.loss, st->last_psnr,
+           rate, fmt_time(eta).c_str());
       st->last_print = now;
     }
     if (!checkpoint.empty() && r.iteration % ck_every == 0) opt.save_checkpoint(checkpoint);
@@ -243,17 +254,20 @@ void write_run(const Args& a, Optimizer& opt, LightFieldTargets& targets, const 
                const EvalSettings& es) {
   const std::string out = a.get("out");
   const double wall = opt.history().empty() ? 0.0 : opt.history().back().wall_s;
-  std::fprintf(stderr, "optimize: stopped (%s) after %zu iterations, %.1f s of optimization\n",
-               opt.stop_reason().c_str(), opt.iteration(), wall);
+  note("optimize: stopped (%s) after %zu iterations, %.1f s of optimization\n", opt.stop_reason().c_str(),
+       opt.iteration(), wall);
+  if (opt.comm().size() > 1)
+    note("optimize: rank 0 of %d waited %.3f s for the other ranks and spent %.3f s in the all-reduces\n",
+         opt.comm().size(), opt.wait_seconds(), opt.reduce_seconds());
   // Buffers only grow, so what is held now is the run's peak (FFT plans' work buffers not counted).
   const RunFacts f = run_facts(opt, scene.name);
-  std::fprintf(stderr, "optimize: device memory %.1f MiB (%zu bytes: model, targets, Adam, images)\n",
-               double(f.device_memory_bytes) / double(1 << 20), f.device_memory_bytes);
+  note("optimize: device memory %.1f MiB (%zu bytes: model, targets, Adam, images)\n",
+       double(f.device_memory_bytes) / double(1 << 20), f.device_memory_bytes);
   if (opt.scale_projections())
-    std::fprintf(stderr,
-                 "optimize: %zu scale step(s) would have crossed 0 and kept a tenth of the scale instead "
-                 "(a scene much darker than the model at s = 1? see --lr-scale)\n",
-                 opt.scale_projections());
+    note(
+        "optimize: %zu scale step(s) would have crossed 0 and kept a tenth of the scale instead "
+        "(a scene much darker than the model at s = 1? see --lr-scale)\n",
+        opt.scale_projections());
   {
     std::error_code ec;
     fs::create_directories(out, ec);
@@ -273,7 +287,7 @@ void write_run(const Args& a, Optimizer& opt, LightFieldTargets& targets, const 
     bc::buffer drv = opt.model().make_phase(driven), shown = opt.model().make_phase();
     opt.slm().fringe(drv, shown);
     ev = evaluate(opt.model(), shown, opt.scale(), targets.target_fn(), es);
-    std::fprintf(stderr, "evaluate: %zu pupils in %.1f s\n", ev.pupils.size(), now_s() - te);
+    note("evaluate: %zu pupils in %.1f s\n", ev.pupils.size(), now_s() - te);
     write_views_png(out + "/views.png", opt.model(), shown, opt.scale(), targets, ev);
   }
   write_metrics_json(out + "/metrics.json", f, opt.scale(), ev, es);
@@ -291,6 +305,8 @@ int optimize(int argc, char** argv) {
   optimize_options(a);
   if (!a.parse(argc, argv)) return 0;
 
+  const Comm comm = Comm::world();
+  g_quiet = !comm.is_root();
   // Every argument is checked before a scene is rendered or a device touched.
   OptimizeSettings s = optimize_settings(a);
   std::optional<std::pair<double, double>> diameters;
@@ -313,17 +329,16 @@ int optimize(int argc, char** argv) {
   }
   s.validate();
   es.validate();
-  std::fprintf(stderr, "optimize: SLM %d bit(s), %s LUT, fringing %s, --quantize %s\n", scene.optics.slm.bits,
-               scene.optics.slm.linear() ? "linear" : "given", scene.optics.slm.fringing() ? "on" : "off",
-               to_string(s.quantize));
+  note("optimize: SLM %d bit(s), %s LUT, fringing %s, --quantize %s\n", scene.optics.slm.bits,
+       scene.optics.slm.linear() ? "linear" : "given", scene.optics.slm.fringing() ? "on" : "off",
+       to_string(s.quantize));
   std::fprintf(
       stderr, "optimize: %s on scene '%s' (%zux%zu views of %zux%zu, %zu channel(s)), B = %zu, focus %g..%g mm (%s)\n",
       to_string(s.method), scene.name.c_str(), scene.lf.view_rows(), scene.lf.view_cols(), scene.lf.rows(),
       scene.lf.cols(), scene.optics.channels(), s.pupils, s.sampler.z_min_mm, s.sampler.z_max_mm, range_source);
   const double Eb = scene.optics.eyebox_min_mm();
-  std::fprintf(stderr,
-               "optimize: K = %zu frame(s), M = %zu spectral line(s) per channel, pupil diameters %.3g..%.3g mm\n",
-               s.frames, scene.optics.lines(), s.sampler.d_min_frac * Eb, s.sampler.d_max_frac * Eb);
+  note("optimize: K = %zu frame(s), M = %zu spectral line(s) per channel, pupil diameters %.3g..%.3g mm\n", s.frames,
+       scene.optics.lines(), s.sampler.d_min_frac * Eb, s.sampler.d_max_frac * Eb);
   std::optional<PhaseFile> init;
   if (a.has("init-phase")) {
     init = read_phase_exr(a.get("init-phase"), &scene.optics);
@@ -334,25 +349,28 @@ int optimize(int argc, char** argv) {
   Device dev = Device::select(a.get("device"));
   LightFieldTargets targets(dev, scene.lf, scene.optics, s.precision, scene.name);
   scene.lf = LightField();
-  Optimizer opt(dev, scene.optics, targets, s);
+  Optimizer opt(dev, scene.optics, targets, s, comm);
   if (init) opt.set_phase(init->phase);
   if (a.has("resume")) {
     opt.resume(a.get("resume"));
-    std::fprintf(stderr, "optimize: resumed at iteration %zu from %s\n", opt.iteration(), a.get("resume").c_str());
+    note("optimize: resumed at iteration %zu from %s\n", opt.iteration(), a.get("resume").c_str());
   }
-  std::fprintf(stderr, "optimize: setup %.1f s on %s (FFT %s, vector width %d, pruning %s)\n", now_s() - t0,
-               dev.info().name.c_str(), to_string(opt.model().fft_backend()), opt.model().vector_width(),
-               opt.model().pruning() ? "on" : "off");
+  note("optimize: setup %.1f s on %s (FFT %s, vector width %d, pruning %s)\n", now_s() - t0, dev.info().name.c_str(),
+       to_string(opt.model().fft_backend()), opt.model().vector_width(), opt.model().pruning() ? "on" : "off");
 
+  if (comm.size() > 1)
+    note("optimize: %d ranks, each evaluates its share of the B = %zu pupils of an iteration\n", comm.size(), s.pupils);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  opt.run(progress_printer(a, opt, ck_every), &g_interrupt);
-  if (::isatty(2)) std::fprintf(stderr, "\n");
+  opt.run(comm.is_root() ? progress_printer(a, opt, ck_every) : ProgressFn{}, &g_interrupt);
+  if (::isatty(2)) note("\n");
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
   if (a.has("checkpoint")) opt.save_checkpoint(a.get("checkpoint"));
-  write_run(a, opt, targets, scene, es);
-  return g_interrupt ? 130 : 0;
+  if (comm.is_root()) write_run(a, opt, targets, scene, es);
+  // The job ends when every rank does: rank 0's outputs are complete before any rank reports success.
+  comm.barrier();
+  return g_interrupt || opt.stop_reason() == "interrupted" ? 130 : 0;
 }
 HOLOCL_VERB("optimize", "optimize an SLM phase (slfh, focal-stack or stft) and evaluate it", optimize);
 
@@ -373,7 +391,7 @@ int evaluate_verb(int argc, char** argv) {
   SceneInput scene = load_scene(a);
   const char* range_source = focus_range(a, scene, &zmin, &zmax);
   const EvalSettings es = eval_settings(a, zmin, zmax);
-  std::fprintf(stderr, "evaluate: focus range %g..%g mm (%s)\n", zmin, zmax, range_source);
+  note("evaluate: focus range %g..%g mm (%s)\n", zmin, zmax, range_source);
   // The display is the phase's: without --optics, the source spectrum stored with the phase is the one scored
   // (the scene fixes the geometry, which read_phase_exr checks against the file).
   if (!a.has("optics")) {
@@ -386,20 +404,19 @@ int evaluate_verb(int argc, char** argv) {
   LightFieldTargets targets(dev, scene.lf, scene.optics, prec, scene.name);
   CoherentModel model(dev, scene.optics, prec, fft, pf.frames);
   if (scene.optics.lines() > 1)
-    std::fprintf(stderr, "evaluate: %zu spectral lines per channel (the phase's spectrum)\n", scene.optics.lines());
+    note("evaluate: %zu spectral lines per channel (the phase's spectrum)\n", scene.optics.lines());
   bc::buffer phase = model.make_phase(pf.phase);
   if (scene.optics.slm.fringing()) {  // the display's fringing, applied to the driven phase the file holds
     SlmModel slm(dev, scene.optics, prec, pf.frames);
     bc::buffer driven = phase;
     phase = model.make_phase();
     slm.fringe(driven, phase);
-    std::fprintf(stderr, "evaluate: the optics' fringing applied to the phase\n");
+    note("evaluate: the optics' fringing applied to the phase\n");
   }
-  if (pf.frames > 1) std::fprintf(stderr, "evaluate: %zu frames, scored by their mean intensity\n", pf.frames);
+  if (pf.frames > 1) note("evaluate: %zu frames, scored by their mean intensity\n", pf.frames);
   const double t0 = now_s();
   EvalResult ev = evaluate(model, phase, pf.scale, targets.target_fn(), es);
-  std::fprintf(stderr, "evaluate: %zu pupils in %.1f s, focus range %g..%g mm\n", ev.pupils.size(), now_s() - t0, zmin,
-               zmax);
+  note("evaluate: %zu pupils in %.1f s, focus range %g..%g mm\n", ev.pupils.size(), now_s() - t0, zmin, zmax);
   write_eval_json(a.get("out"), ev, es);
   if (a.has("views-png")) write_views_png(a.get("views-png"), model, phase, pf.scale, targets, ev);
   print_families(ev);

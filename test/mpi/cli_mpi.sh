@@ -1,0 +1,75 @@
+#!/usr/bin/env bash
+# `holocl optimize` under mpirun -np 2 (issue 19, docs/scaling.md): one run's outputs, written once by rank 0; its
+# losses equal the one-rank run's to float rounding; its checkpoint resumes on one rank; a rank killed mid-run or
+# failing at its start ends the job non-zero, naming the rank, with no output folder; other verbs refuse to run
+# across ranks. Usage: cli_mpi.sh HOLOCL WORKDIR MPIRUN
+set -u
+holocl=$1
+work=$2
+mpirun=$3
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
+source "$here/../cli/lib.bash"
+
+two() { "$mpirun" -np 2 --oversubscribe "$@"; }
+run_args=(optimize --builtin layers --size 64x64 --views 3 --pupils 4 --probe-every 0 --no-eval)
+
+echo "== two ranks: one run, outputs written once"
+ok two two/phase.exr two "$holocl" "${run_args[@]}" --iterations 6 --checkpoint two.ck --checkpoint-every 3 --out two
+grep -q "optimize: 2 ranks" two.err || fail "two: stderr does not say 2 ranks: $(cat two.err)"
+[ "$(grep -c '^wrote ' two.out)" -eq 1 ] || fail "two: expected one 'wrote' line (rank 0 alone), got: $(cat two.out)"
+[ "$(grep -c 'stopped (iterations)' two.err)" -eq 1 ] || fail "two: expected one stop line"
+
+echo "== the same run on one rank: losses equal to float rounding"
+ok one one/phase.exr "$holocl" "${run_args[@]}" --iterations 6 --out one
+# Relative difference of the loss column, iteration by iteration (float rounding of the split gradient sums).
+diff_rel=$(paste -d, one/convergence.csv two/convergence.csv | awk -F, 'NR > 1 {
+  d = ($3 - $7) / $3; if (d < 0) d = -d; if (d > m) m = d } END { printf "%.3g", m + 0 }')
+echo "max relative loss difference, 2 ranks vs 1: $diff_rel"
+awk -v d="$diff_rel" 'BEGIN { exit !(d < 1e-4) }' || fail "losses of 2 ranks and 1 rank differ by $diff_rel"
+[ "$(wc -l <two/convergence.csv)" -eq 7 ] || fail "two: convergence.csv should hold 6 iterations"
+
+echo "== the two-rank checkpoint resumes on one rank"
+ok resumed resumed/phase.exr "$holocl" "${run_args[@]}" --iterations 8 --resume two.ck --out resumed
+grep -q "resumed at iteration 6 " resumed.err || fail "resumed: did not start at iteration 6: $(cat resumed.err)"
+grep -q '"iterations": 8' resumed/metrics.json || fail "resumed: did not finish 8 iterations"
+
+echo "== a rank killed mid-run: the job fails, naming the rank; no output folder; the checkpoint survives"
+# mpirun itself in the background (not a function's subshell), so that the ranks are its children.
+"$mpirun" -np 2 --oversubscribe "$holocl" "${run_args[@]}" --iterations 1000000 --checkpoint kill.ck \
+  --checkpoint-every 2 --out killed >killed.out 2>killed.err &
+mpid=$!
+for _ in $(seq 3000); do
+  [ -e kill.ck ] && break
+  kill -0 $mpid 2>/dev/null || break
+  sleep 0.1
+done
+[ -e kill.ck ] || fail "killed: no checkpoint appeared: $(cat killed.err)"
+victim=""
+for p in $(pgrep -P $mpid); do
+  tr '\0' '\n' <"/proc/$p/environ" 2>/dev/null | grep -qx "OMPI_COMM_WORLD_RANK=1" && victim=$p
+done
+if [ -n "$victim" ]; then
+  kill -KILL "$victim"
+else
+  fail "killed: rank 1's process not found among mpirun's children"
+  kill -TERM $mpid
+fi
+wait $mpid
+rc=$?
+[ $rc -ne 0 ] || fail "killed: the job exited 0 after rank 1 was killed"
+grep -q "rank 1" killed.err || fail "killed: stderr does not name rank 1: $(cat killed.err)"
+[ ! -e killed ] || fail "killed: left an output folder"
+find . -name '*.tmp' | grep -q . && fail "killed: left a temporary file"
+ok killed_resume killed_resume/phase.exr "$holocl" "${run_args[@]}" --iterations 2 --resume kill.ck \
+  --out killed_resume
+grep -q "resumed at iteration" killed_resume.err || fail "killed: its checkpoint did not resume"
+
+echo "== a rank failing at its start: the job fails, naming the rank and the bad input"
+bad failing "rank 1 of 2" failing two "$holocl" "${run_args[@]}" --iterations 3 --device portable,nosuchdevice \
+  --out failing
+grep -q "nosuchdevice" failing.err || fail "failing: stderr does not name the device entry: $(cat failing.err)"
+
+echo "== other verbs refuse to run across ranks"
+bad info_two "only \`holocl optimize\` runs across ranks" nothing two "$holocl" info
+finish
