@@ -107,7 +107,9 @@ template <class T>
 void check_allreduce() {
   const int P = world().size(), r = world().rank();
   for (std::size_t n : {std::size_t(0), std::size_t(1), std::size_t(3), std::size_t(1000), std::size_t(100003)}) {
-    auto value = [](int rank, std::size_t i) { return T(std::sin(0.37 * double(i) + rank) * std::pow(10.0, rank % 3)); };
+    auto value = [](int rank, std::size_t i) {
+      return T(std::sin(0.37 * double(i) + rank) * std::pow(10.0, rank % 3));
+    };
     std::vector<T> v(n), expected(n);
     for (std::size_t i = 0; i < n; ++i) {
       v[i] = value(r, i);
@@ -208,8 +210,8 @@ BOOST_AUTO_TEST_CASE(checkpoint_of_two_ranks_resumes_on_one) {
   Optimizer straight(device(), o, scene, s, Comm::self());
   straight.run();
   const Compared a = compare(on_one, straight), b = compare(on_two, straight);
-  BOOST_TEST_MESSAGE("resumed on 1 vs straight on 1: max |Δφ| " << a.phase_diff << " rad; resumed on 2: "
-                                                                << b.phase_diff << " rad");
+  BOOST_TEST_MESSAGE("resumed on 1 vs straight on 1: max |Δφ| " << a.phase_diff
+                                                                << " rad; resumed on 2: " << b.phase_diff << " rad");
   BOOST_TEST(on_one.iteration() == 8u);
   BOOST_TEST(on_one.history().size() == 8u);
   BOOST_TEST(a.phase_diff <= 1e-3);  // as above: f32 rounding through 8 Adam steps

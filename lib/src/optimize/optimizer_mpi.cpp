@@ -46,7 +46,8 @@ LossResult Optimizer::batch_loss_and_gradient(const std::vector<Pupil>& pupils, 
   const auto [lo, hi] = pupil_share(B);
   const double w = double(hi - lo) / double(B);
   LossResult mine;
-  if (hi > lo) mine = local(std::vector<Pupil>(pupils.begin() + std::ptrdiff_t(lo), pupils.begin() + std::ptrdiff_t(hi)));
+  if (hi > lo)
+    mine = local(std::vector<Pupil>(pupils.begin() + std::ptrdiff_t(lo), pupils.begin() + std::ptrdiff_t(hi)));
   device_.queue().finish();
   const double t0 = seconds();
   comm_.barrier();
