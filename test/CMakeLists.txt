@@ -60,7 +60,7 @@ add_test(NAME function_length COMMAND ${HOLOCL_CHECK_PYTHON} ${PROJECT_SOURCE_DI
 set(HOLOCL_MPI_TESTS mpi_optimizer cli_mpi)
 if(HOLOCL_MPI)
   set(HOLOCL_MPI_ENV ${HOLOCL_TEST_ENV} "OMPI_ALLOW_RUN_AS_ROOT=1" "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1"
-      "OMPI_MCA_btl=self,vader" "OMPI_MCA_btl_vader_single_copy_mechanism=none")
+      "OMPI_MCA_btl=self,vader")
   set(HOLOCL_MPIRUN ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe ${MPIEXEC_PREFLAGS})
   add_executable(test_mpi mpi/test_mpi.cpp)
   target_link_libraries(test_mpi PRIVATE holocl_test_support MPI::MPI_C)
