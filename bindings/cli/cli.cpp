@@ -167,10 +167,24 @@ bool Args::parse(int argc, char** argv) {
     if (!detail::take_value(argc, argv, i, o)) throw Error("--" + o.name, "expects a value");
     if (values_.count(o.name)) throw Error("--" + o.name, "given more than once");
     values_[o.name] = o.value;
+    if (it->second.several)
+      while (i + 1 < argc && std::string(argv[i + 1]).rfind("--", 0) != 0) more_[o.name].push_back(argv[++i]);
   }
   for (const auto& [n, o] : opts_)
     if (o.is_required && !values_.count(n)) throw Error("--" + n, "is required for 'holocl " + verb_ + "'");
   return true;
+}
+
+Args& Args::several(const std::string& name) {
+  opts_.at(name).several = true;
+  return *this;
+}
+
+std::vector<std::string> Args::all(const std::string& name) const {
+  std::vector<std::string> out;
+  if (auto it = values_.find(name); it != values_.end()) out.push_back(it->second);
+  if (auto it = more_.find(name); it != more_.end()) out.insert(out.end(), it->second.begin(), it->second.end());
+  return out;
 }
 
 bool Args::has(const std::string& name) const {

@@ -20,11 +20,15 @@ class Args {
   Args& option(const std::string& name, const std::string& help, const std::string& fallback = {});
   Args& flag(const std::string& name, const std::string& help);
   Args& required(const std::string& name, const std::string& help);
+  /// Lets a declared option take several values: `--name A B C` (every argument up to the next option).
+  Args& several(const std::string& name);
   /// Returns false when --help was given (usage already printed).
   bool parse(int argc, char** argv);
 
   bool has(const std::string& name) const;
   const std::string& get(const std::string& name) const;
+  /// Every value given for an option declared with several() (empty when it was not given).
+  std::vector<std::string> all(const std::string& name) const;
   bool is_set(const std::string& flag) const { return flags_set_.count(flag) != 0; }
   long long get_int(const std::string& name, long long min, long long max) const;
   double get_double(const std::string& name, double min, double max) const;
@@ -33,12 +37,13 @@ class Args {
  private:
   struct Opt {
     std::string help, fallback;
-    bool is_flag = false, is_required = false;
+    bool is_flag = false, is_required = false, several = false;
   };
   std::string verb_, usage_;
   std::vector<std::string> order_;
   std::map<std::string, Opt> opts_;
   std::map<std::string, std::string> values_;
+  std::map<std::string, std::vector<std::string>> more_;  ///< the values after the first of several()
   std::set<std::string> flags_set_;
 };
 

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <memory>
 #include <iostream>
+#include <set>
 
 #include "cli.hpp"
 #include "holocl/holocl.hpp"
@@ -42,7 +43,9 @@ extern "C" void on_signal(int) {
 }
 
 void scene_options(Args& a) {
-  a.option("lightfield", "light field EXR (multi-part, or a folder of r<i>_c<j>.exr)");
+  a.option("lightfield",
+           "light field EXR (multi-part, or a folder of r<i>_c<j>.exr); for optimize several, each optimized alone "
+           "into --out DIR/<file stem>/ (under mpirun, rank r takes scenes r, r + P, ...)");
   a.option("builtin", "built-in scene instead of a file: layers, cards, targets or plane");
   a.option("views", "views per axis of a built-in scene (N or RxC)", "7");
   a.option("size", "SLM size HxW for a built-in scene (overrides the optics' rows and cols)");
@@ -75,8 +78,9 @@ const char* focus_range(const Args& a, const SceneInput& s, double* zmin, double
   return given ? "--z-range" : r.source;
 }
 
-// Reads or renders the scene and fits it to the optics; no device work.
-SceneInput load_scene(const Args& a) {
+// Reads or renders the scene (`lightfield`: one of several --lightfield files, else the option's one) and fits it
+// to the optics; no device work.
+SceneInput load_scene(const Args& a, const std::string* lightfield = nullptr) {
   SceneInput s;
   if (a.has("lightfield") == a.has("builtin"))
     throw Error("--lightfield/--builtin", "give exactly one of --lightfield FILE and --builtin NAME");
@@ -110,7 +114,7 @@ SceneInput load_scene(const Args& a) {
     s.lf = render_scene(make_scene(name, so, g), g);
     s.name = name;
   } else {
-    const std::string path = a.get("lightfield");
+    const std::string path = lightfield ? *lightfield : a.get("lightfield");
     ExrAttributes attrs;
     const Optics prototype;
     s.lf = read_lightfield(path, user_optics ? &optics : &prototype, &attrs);
@@ -250,9 +254,8 @@ void print_families(const EvalResult& ev) {
 }
 
 // After the run: the stop line, memory, and every output file of the run folder.
-void write_run(const Args& a, Optimizer& opt, LightFieldTargets& targets, const SceneInput& scene,
-               const EvalSettings& es) {
-  const std::string out = a.get("out");
+void write_run(const Args& a, const std::string& out, Optimizer& opt, LightFieldTargets& targets,
+               const SceneInput& scene, const EvalSettings& es) {
   const double wall = opt.history().empty() ? 0.0 : opt.history().back().wall_s;
   note("optimize: stopped (%s) after %zu iterations, %.1f s of optimization\n", opt.stop_reason().c_str(),
        opt.iteration(), wall);
@@ -298,32 +301,21 @@ void write_run(const Args& a, Optimizer& opt, LightFieldTargets& targets, const 
       out.c_str(), a.is_set("no-eval") ? "" : ", views.png");
 }
 
-int optimize(int argc, char** argv) {
-  Args a("optimize",
-         "(--lightfield LF.exr | --builtin NAME) [--optics OPTICS.json] --method slfh|focal-stack|stft "
-         "--iterations N --pupils B --seed S --out DIR");
-  optimize_options(a);
-  if (!a.parse(argc, argv)) return 0;
-
-  const Comm comm = Comm::world();
-  g_quiet = !comm.is_root();
-  // Every argument is checked before a scene is rendered or a device touched.
-  OptimizeSettings s = optimize_settings(a);
+struct RunArgs {
+  OptimizeSettings s;
   std::optional<std::pair<double, double>> diameters;
-  if (a.has("pupil-diameters")) diameters = parse_range(a.get("pupil-diameters"), "--pupil-diameters");
-  const std::size_t ck_every = std::size_t(a.get_int("checkpoint-every", 1, 100000000));
-  EvalSettings es = eval_settings(a, s.sampler.z_min_mm, s.sampler.z_max_mm);
-  if (a.has("resume") && !fs::exists(a.get("resume")))
-    throw Error("--resume", "no such checkpoint: " + a.get("resume"));
-  check_writable_dir(a.get("out"));
-  if (a.has("checkpoint")) check_output_file(a.get("checkpoint"), "--checkpoint");
+  std::size_t ck_every = 50;
+};
 
+// One scene's optimization on `comm`'s ranks and its outputs in `out`; returns the exit status.
+int optimize_scene(const Args& a, RunArgs r, const Comm& comm, const std::string* lightfield, const std::string& out) {
+  OptimizeSettings& s = r.s;
   const double t0 = now_s();
-  SceneInput scene = load_scene(a);
+  SceneInput scene = load_scene(a, lightfield);
   const char* range_source = focus_range(a, scene, &s.sampler.z_min_mm, &s.sampler.z_max_mm);
-  es = eval_settings(a, s.sampler.z_min_mm, s.sampler.z_max_mm);
-  if (diameters) {
-    s.sampler.set_diameters_mm(scene.optics, diameters->first, diameters->second, "--pupil-diameters");
+  EvalSettings es = eval_settings(a, s.sampler.z_min_mm, s.sampler.z_max_mm);
+  if (r.diameters) {
+    s.sampler.set_diameters_mm(scene.optics, r.diameters->first, r.diameters->second, "--pupil-diameters");
     es.random_d_min_frac = s.sampler.d_min_frac;
     es.random_d_max_frac = s.sampler.d_max_frac;
   }
@@ -332,10 +324,9 @@ int optimize(int argc, char** argv) {
   note("optimize: SLM %d bit(s), %s LUT, fringing %s, --quantize %s\n", scene.optics.slm.bits,
        scene.optics.slm.linear() ? "linear" : "given", scene.optics.slm.fringing() ? "on" : "off",
        to_string(s.quantize));
-  std::fprintf(
-      stderr, "optimize: %s on scene '%s' (%zux%zu views of %zux%zu, %zu channel(s)), B = %zu, focus %g..%g mm (%s)\n",
-      to_string(s.method), scene.name.c_str(), scene.lf.view_rows(), scene.lf.view_cols(), scene.lf.rows(),
-      scene.lf.cols(), scene.optics.channels(), s.pupils, s.sampler.z_min_mm, s.sampler.z_max_mm, range_source);
+  note("optimize: %s on scene '%s' (%zux%zu views of %zux%zu, %zu channel(s)), B = %zu, focus %g..%g mm (%s)\n",
+       to_string(s.method), scene.name.c_str(), scene.lf.view_rows(), scene.lf.view_cols(), scene.lf.rows(),
+       scene.lf.cols(), scene.optics.channels(), s.pupils, s.sampler.z_min_mm, s.sampler.z_max_mm, range_source);
   const double Eb = scene.optics.eyebox_min_mm();
   note("optimize: K = %zu frame(s), M = %zu spectral line(s) per channel, pupil diameters %.3g..%.3g mm\n", s.frames,
        scene.optics.lines(), s.sampler.d_min_frac * Eb, s.sampler.d_max_frac * Eb);
@@ -357,20 +348,69 @@ int optimize(int argc, char** argv) {
   }
   note("optimize: setup %.1f s on %s (FFT %s, vector width %d, pruning %s)\n", now_s() - t0, dev.info().name.c_str(),
        to_string(opt.model().fft_backend()), opt.model().vector_width(), opt.model().pruning() ? "on" : "off");
-
   if (comm.size() > 1)
     note("optimize: %d ranks, each evaluates its share of the B = %zu pupils of an iteration\n", comm.size(), s.pupils);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  opt.run(comm.is_root() ? progress_printer(a, opt, ck_every) : ProgressFn{}, &g_interrupt);
+  opt.run(comm.is_root() ? progress_printer(a, opt, r.ck_every) : ProgressFn{}, &g_interrupt);
   if (::isatty(2)) note("\n");
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
   if (a.has("checkpoint")) opt.save_checkpoint(a.get("checkpoint"));
-  if (comm.is_root()) write_run(a, opt, targets, scene, es);
+  if (comm.is_root()) write_run(a, out, opt, targets, scene, es);
+  return g_interrupt || opt.stop_reason() == "interrupted" ? 130 : 0;
+}
+
+// Several --lightfield files (a dataset): rank r of P optimizes scenes r, r + P, ... alone, each into
+// DIR/<file stem>/. Everything is checked on every rank before the first scene starts.
+int optimize_scenes(const Args& a, const RunArgs& r, const Comm& comm, const std::vector<std::string>& files) {
+  for (const char* one : {"checkpoint", "resume", "init-phase"})
+    if (a.has(one))
+      throw Error("--" + std::string(one), "belongs to one run; with several --lightfield files give one file");
+  std::set<std::string> stems;
+  for (const std::string& f : files) {
+    if (!fs::is_regular_file(f) && !fs::is_directory(f)) throw Error("--lightfield", "no such light field: " + f);
+    if (!stems.insert(fs::path(f).stem().string()).second)
+      throw Error("--lightfield", "two files named '" + fs::path(f).stem().string() +
+                                      "': their output folders DIR/<name> would collide");
+  }
+  g_quiet = false;  // every rank reports its own scenes
+  int status = 0;
+  for (std::size_t i = std::size_t(comm.rank()); i < files.size() && !g_interrupt; i += std::size_t(comm.size())) {
+    const std::string out = (fs::path(a.get("out")) / fs::path(files[i]).stem()).string();
+    std::fprintf(stderr, "optimize: rank %d of %d: scene %zu of %zu, %s -> %s\n", comm.rank(), comm.size(), i + 1,
+                 files.size(), files[i].c_str(), out.c_str());
+    status = std::max(status, optimize_scene(a, r, Comm::self(), &files[i], out));
+  }
+  return status;
+}
+
+int optimize(int argc, char** argv) {
+  Args a("optimize",
+         "(--lightfield LF.exr [LF2.exr ...] | --builtin NAME) [--optics OPTICS.json] --method slfh|focal-stack|stft "
+         "--iterations N --pupils B --seed S --out DIR");
+  optimize_options(a);
+  a.several("lightfield");
+  if (!a.parse(argc, argv)) return 0;
+
+  const Comm comm = Comm::world();
+  g_quiet = !comm.is_root();
+  // Every argument is checked before a scene is rendered or a device touched.
+  RunArgs r;
+  r.s = optimize_settings(a);
+  if (a.has("pupil-diameters")) r.diameters = parse_range(a.get("pupil-diameters"), "--pupil-diameters");
+  r.ck_every = std::size_t(a.get_int("checkpoint-every", 1, 100000000));
+  (void)eval_settings(a, r.s.sampler.z_min_mm, r.s.sampler.z_max_mm);
+  if (a.has("resume") && !fs::exists(a.get("resume")))
+    throw Error("--resume", "no such checkpoint: " + a.get("resume"));
+  check_writable_dir(a.get("out"));
+  if (a.has("checkpoint")) check_output_file(a.get("checkpoint"), "--checkpoint");
+  const std::vector<std::string> files = a.all("lightfield");
+  const int status =
+      files.size() > 1 ? optimize_scenes(a, r, comm, files) : optimize_scene(a, r, comm, nullptr, a.get("out"));
   // The job ends when every rank does: rank 0's outputs are complete before any rank reports success.
   comm.barrier();
-  return g_interrupt || opt.stop_reason() == "interrupted" ? 130 : 0;
+  return status;
 }
 HOLOCL_VERB("optimize", "optimize an SLM phase (slfh, focal-stack or stft) and evaluate it", optimize);
 

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # `holocl optimize` under mpirun -np 2 (issue 19, docs/scaling.md): one run's outputs, written once by rank 0; its
 # losses equal the one-rank run's to float rounding; its checkpoint resumes on one rank; a rank killed mid-run or
-# failing at its start ends the job non-zero, naming the rank, with no output folder; other verbs refuse to run
-# across ranks. Usage: cli_mpi.sh HOLOCL WORKDIR MPIRUN
+# failing at its start ends the job non-zero, naming the rank, with no output folder; several --lightfield files
+# give each rank whole scenes, one folder per scene; other verbs refuse to run across ranks.
+# Usage: cli_mpi.sh HOLOCL WORKDIR MPIRUN
 set -u
 holocl=$1
 work=$2
@@ -69,6 +70,26 @@ echo "== a rank failing at its start: the job fails, naming the rank and the bad
 bad failing "rank 1 of 2" failing two "$holocl" "${run_args[@]}" --iterations 3 --device portable,nosuchdevice \
   --out failing
 grep -q "nosuchdevice" failing.err || fail "failing: stderr does not name the device entry: $(cat failing.err)"
+
+echo "== scenes across ranks: each rank whole scenes, one folder per scene"
+k=0
+for n in a b c; do
+  k=$((k + 1))
+  ok scene_$n $n.exr "$holocl" scene --builtin layers --views 3 --size 64x64 --seed $k --out $n.exr
+done
+scene_args=(optimize --pupils 2 --iterations 3 --probe-every 0 --no-eval)
+ok scenes scenes/c/phase.exr two "$holocl" "${scene_args[@]}" --lightfield a.exr b.exr c.exr --out scenes
+for n in a b c; do [ -s scenes/$n/phase.exr ] || fail "scenes: no scenes/$n/phase.exr"; done
+grep -q "rank 0 of 2: scene 1 of 3" scenes.err || fail "scenes: rank 0 did not take scene 1: $(cat scenes.err)"
+grep -q "rank 1 of 2: scene 2 of 3" scenes.err || fail "scenes: rank 1 did not take scene 2"
+grep -q "rank 0 of 2: scene 3 of 3" scenes.err || fail "scenes: rank 0 did not take scene 3"
+# A scene of the dataset is the run of that scene alone: the same losses, bit for bit (one rank each).
+ok alone alone/phase.exr "$holocl" "${scene_args[@]}" --lightfield b.exr --out alone
+cmp -s <(cut -d, -f1,3 alone/convergence.csv) <(cut -d, -f1,3 scenes/b/convergence.csv) ||
+  fail "scenes: scene b's losses differ from its run alone"
+mkdir -p sub && cp a.exr sub/a.exr
+bad scenes_dup "would collide" dup two "$holocl" "${scene_args[@]}" --lightfield a.exr sub/a.exr --out dup
+bad scenes_ck "--checkpoint" ck two "$holocl" "${scene_args[@]}" --lightfield a.exr b.exr --checkpoint x.ck --out ck
 
 echo "== other verbs refuse to run across ranks"
 bad info_two "only \`holocl optimize\` runs across ranks" nothing two "$holocl" info
