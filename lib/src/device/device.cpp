@@ -134,10 +134,11 @@ Device Device::select(const std::string& filter_in) {
         matches.push_back(d);
     if (matches.empty())
       throw Error(source + "=" + filter,
-                  "no OpenCL device's platform or device name contains '" + entry +
-                      "' (a list: one entry per node-local rank; a number: the device's index); devices that "
-                      "exist:\n" +
-                      describe_devices());
+                  (entries.size() == 1
+                       ? std::string("no OpenCL device's platform or device name contains this text")
+                       : "entry " + std::to_string(local % entries.size()) + " ('" + entry + "', node-local rank " +
+                             std::to_string(local) + "): no OpenCL device's platform or device name contains it") +
+                      "; devices that exist:\n" + describe_devices());
     return Device(matches[entries.size() > 1 ? 0 : local % matches.size()]);
   }
   for (cl_device_type type : {cl_device_type(CL_DEVICE_TYPE_GPU), cl_device_type(CL_DEVICE_TYPE_CPU)}) {
