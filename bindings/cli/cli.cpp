@@ -27,6 +27,7 @@ const std::pair<const char*, const char*> kFieldFlags[] = {
     {"OptimizeSettings.iterations", "--iterations"},
     {"OptimizeSettings.pupils", "--pupils"},
     {"OptimizeSettings.frames", "--frames"},
+    {"OptimizeSettings.split_frames", "--split"},
     {"OptimizeSettings.quantize", "--quantize"},
     {"OptimizeSettings.phase_adam.", "--lr"},
     {"OptimizeSettings.scale_adam.", "--lr-scale"},

@@ -187,6 +187,10 @@ void optimize_options(Args& a) {
            "(straight-through), gumbel (Gumbel-softmax, straight-through) or reflect (continuous, folded "
            "into [0, 2π] without wraps: for fringing)",
            "none");
+  a.option("split",
+           "under mpirun: pupils (each rank a share of every iteration's pupils) or frames (each rank K/P of the "
+           "frames, their phases and Adam state; needs K ≥ P)",
+           "pupils");
   a.option("init-phase", "start from this phase EXR (e.g. a run's phase_continuous.exr) instead of N(0, σ)");
 }
 
@@ -211,6 +215,9 @@ OptimizeSettings optimize_settings(const Args& a) {
   if (a.get("prune") != "on" && a.get("prune") != "off")
     throw Error("--prune", "expected on or off, got '" + a.get("prune") + "'");
   s.prune = a.get("prune") == "on";
+  if (a.get("split") != "pupils" && a.get("split") != "frames")
+    throw Error("--split", "expected pupils or frames, got '" + a.get("split") + "'");
+  s.split_frames = a.get("split") == "frames";
   if (a.has("z-range")) std::tie(s.sampler.z_min_mm, s.sampler.z_max_mm) = parse_range(a.get("z-range"), "--z-range");
   s.validate();
   return s;
@@ -253,9 +260,34 @@ void print_families(const EvalResult& ev) {
                 f.psnr.mean, f.psnr.min, f.psnr.max, f.ssim.mean, f.psnr_ls.mean, f.ssim_ls.mean);
 }
 
+// The final evaluation and views.png, scored as `holocl evaluate phase.exr` scores it: the driven phase through the
+// optics' fringing. With the frames split rank 0 holds some frames only: it builds a model of all of them.
+EvalResult evaluate_run(const std::string& out, Optimizer& opt, const std::vector<float>& driven,
+                        LightFieldTargets& targets, const SceneInput& scene, const EvalSettings& es) {
+  const double te = now_s();
+  const OptimizeSettings& s = opt.settings();
+  std::unique_ptr<CoherentModel> all;
+  std::unique_ptr<SlmModel> all_slm;
+  if (opt.model().frames() < s.frames) {
+    all = std::make_unique<CoherentModel>(opt.model().device(), scene.optics, s.precision, s.fft, s.frames);
+    all_slm = std::make_unique<SlmModel>(opt.model().device(), scene.optics, s.precision, s.frames);
+  }
+  CoherentModel& model = all ? *all : opt.model();
+  bc::buffer drv = model.make_phase(driven), shown = model.make_phase();
+  (all_slm ? *all_slm : opt.slm()).fringe(drv, shown);
+  EvalResult ev = evaluate(model, shown, opt.scale(), targets.target_fn(), es);
+  note("evaluate: %zu pupils in %.1f s\n", ev.pupils.size(), now_s() - te);
+  write_views_png(out + "/views.png", model, shown, opt.scale(), targets, ev);
+  return ev;
+}
+
 // After the run: the stop line, memory, and every output file of the run folder.
 void write_run(const Args& a, const std::string& out, Optimizer& opt, LightFieldTargets& targets,
                const SceneInput& scene, const EvalSettings& es) {
+  // Every frame's phase (with the frames split, every rank sends its own to all); rank 0 writes.
+  const auto phase = opt.continuous_phase();
+  const auto driven = opt.driven_phase();
+  if (!opt.comm().is_root()) return;
   const double wall = opt.history().empty() ? 0.0 : opt.history().back().wall_s;
   note("optimize: stopped (%s) after %zu iterations, %.1f s of optimization\n", opt.stop_reason().c_str(),
        opt.iteration(), wall);
@@ -277,21 +309,13 @@ void write_run(const Args& a, const std::string& out, Optimizer& opt, LightField
     if (ec || !fs::is_directory(out)) throw Error("--out", "cannot create the output folder '" + out + "'");
   }
   // phase.exr: the driven phase (each pixel's drive code through the LUT); the continuous one beside it.
-  const auto phase = opt.continuous_phase();
-  const auto driven = opt.driven_phase();
   write_phase_exr(out + "/phase.exr", scene.optics, driven, opt.scale(), f);
   write_phase_exr(out + "/phase_continuous.exr", scene.optics, phase, opt.scale(), f);
   write_slm_pngs(out, scene.optics, phase);
   write_convergence(out, opt.history());
   EvalResult ev;
   if (!a.is_set("no-eval")) {
-    const double te = now_s();
-    // Scored as `holocl evaluate phase.exr` scores it: the driven phase through the optics' fringing.
-    bc::buffer drv = opt.model().make_phase(driven), shown = opt.model().make_phase();
-    opt.slm().fringe(drv, shown);
-    ev = evaluate(opt.model(), shown, opt.scale(), targets.target_fn(), es);
-    note("evaluate: %zu pupils in %.1f s\n", ev.pupils.size(), now_s() - te);
-    write_views_png(out + "/views.png", opt.model(), shown, opt.scale(), targets, ev);
+    ev = evaluate_run(out, opt, driven, targets, scene, es);
   }
   write_metrics_json(out + "/metrics.json", f, opt.scale(), ev, es);
   print_families(ev);
@@ -348,16 +372,20 @@ int optimize_scene(const Args& a, RunArgs r, const Comm& comm, const std::string
   }
   note("optimize: setup %.1f s on %s (FFT %s, vector width %d, pruning %s)\n", now_s() - t0, dev.info().name.c_str(),
        to_string(opt.model().fft_backend()), opt.model().vector_width(), opt.model().pruning() ? "on" : "off");
-  if (comm.size() > 1)
+  if (comm.size() > 1 && s.split_frames)
+    note("optimize: %d ranks, each holds its share of the K = %zu frames (rank 0: %zu)\n", comm.size(), s.frames,
+         opt.model().frames());
+  else if (comm.size() > 1)
     note("optimize: %d ranks, each evaluates its share of the B = %zu pupils of an iteration\n", comm.size(), s.pupils);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  opt.run(comm.is_root() ? progress_printer(a, opt, r.ck_every) : ProgressFn{}, &g_interrupt);
+  // On every rank: it prints on rank 0 only (note), and a checkpoint with the frames split needs every rank.
+  opt.run(progress_printer(a, opt, r.ck_every), &g_interrupt);
   if (::isatty(2)) note("\n");
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
   if (a.has("checkpoint")) opt.save_checkpoint(a.get("checkpoint"));
-  if (comm.is_root()) write_run(a, out, opt, targets, scene, es);
+  write_run(a, out, opt, targets, scene, es);
   return g_interrupt || opt.stop_reason() == "interrupted" ? 130 : 0;
 }
 

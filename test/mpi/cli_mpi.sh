@@ -2,7 +2,8 @@
 # `holocl optimize` under mpirun -np 2 (issue 19, docs/scaling.md): one run's outputs, written once by rank 0; its
 # losses equal the one-rank run's to float rounding; its checkpoint resumes on one rank; a rank killed mid-run or
 # failing at its start ends the job non-zero, naming the rank, with no output folder; several --lightfield files
-# give each rank whole scenes, one folder per scene; other verbs refuse to run across ranks.
+# give each rank whole scenes, one folder per scene; --split frames equals the one-rank K-frame run to rounding and
+# its checkpoint resumes on one rank; other verbs refuse to run across ranks.
 # Usage: cli_mpi.sh HOLOCL WORKDIR MPIRUN
 set -u
 holocl=$1
@@ -70,6 +71,22 @@ echo "== a rank failing at its start: the job fails, naming the rank and the bad
 bad failing "rank 1 of 2" failing two "$holocl" "${run_args[@]}" --iterations 3 --device portable,nosuchdevice \
   --out failing
 grep -q "nosuchdevice" failing.err || fail "failing: stderr does not name the device entry: $(cat failing.err)"
+
+echo "== --split frames: each rank K/P frames; rank 0 writes and scores every frame"
+frame_args=(optimize --builtin layers --size 64x64 --views 3 --pupils 2 --frames 2 --probe-every 2 --eval-count 2)
+ok frames frames/metrics.json two "$holocl" "${frame_args[@]}" --split frames --iterations 4 --checkpoint frames.ck \
+  --out frames
+grep -q "each holds its share of the K = 2 frames (rank 0: 1)" frames.err || fail "frames: no split line: $(cat frames.err)"
+ok frames_one frames_one/metrics.json "$holocl" "${frame_args[@]}" --iterations 4 --out frames_one
+diff_rel=$(paste -d, frames_one/convergence.csv frames/convergence.csv | awk -F, 'NR > 1 {
+  d = ($3 - $7) / $3; if (d < 0) d = -d; if (d > m) m = d } END { printf "%.3g", m + 0 }')
+echo "max relative loss difference, frames split on 2 ranks vs 1: $diff_rel"
+awk -v d="$diff_rel" 'BEGIN { exit !(d < 1e-4) }' || fail "frames: losses of 2 ranks and 1 rank differ by $diff_rel"
+ok frames_view frames_view.exr "$holocl" view --phase frames/phase.exr --pupil x=0,y=0,z=5,d=6 --out frames_view.exr
+ok frames_resume frames_resume/phase.exr "$holocl" "${frame_args[@]}" --iterations 6 --resume frames.ck \
+  --out frames_resume
+grep -q "resumed at iteration 4 " frames_resume.err || fail "frames: the split checkpoint did not resume on one rank"
+bad frames_k1 "needs K ≥ P" frames_k1 two "$holocl" "${run_args[@]}" --split frames --iterations 2 --out frames_k1
 
 echo "== scenes across ranks: each rank whole scenes, one folder per scene"
 k=0

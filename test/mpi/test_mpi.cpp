@@ -1,5 +1,5 @@
 // Issue 19 under `mpirun -np 2` (test/CMakeLists.txt): the communicator's reductions, and the optimizer with its
-// pupils split across the ranks against the same run on one rank (every rank also runs the one-rank optimizer
+// pupils (or frames) split across the ranks against the same run on one rank (every rank also runs the one-rank optimizer
 // itself, on Comm::self(), so the comparison needs no files), checkpoints across rank counts and the stop rules.
 #define BOOST_TEST_MODULE mpi
 #define OMPI_SKIP_MPICXX 1  // the C API only (no libmpi_cxx)
@@ -240,4 +240,94 @@ BOOST_AUTO_TEST_CASE(ranks_stop_together) {
   opt2.run([](const IterationRecord& r, const std::vector<double>&) { return world().rank() != 0 || r.iteration < 3; });
   BOOST_TEST(opt2.iteration() == 3u);
   BOOST_TEST(opt2.stop_reason() == "callback");
+}
+
+// --split frames: each rank holds K·r/P to K·(r+1)/P of the frames and every pupil, the pupils' images summed over
+// the ranks; against the same K frames on one rank. K = 4 (two each), K = 3 (one and two), K = 2 with three
+// spectral lines, float and double. Its checkpoint resumes on one rank.
+BOOST_AUTO_TEST_CASE(frames_across_ranks_match_one_rank) {
+  struct Case {
+    std::size_t K, B, channels, lines;
+    Precision p;
+    double phase_tol, loss_tol;
+  };
+  // As for the pupil split: the images are summed over the ranks' frames after each rank's own sum (another
+  // order of the same float additions), carried through 6 Adam steps.
+  const Case cases[] = {{4, 2, 1, 1, Precision::f32, 1e-3, 1e-5},
+                        {3, 3, 3, 1, Precision::f32, 1e-3, 1e-5},
+                        {2, 2, 1, 3, Precision::f32, 1e-3, 1e-5},
+                        {4, 2, 3, 1, Precision::f64, 1e-9, 1e-12}};
+  for (const Case& c : cases) {
+    Optics o = small_optics(c.channels);
+    if (c.lines > 1) {
+      o.spectrum.fwhm_nm = {3.0};
+      o.spectrum.lines = c.lines;
+    }
+    ReferenceScene scene(small_optics(c.channels), c.p);
+    OptimizeSettings s;
+    s.frames = c.K;
+    s.pupils = c.B;
+    s.precision = c.p;
+    s.iterations = 6;
+    s.probe_every = 3;  // the probe views need every rank too
+    s.split_frames = true;
+    Optimizer split(device(), o, scene, s, world());
+    const auto [lo, hi] = split.frame_share();
+    BOOST_TEST(hi - lo == c.K * std::size_t(world().rank() + 1) / 2 - c.K * std::size_t(world().rank()) / 2);
+    split.run();
+    Optimizer one(device(), o, scene, s, Comm::self());
+    one.run();
+    const Compared d = compare(split, one);
+    BOOST_TEST_MESSAGE("frames split: K = " << c.K << ", B = " << c.B << ", C = " << c.channels << ", M = " << c.lines
+                                            << ", " << to_string(c.p) << ": max |Δφ| " << d.phase_diff
+                                            << " rad, max relative Δloss " << d.loss_rel << "; device bytes "
+                                            << split.device_bytes() << " per rank vs " << one.device_bytes());
+    BOOST_TEST(split.phase().size() == c.K * o.rows * o.cols * c.channels);
+    BOOST_TEST(d.phase_diff <= c.phase_tol);
+    BOOST_TEST(d.loss_rel <= c.loss_tol);
+    BOOST_TEST(split.device_bytes() < one.device_bytes());
+    BOOST_TEST(same_on_every_rank(split.history().back().loss));
+  }
+  // K < P: refused, the same way on every rank.
+  const Optics o = small_optics(1);
+  ReferenceScene scene(o, Precision::f32);
+  OptimizeSettings one_frame;
+  one_frame.split_frames = true;
+  BOOST_CHECK_THROW(Optimizer(device(), o, scene, one_frame, world()), Error);
+}
+
+BOOST_AUTO_TEST_CASE(frames_split_checkpoint_resumes_on_one) {
+  const Optics o = small_optics(1);
+  ReferenceScene scene(o, Precision::f32);
+  OptimizeSettings s;
+  s.frames = 2;
+  s.iterations = 8;
+  s.probe_every = 0;
+  s.split_frames = true;
+  OptimizeSettings half = s;
+  half.iterations = 4;
+  std::string ck = (std::filesystem::temp_directory_path() / ("holocl_mpi_fck_" + std::to_string(::getpid()))).string();
+  world().broadcast(ck, 0);
+  {
+    Optimizer first(device(), o, scene, half, world());
+    first.run();
+    first.save_checkpoint(ck);  // collective: rank 0 writes every frame and its Adam state
+  }
+  world().barrier();
+  Optimizer on_one(device(), o, scene, s, Comm::self());
+  on_one.resume(ck);
+  BOOST_TEST(on_one.iteration() == 4u);
+  on_one.run();
+  Optimizer on_two(device(), o, scene, s, world());
+  on_two.resume(ck);
+  on_two.run();
+  Optimizer straight(device(), o, scene, s, Comm::self());
+  straight.run();
+  const Compared a = compare(on_one, straight), b = compare(on_two, straight);
+  BOOST_TEST_MESSAGE("frames split, resumed on 1 vs straight on 1: max |Δφ| "
+                     << a.phase_diff << " rad; resumed split: " << b.phase_diff);
+  BOOST_TEST(a.phase_diff <= 1e-3);
+  BOOST_TEST(b.phase_diff <= 1e-3);
+  world().barrier();
+  if (world().is_root()) std::filesystem::remove(ck);
 }

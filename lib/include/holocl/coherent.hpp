@@ -140,6 +140,12 @@ class CoherentModel {
   /// and grow to the largest small grid seen, so after a run this is the run's peak. FFT plans' own work buffers
   /// (VkFFT, clFFT temporaries; FFTW's are host memory) are not counted: the plans do not report them.
   std::size_t device_bytes() const;
+  /// Frames across ranks (docs/scaling.md): this model holds `frames` of a run's `total_frames`, so each mode weighs
+  /// w_m/total_frames and a pupil's image sums this model's modes only; `reduce(image, n)` must sum the n reals of
+  /// `image` over the models holding all the run's frames (in place, the same on every rank) before the residual
+  /// is formed, and view() completes its image the same way. Each model back-propagates into its own frames.
+  using ImageReduce = std::function<void(boost::compute::buffer& image, std::size_t n)>;
+  void share_frames(std::size_t total_frames, ImageReduce reduce);
   /// Diagnostics: called after each stage of a pruned pupil, with the stage's name, once the queue has finished
   /// it (so the hook can time stages; it serializes the queue). Empty (the default): no waits, no calls.
   void set_stage_hook(std::function<void(const char* stage)> hook) { stage_hook_ = std::move(hook); }
@@ -149,7 +155,9 @@ class CoherentModel {
   void check_image(const boost::compute::buffer& b, const char* what) const;
   void check_phase(const boost::compute::buffer& b, const char* what) const;
   void set_pupil_args(boost::compute::kernel& k, unsigned first, const Pupil& p, std::size_t line = 0);
-  bool single_mode() const noexcept { return modes_.size() == 1; }
+  bool single_mode() const noexcept { return modes_.size() == 1 && !reduce_; }
+  ImageReduce reduce_;  ///< share_frames: completes a pupil's image over the ranks
+  void make_mode_kernels();
   // Multi-mode steps: the modes' fields through the pupil into work_, their weighted intensities into `image`.
   void apply_pupil(std::size_t mode, const Pupil& p, boost::compute::buffer& out);
   void accumulate_intensity(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols, double weight,

@@ -68,6 +68,11 @@ struct OptimizeSettings {
   Precision precision = Precision::f32;
   FftBackend fft = FftBackend::automatic;
   bool prune = true;  ///< pupil-band-limited evaluation (CoherentModel::set_pruning): same gradients, less work
+  /// Across MPI ranks (docs/scaling.md): false splits each iteration's pupils, true splits the K frames (each rank
+  /// holds K·r/P to K·(r+1)/P of them, their phases and Adam state, all the pupils, and per pupil the frames'
+  /// intensity sums are all-reduced). Needs K ≥ P. Not in the checkpoint's fingerprint: either split resumes the
+  /// other's checkpoint and a one-rank run's.
+  bool split_frames = false;
   /// The SLM model's surrogate for drive quantization (holocl/slm.hpp, docs/optimization.md "The SLM model").
   Quantize quantize = Quantize::none;
   /// Throws holocl::Error naming the field ("OptimizeSettings.pupils", "OptimizeSettings.phase_adam.lr") for bad
@@ -112,8 +117,11 @@ class Optimizer {
   /// Steps (channel × iteration) in this object's runs whose Adam update would have made the scale ≤ 0 and that
   /// kept a tenth of the previous scale instead (see run()).
   std::size_t scale_projections() const noexcept { return scale_projections_; }
-  /// The phase, wrapped to (−π, π], [frames][channels][rows][cols].
+  /// The phase, wrapped to (−π, π], [frames][channels][rows][cols]: every frame, on every rank (with split_frames
+  /// collective: every rank must call it, as for driven_phase, continuous_phase and save_checkpoint).
   std::vector<float> phase() const;
+  /// Frames [first, last) of the K this rank holds (all of them unless split_frames).
+  std::pair<std::size_t, std::size_t> frame_share() const noexcept { return {frame_lo_, frame_hi_}; }
   boost::compute::buffer& phase_buffer() noexcept { return phase_; }
   CoherentModel& model() noexcept { return model_; }
   /// The SLM model between the phase and the field (optics.slm; holocl/slm.hpp).
@@ -156,6 +164,13 @@ class Optimizer {
   std::string agreed_stop(std::string reason) const;
   /// The checkpoint's bytes, read by rank 0 and broadcast.
   std::string read_checkpoint(const std::string& path) const;
+  /// split_frames (optimizer_mpi.cpp): a pupil's image summed over the ranks, in place (CoherentModel::share_frames);
+  /// this rank's frames of `records` consecutive K-frame records (bytes of reals) into whole records on every rank,
+  /// and back; this rank's raw phase values as every frame's.
+  void reduce_image(boost::compute::buffer& image, std::size_t n);
+  std::vector<unsigned char> gather_frames(const std::vector<unsigned char>& mine, std::size_t records) const;
+  std::vector<unsigned char> my_frames(const std::vector<unsigned char>& all, std::size_t records) const;
+  std::vector<double> all_frames_raw() const;
   std::string fingerprint() const;
 
   Device& device_;
@@ -176,6 +191,7 @@ class Optimizer {
   std::vector<IterationRecord> history_;
   std::size_t iteration_ = 0, cursor_ = 0;
   double elapsed_s_ = 0, wait_s_ = 0, reduce_s_ = 0;
+  std::size_t frame_lo_ = 0, frame_hi_ = 0;
   std::size_t scale_projections_ = 0;
   std::string stop_reason_;
   std::vector<std::pair<std::size_t, std::size_t>> stft_views_;

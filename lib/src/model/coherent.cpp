@@ -67,17 +67,10 @@ CoherentModel::CoherentModel(Device& device, const Optics& optics, Precision pre
   partials_ = bc::buffer(ctx, C * optics_.grid_rows() * stride_ * 2 * rs);
   if (nm > 1) image_ = bc::buffer(ctx, image_size() * rs);
   for (std::size_t m = 0; m < L; ++m) {
-    std::vector<double> lam(C), alpha(C);
-    for (std::size_t c = 0; c < C; ++c) {
-      const double line_nm = optics_.spectral_lines(c)[m].wavelength_nm;
-      lam[c] = line_nm * 1e-6;
-      alpha[c] = optics_.wavelengths_nm[c] / line_nm;
-    }
+    std::vector<double> lam(C);
+    for (std::size_t c = 0; c < C; ++c) lam[c] = optics_.spectral_lines(c)[m].wavelength_nm * 1e-6;
     lambda_.emplace_back(ctx, C * rs);
     write_reals(device_.queue(), lambda_.back(), lam, precision_);
-    if (nm == 1) continue;  // one coherent field: e^{iφ} itself, no scale
-    alpha_.emplace_back(ctx, C * rs);
-    write_reals(device_.queue(), alpha_.back(), alpha, precision_);
   }
   Programs& p = device_.programs();
   vec_ = vector_width_for(tuned.vec, optics_.cols);
@@ -88,8 +81,7 @@ CoherentModel::CoherentModel(Device& device, const Optics& optics, Precision pre
     k_field_ = p.kernel("field.cl", "phase_to_field", precision_, v);
     k_grad_ = p.kernel("field.cl", "phase_gradient", precision_, v);
   } else {
-    k_field_mode_ = p.kernel("field.cl", "phase_to_field_mode", precision_, v);
-    k_grad_mode_ = p.kernel("field.cl", "phase_gradient_mode", precision_, v);
+    make_mode_kernels();
   }
   k_apply_ = p.kernel("spectrum.cl", "apply_pupil", precision_, sv);
   k_accumulate_ = p.kernel("spectrum.cl", "accumulate_adjoint", precision_, sv);
@@ -98,11 +90,38 @@ CoherentModel::CoherentModel(Device& device, const Optics& optics, Precision pre
   if (single_mode()) {
     k_intensity_ = p.kernel("intensity.cl", "intensity", precision_);
     k_residual_ = p.kernel("intensity.cl", "residual_adjoint", precision_, v);
-  } else {
-    k_acc_intensity_ = p.kernel("intensity.cl", "accumulate_intensity", precision_, v);
-    k_residual_image_ = p.kernel("intensity.cl", "residual_image", precision_, v);
-    k_weight_field_ = p.kernel("intensity.cl", "weight_field", precision_, v);
   }
+}
+
+// The multi-mode path's kernels and buffers: every phase scaled by λ/λ_m, an image buffer for the modes' sum.
+void CoherentModel::make_mode_kernels() {
+  const std::size_t C = optics_.channels(), rs = real_size(precision_);
+  auto& ctx = device_.context();
+  for (std::size_t m = alpha_.size(); m < lines(); ++m) {
+    std::vector<double> alpha(C);
+    for (std::size_t c = 0; c < C; ++c)
+      alpha[c] = optics_.wavelengths_nm[c] / optics_.spectral_lines(c)[m].wavelength_nm;
+    alpha_.emplace_back(ctx, C * rs);
+    write_reals(device_.queue(), alpha_.back(), alpha, precision_);
+  }
+  if (!image_.get()) image_ = bc::buffer(ctx, image_size() * rs);
+  Programs& p = device_.programs();
+  const std::string v = vec_define(vec_);
+  k_field_mode_ = p.kernel("field.cl", "phase_to_field_mode", precision_, v);
+  k_grad_mode_ = p.kernel("field.cl", "phase_gradient_mode", precision_, v);
+  k_acc_intensity_ = p.kernel("intensity.cl", "accumulate_intensity", precision_, v);
+  k_residual_image_ = p.kernel("intensity.cl", "residual_image", precision_, v);
+  k_weight_field_ = p.kernel("intensity.cl", "weight_field", precision_, v);
+}
+
+void CoherentModel::share_frames(std::size_t total_frames, ImageReduce reduce) {
+  if (total_frames < frames_ || total_frames > max_frames || !reduce)
+    throw Error("CoherentModel::share_frames", "expected " + std::to_string(frames_) + " to " +
+                                                   std::to_string(max_frames) + " frames in all and a reduction, got " +
+                                                   std::to_string(total_frames));
+  for (Mode& m : modes_) m.weight = optics_.spectral_lines(0)[m.line].weight / double(total_frames);
+  reduce_ = std::move(reduce);
+  if (!k_field_mode_.get()) make_mode_kernels();
 }
 
 bc::buffer CoherentModel::make_image() const {
@@ -220,6 +239,7 @@ void CoherentModel::view(const Pupil& pupil, bc::buffer& intensity) {
       accumulate_intensity(optics_.rows, optics_.cols, optics_.grid_rows(), optics_.grid_cols(), modes_[i].weight,
                            i == 0, work_[0], intensity);
     }
+    if (reduce_) reduce_(intensity, image_size());
     return;
   }
   apply_pupil(0, pupil, work_[0]);
@@ -446,7 +466,7 @@ void CoherentModel::reserve_pruned(const PrunePlan& plan) {
   for (bc::buffer& b : small_) reserve(b, ctx, C * ms * ns * 2 * rs);
   reserve(small_t_, ctx, C * ms * ns * 2 * rs);
   reserve(small_treal_, ctx, C * ms * ns * rs);
-  if (nm > 1) reserve(small_image_, ctx, C * ms * ns * rs);
+  if (!single_mode()) reserve(small_image_, ctx, C * ms * ns * rs);
   reserve(colspec_, ctx, C * ns * M * 2 * rs);
   for (std::size_t m = 0; m < L; ++m) {
     std::vector<cl_int> centre(plan.centre.begin() + 2 * C * m, plan.centre.begin() + 2 * C * (m + 1));
@@ -556,11 +576,12 @@ void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, doubl
   // The target low-passed to the small grid's band.
   const double energy_out = band_limited_target(plan, *small_fft, host_partials);
   // Residual and adjoint source on the small grid; sums scale back to the full grid by M·N/(ms·ns).
-  if (nm == 1) {
+  if (single_mode()) {
     residual(ms, ns, ms, ns, coef, scale_, small_treal_, small_[0]);
   } else {
     for (std::size_t i = 0; i < nm; ++i)
       accumulate_intensity(ms, ns, ms, ns, modes_[i].weight, i == 0, small_[i], small_image_);
+    if (reduce_) reduce_(small_image_, C * ms * ns);
     residual_image(ms, ns, coef, small_treal_, small_image_);
     for (std::size_t i = 0; i < nm; ++i) weight_field(ms, ns, ms, ns, modes_[i].weight, small_image_, small_[i]);
   }
@@ -607,7 +628,7 @@ double CoherentModel::evaluate_full(const Pupil& p, double coef, double norm, bo
   const std::size_t C = optics_.channels(), nm = modes_.size();
   const std::size_t mrows = optics_.grid_rows(), mcols = optics_.grid_cols();
   std::vector<double> rr, ri;
-  if (nm == 1) {
+  if (single_mode()) {
     apply_pupil(0, p, work_[0]);
     fft_->inverse(q, work_[0]);
     residual(optics_.rows, optics_.cols, mrows, mcols, coef, scale_, target_, work_[0]);
@@ -622,6 +643,7 @@ double CoherentModel::evaluate_full(const Pupil& p, double coef, double norm, bo
       fft_->inverse(q, work_[i]);
       accumulate_intensity(optics_.rows, optics_.cols, mrows, mcols, modes_[i].weight, i == 0, work_[i], image_);
     }
+    if (reduce_) reduce_(image_, image_size());
     residual_image(optics_.rows, optics_.cols, coef, target_, image_);
     for (std::size_t i = 0; i < nm; ++i) {
       weight_field(optics_.rows, optics_.cols, mrows, mcols, modes_[i].weight, image_, work_[i]);
@@ -643,7 +665,7 @@ void CoherentModel::phase_gradient(const bc::buffer& phase, bc::buffer& grad_pha
   auto& q = device_.queue();
   const std::size_t C = optics_.channels(), nm = modes_.size();
   const std::size_t mrows = optics_.grid_rows(), mcols = optics_.grid_cols();
-  if (nm == 1) {
+  if (single_mode()) {
     fft_->inverse(q, adjoint_[0]);
     fft_count_ += C;
     set_args(k_grad_, precision_, int(optics_.rows), int(optics_.cols), int(mrows), int(mcols), int(C), phase,

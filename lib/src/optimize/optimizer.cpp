@@ -8,6 +8,7 @@
 #include <limits>
 #include <numeric>
 #include <sstream>
+#include <tuple>
 
 #include "holocl/detail/enum_names.hpp"
 #include "holocl/detail/atomic_file.hpp"
@@ -52,6 +53,20 @@ void OptimizeSettings::validate() const {
 }
 
 namespace {
+// This rank's frames [lo, hi) of K: all of them, or its share when they are split across the ranks.
+std::pair<std::size_t, std::size_t> frames_of(const OptimizeSettings& s, const Comm& c) {
+  if (!s.split_frames || c.size() == 1) return {0, s.frames};
+  const std::size_t P = std::size_t(c.size()), r = std::size_t(c.rank());
+  if (s.frames < P)
+    throw Error("OptimizeSettings.split_frames",
+                "splits the K frames across the ranks: needs K ≥ P, got K = " + std::to_string(s.frames) +
+                    " frame(s) on " + std::to_string(P) + " ranks");
+  return {s.frames * r / P, s.frames * (r + 1) / P};
+}
+std::size_t local_frames(const OptimizeSettings& s, const Comm& c) {
+  const auto [lo, hi] = frames_of(s, c);
+  return hi - lo;
+}
 double now_s() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 // Mean energy of a Hann window of width 2b per b² of Fourier plane: (∫cos⁴(πx/2b)dx / b)² = (3/4)².
 // STFT targets are views scaled by it, so that they carry the brightness the window passes (as a disk's Σw does).
@@ -64,8 +79,8 @@ Optimizer::Optimizer(Device& device, const Optics& optics, TargetSource& scene, 
       optics_(optics),
       scene_(scene),
       settings_((settings.validate(), settings)),
-      model_(device, optics, settings.precision, settings.fft, settings.frames),
-      slm_(device, optics, settings.precision, settings.frames),
+      model_(device, optics, settings.precision, settings.fft, local_frames(settings, comm_)),
+      slm_(device, optics, settings.precision, local_frames(settings, comm_)),
       sampler_(optics, settings.sampler, settings.seed),
       phase_adam_(device, settings.precision, model_.phase_size(), settings.phase_adam),
       scale_adam_(optics.channels(), settings.scale_adam) {
@@ -78,9 +93,13 @@ Optimizer::Optimizer(Device& device, const Optics& optics, TargetSource& scene, 
   // The initial phase has its own stream: changing B or the method leaves φ0 unchanged for a seed. Frames are
   // drawn one after the other from it, so frame 0 of a K-frame run starts where a one-frame run does.
   Rng init(settings_.seed ^ 0x1234abcd5678ef01ull);
-  std::vector<double> phi(model_.phase_size());
+  std::tie(frame_lo_, frame_hi_) = frames_of(settings_, comm_);
+  std::vector<double> phi(settings_.frames * model_.image_size());
   for (double& v : phi) v = settings_.init_sigma * init.normal();
-  write_reals(device_.queue(), phase_, phi, p);
+  const auto mine = phi.begin() + std::ptrdiff_t(frame_lo_ * model_.image_size());
+  write_reals(device_.queue(), phase_, std::vector<double>(mine, mine + std::ptrdiff_t(model_.phase_size())), p);
+  if (frame_hi_ - frame_lo_ < settings_.frames)
+    model_.share_frames(settings_.frames, [this](bc::buffer& image, std::size_t n) { reduce_image(image, n); });
   scale_.assign(optics_.channels(), 1.0);
   PupilSampler probe_sampler(optics_, settings_.sampler, settings_.seed ^ 0x9e3779b97f4a7c15ull);
   probe_ = probe_sampler.sample(settings_.probe_pupils);
@@ -222,7 +241,8 @@ std::size_t Optimizer::run(const ProgressFn& progress, const std::atomic<bool>* 
     rec.iteration = iteration_;
     rec.wall_s = elapsed_s_;
     rec.loss = r.loss;
-    if (comm_.is_root() && settings_.probe_every &&
+    // Rank 0 alone probes, unless the frames are split: then its views need every rank.
+    if ((comm_.is_root() || frame_hi_ - frame_lo_ < settings_.frames) && settings_.probe_every &&
         (iteration_ % settings_.probe_every == 0 || iteration_ == 1 || iteration_ == settings_.iterations))
       rec.probe_psnr = probe_psnr();
     history_.push_back(rec);
@@ -249,16 +269,9 @@ std::size_t Optimizer::run(const ProgressFn& progress, const std::atomic<bool>* 
 }
 
 std::vector<float> Optimizer::phase() const {
-  const std::size_t n = model_.phase_size();
-  std::vector<float> out(n);
-  if (settings_.precision == Precision::f64) {
-    std::vector<double> d(n);
-    device_.queue().enqueue_read_buffer(phase_, 0, n * 8, d.data());
-    for (std::size_t i = 0; i < n; ++i) out[i] = float(std::remainder(d[i], 2 * M_PI));
-  } else {
-    device_.queue().enqueue_read_buffer(phase_, 0, n * 4, out.data());
-    for (float& v : out) v = float(std::remainder(double(v), 2 * M_PI));
-  }
+  const std::vector<double> raw = all_frames_raw();
+  std::vector<float> out(raw.size());
+  for (std::size_t i = 0; i < raw.size(); ++i) out[i] = float(std::remainder(raw[i], 2 * M_PI));
   return out;
 }
 
@@ -305,11 +318,14 @@ std::vector<unsigned char> get_bytes(std::istream& in, const std::string& path, 
 }  // namespace
 
 void Optimizer::save_checkpoint(const std::string& path) const {
-  if (!comm_.is_root()) return;
+  const bool split = frame_hi_ - frame_lo_ < settings_.frames;
+  if (!comm_.is_root() && !split) return;
   const std::size_t bytes = model_.phase_size() * real_size(settings_.precision);
   std::vector<unsigned char> phase(bytes);
   device_.queue().enqueue_read_buffer(phase_, 0, bytes, phase.data());
-  const auto adam = phase_adam_.save_state();
+  phase = gather_frames(phase, 1);  // every frame: the file is the one a one-rank run writes
+  const auto adam = gather_frames(phase_adam_.save_state(), 2);
+  if (!comm_.is_root()) return;
   auto scale_adam = scale_adam_;
   const auto rng = const_cast<PupilSampler&>(sampler_).rng().state();
   write_atomically(path, [&](const std::string& tmp) {
@@ -349,7 +365,8 @@ void Optimizer::resume(const std::string& path) {
   get(in, it, path);
   get(in, cur, path);
   get(in, el, path);
-  const std::size_t C = optics_.channels(), bytes = model_.phase_size() * real_size(settings_.precision);
+  const std::size_t C = optics_.channels(),
+                    bytes = settings_.frames * model_.image_size() * real_size(settings_.precision);
   auto sc = get_bytes(in, path, C * 8), sm = get_bytes(in, path, C * 8), sv = get_bytes(in, path, C * 8);
   if (sc.size() != C * 8 || sm.size() != C * 8 || sv.size() != C * 8)
     throw Error(path, "scale records have the wrong size");
@@ -384,8 +401,9 @@ void Optimizer::resume(const std::string& path) {
     if (!std::isfinite(v)) throw Error(path, "the scale record holds a non-finite value; the checkpoint is corrupt");
   }
   // Everything read and checked: only now does the state change.
-  phase_adam_.load_state(adam, tp);
-  device_.queue().enqueue_write_buffer(phase_, 0, bytes, phase.data());
+  phase_adam_.load_state(my_frames(adam, 2), tp);
+  phase = my_frames(phase, 1);
+  device_.queue().enqueue_write_buffer(phase_, 0, phase.size(), phase.data());
   std::memcpy(scale_.data(), sc.data(), C * 8);
   std::memcpy(scale_adam_.m().data(), sm.data(), C * 8);
   std::memcpy(scale_adam_.v().data(), sv.data(), C * 8);

@@ -1,12 +1,15 @@
 // The optimizer across ranks (docs/scaling.md): this rank's share of an iteration's pupils, the all-reduce of the
 // loss and gradients, the stop decision every rank follows, and the checkpoint rank 0 reads for all.
+#include <algorithm>
 #include <chrono>
+#include <cstring>
 #include <fstream>
 #include <iterator>
 #include <sstream>
 
 #include "holocl/optimizer.hpp"
 #include "holocl/error.hpp"
+#include "holocl/detail/launch.hpp"
 
 namespace bc = boost::compute;
 
@@ -39,7 +42,9 @@ LossResult Optimizer::batch_loss_and_gradient(const std::vector<Pupil>& pupils, 
   auto local = [&](const std::vector<Pupil>& p) {
     return identity ? model_.loss_and_gradient(phase_, scale_, p, targets, grad_) : slm_loss_and_gradient(p, targets);
   };
-  if (comm_.size() == 1) return local(pupils);
+  // One rank, or the frames split: every rank has all the pupils, and the model completes each pupil's image over
+  // the ranks (reduce_image), so the loss and ∂L/∂s come out whole and ∂L/∂φ of this rank's frames needs no sum.
+  if (comm_.size() == 1 || frame_hi_ - frame_lo_ < settings_.frames) return local(pupils);
   // The model normalizes by the pupils it is given (1/B_r); weighting its results by B_r/B makes the sum over
   // the ranks the loss and gradients of all B pupils.
   const std::size_t B = pupils.size(), C = optics_.channels();
@@ -74,6 +79,64 @@ LossResult Optimizer::batch_loss_and_gradient(const std::vector<Pupil>& pupils, 
   out.pupil_loss.assign(host.begin() + 1 + std::ptrdiff_t(C), host.begin() + 1 + std::ptrdiff_t(C + B));
   out.pruned_pupils = std::size_t(host[1 + C + B]);
   return out;
+}
+
+namespace {
+template <class T>
+void reduce_buffer(const Comm& comm, bc::command_queue& q, bc::buffer& b, std::size_t n) {
+  std::vector<T> host(n);
+  q.enqueue_read_buffer(b, 0, n * sizeof(T), host.data());
+  comm.allreduce_sum(host);
+  q.enqueue_write_buffer(b, 0, n * sizeof(T), host.data());
+}
+// Whole records from every rank's frames: zeros elsewhere, summed over the ranks (x + 0 = x: exact).
+template <class T>
+std::vector<unsigned char> gather(const Comm& comm, const std::vector<unsigned char>& mine, std::size_t records,
+                                  std::size_t lo, std::size_t whole) {
+  const std::size_t part = mine.size() / records / sizeof(T);
+  std::vector<T> all(records * whole, T(0));
+  for (std::size_t k = 0; k < records; ++k)
+    std::memcpy(all.data() + k * whole + lo, mine.data() + k * part * sizeof(T), part * sizeof(T));
+  comm.allreduce_sum(all);
+  std::vector<unsigned char> out(all.size() * sizeof(T));
+  std::memcpy(out.data(), all.data(), out.size());
+  return out;
+}
+}  // namespace
+
+void Optimizer::reduce_image(bc::buffer& image, std::size_t n) {
+  const double t0 = seconds();
+  if (settings_.precision == Precision::f64)
+    reduce_buffer<double>(comm_, device_.queue(), image, n);
+  else
+    reduce_buffer<float>(comm_, device_.queue(), image, n);
+  reduce_s_ += seconds() - t0;
+}
+
+std::vector<unsigned char> Optimizer::gather_frames(const std::vector<unsigned char>& mine, std::size_t records) const {
+  if (frame_hi_ - frame_lo_ == settings_.frames) return mine;
+  const std::size_t N = model_.image_size(), whole = settings_.frames * N, lo = frame_lo_ * N;
+  return settings_.precision == Precision::f64 ? gather<double>(comm_, mine, records, lo, whole)
+                                               : gather<float>(comm_, mine, records, lo, whole);
+}
+
+std::vector<unsigned char> Optimizer::my_frames(const std::vector<unsigned char>& all, std::size_t records) const {
+  if (frame_hi_ - frame_lo_ == settings_.frames) return all;
+  const std::size_t rs = real_size(settings_.precision), N = model_.image_size();
+  const std::size_t whole = settings_.frames * N * rs, part = model_.phase_size() * rs;
+  std::vector<unsigned char> out(records * part);
+  for (std::size_t k = 0; k < records; ++k)
+    std::memcpy(out.data() + k * part, all.data() + k * whole + frame_lo_ * N * rs, part);
+  return out;
+}
+
+std::vector<double> Optimizer::all_frames_raw() const {
+  std::vector<double> mine = read_reals(device_.queue(), phase_, model_.phase_size(), settings_.precision);
+  if (frame_hi_ - frame_lo_ == settings_.frames) return mine;
+  std::vector<double> all(settings_.frames * model_.image_size(), 0.0);
+  std::copy(mine.begin(), mine.end(), all.begin() + std::ptrdiff_t(frame_lo_ * model_.image_size()));
+  comm_.allreduce_sum(all);
+  return all;
 }
 
 std::string Optimizer::agreed_stop(std::string reason) const {

@@ -34,22 +34,23 @@ const bc::buffer& Optimizer::shown_phase() {
 std::vector<float> Optimizer::driven_phase() const {
   if (settings_.quantize != Quantize::reflect) return SlmCoder(optics_).driven(phase());
   // reflect: the codes of tri(φ), from the unwrapped variable (phase() has lost φ mod 4π).
-  const auto raw = read_reals(device_.queue(), phase_, model_.phase_size(), settings_.precision);
-  return SlmCoder(optics_).driven(SlmModel::drive_input(raw, Quantize::reflect));
+  return SlmCoder(optics_).driven(SlmModel::drive_input(all_frames_raw(), Quantize::reflect));
 }
 
 void Optimizer::set_phase(const std::vector<float>& radians) {
-  if (radians.size() != model_.phase_size())
-    throw Error("Optimizer::set_phase", "expected " + std::to_string(model_.phase_size()) + " values (" +
+  const std::size_t n = settings_.frames * model_.image_size();
+  if (radians.size() != n)
+    throw Error("Optimizer::set_phase", "expected " + std::to_string(n) + " values (" +
                                             std::to_string(settings_.frames) + " frame(s) of the optics), got " +
                                             std::to_string(radians.size()));
-  write_reals(device_.queue(), phase_, std::vector<double>(radians.begin(), radians.end()), settings_.precision);
+  const auto mine = radians.begin() + std::ptrdiff_t(frame_lo_ * model_.image_size());  // this rank's frames
+  write_reals(device_.queue(), phase_, std::vector<double>(mine, mine + std::ptrdiff_t(model_.phase_size())),
+              settings_.precision);
 }
 
 std::vector<float> Optimizer::continuous_phase() const {
   if (settings_.quantize != Quantize::reflect) return phase();
-  return SlmModel::drive_input(read_reals(device_.queue(), phase_, model_.phase_size(), settings_.precision),
-                               Quantize::reflect);
+  return SlmModel::drive_input(all_frames_raw(), Quantize::reflect);
 }
 
 }  // namespace holocl
