@@ -206,17 +206,15 @@ std::size_t Optimizer::run(const ProgressFn& progress, const std::atomic<bool>* 
   stop_reason_.clear();
   const TargetFn targets = [this](std::size_t j, const Pupil& p, bc::buffer& t) { fill_target(j, p, t); };
   std::string pending;  // a stop the callback asked for, applied at the top of the loop on every rank
+  auto local_stop = [&]() -> std::string {
+    if (!pending.empty()) return pending;
+    if (iteration_ >= settings_.iterations) return "iterations";
+    if (settings_.time_budget_s > 0 && elapsed_s_ >= settings_.time_budget_s) return "time budget";
+    if (interrupt && interrupt->load()) return "interrupted";
+    return "";
+  };
   while (true) {
-    std::string reason = pending;
-    if (!pending.empty()) {
-    } else if (iteration_ >= settings_.iterations) {
-      reason = "iterations";
-    } else if (settings_.time_budget_s > 0 && elapsed_s_ >= settings_.time_budget_s) {
-      reason = "time budget";
-    } else if (interrupt && interrupt->load()) {
-      reason = "interrupted";
-    }
-    stop_reason_ = agreed_stop(reason);
+    stop_reason_ = agreed_stop(local_stop());
     if (!stop_reason_.empty()) break;
     const double t0 = now_s();
     const std::vector<Pupil> pupils = next_pupils();
