@@ -106,6 +106,10 @@ cmp -s <(cut -d, -f1,3 alone/convergence.csv) <(cut -d, -f1,3 scenes/b/convergen
   fail "scenes: scene b's losses differ from its run alone"
 mkdir -p sub && cp a.exr sub/a.exr
 bad scenes_dup "would collide" dup two "$holocl" "${scene_args[@]}" --lightfield a.exr sub/a.exr --out dup
+bad scenes_missing "no such light field: nosuch.exr" missing "$holocl" "${scene_args[@]}" --lightfield a.exr nosuch.exr \
+  --out missing
+bad split_bad "--split: expected pupils or frames, got 'diagonal'" split_bad "$holocl" "${run_args[@]}" --split diagonal \
+  --out split_bad
 bad scenes_ck "--checkpoint" ck two "$holocl" "${scene_args[@]}" --lightfield a.exr b.exr --checkpoint x.ck --out ck
 
 echo "== other verbs refuse to run across ranks"
