@@ -4,10 +4,12 @@
 
 #include <atomic>
 #include <csignal>
+#include <cstdarg>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
 #include <iostream>
+#include <set>
 
 #include "cli.hpp"
 #include "holocl/holocl.hpp"
@@ -22,6 +24,16 @@ namespace holocl::cli {
 namespace {
 
 std::atomic<bool> g_interrupt{false};
+bool g_quiet = false;  // under mpirun, ranks other than 0: rank 0 speaks for the job
+
+// A progress or information line on stderr.
+__attribute__((format(printf, 1, 2))) void note(const char* format, ...) {
+  if (g_quiet) return;
+  std::va_list args;
+  va_start(args, format);
+  std::vfprintf(stderr, format, args);
+  va_end(args);
+}
 
 extern "C" void on_signal(int) {
   // The first Ctrl-C (or SIGTERM) asks for a clean stop with outputs; a second one kills as usual.
@@ -31,7 +43,9 @@ extern "C" void on_signal(int) {
 }
 
 void scene_options(Args& a) {
-  a.option("lightfield", "light field EXR (multi-part, or a folder of r<i>_c<j>.exr)");
+  a.option("lightfield",
+           "light field EXR (multi-part, or a folder of r<i>_c<j>.exr); for optimize several, each optimized alone "
+           "into --out DIR/<file stem>/ (under mpirun, rank r takes scenes r, r + P, ...)");
   a.option("builtin", "built-in scene instead of a file: layers, cards, targets or plane");
   a.option("views", "views per axis of a built-in scene (N or RxC)", "7");
   a.option("size", "SLM size HxW for a built-in scene (overrides the optics' rows and cols)");
@@ -64,8 +78,9 @@ const char* focus_range(const Args& a, const SceneInput& s, double* zmin, double
   return given ? "--z-range" : r.source;
 }
 
-// Reads or renders the scene and fits it to the optics; no device work.
-SceneInput load_scene(const Args& a) {
+// Reads or renders the scene (`lightfield`: one of several --lightfield files, else the option's one) and fits it
+// to the optics; no device work.
+SceneInput load_scene(const Args& a, const std::string* lightfield = nullptr) {
   SceneInput s;
   if (a.has("lightfield") == a.has("builtin"))
     throw Error("--lightfield/--builtin", "give exactly one of --lightfield FILE and --builtin NAME");
@@ -99,7 +114,7 @@ SceneInput load_scene(const Args& a) {
     s.lf = render_scene(make_scene(name, so, g), g);
     s.name = name;
   } else {
-    const std::string path = a.get("lightfield");
+    const std::string path = lightfield ? *lightfield : a.get("lightfield");
     ExrAttributes attrs;
     const Optics prototype;
     s.lf = read_lightfield(path, user_optics ? &optics : &prototype, &attrs);
@@ -172,6 +187,10 @@ void optimize_options(Args& a) {
            "(straight-through), gumbel (Gumbel-softmax, straight-through) or reflect (continuous, folded "
            "into [0, 2π] without wraps: for fringing)",
            "none");
+  a.option("split",
+           "under mpirun: pupils (each rank a share of every iteration's pupils) or frames (each rank K/P of the "
+           "frames, their phases and Adam state; needs K ≥ P)",
+           "pupils");
   a.option("init-phase", "start from this phase EXR (e.g. a run's phase_continuous.exr) instead of N(0, σ)");
 }
 
@@ -196,6 +215,9 @@ OptimizeSettings optimize_settings(const Args& a) {
   if (a.get("prune") != "on" && a.get("prune") != "off")
     throw Error("--prune", "expected on or off, got '" + a.get("prune") + "'");
   s.prune = a.get("prune") == "on";
+  if (a.get("split") != "pupils" && a.get("split") != "frames")
+    throw Error("--split", "expected pupils or frames, got '" + a.get("split") + "'");
+  s.split_frames = a.get("split") == "frames";
   if (a.has("z-range")) std::tie(s.sampler.z_min_mm, s.sampler.z_max_mm) = parse_range(a.get("z-range"), "--z-range");
   s.validate();
   return s;
@@ -219,12 +241,12 @@ ProgressFn progress_printer(const Args& a, Optimizer& opt, std::size_t ck_every)
     const double now = now_s();
     if (st->tty) {
       const int width = 24, filled = int(width * double(r.iteration) / double(total));
-      std::fprintf(stderr, "\r[%s%s] %zu/%zu loss %.4e probe %.2f dB %.2f it/s ETA %s   ",
-                   std::string(std::size_t(filled), '#').c_str(), std::string(std::size_t(width - filled), '.').c_str(),
-                   r.iteration, total, r.loss, st->last_psnr, rate, fmt_time(eta).c_str());
+      note("\r[%s%s] %zu/%zu loss %.4e probe %.2f dB %.2f it/s ETA %s   ",
+           std::string(std::size_t(filled), '#').c_str(), std::string(std::size_t(width - filled), '.').c_str(),
+           r.iteration, total, r.loss, st->last_psnr, rate, fmt_time(eta).c_str());
     } else if (now - st->last_print >= 5 || r.iteration == total || r.iteration == st->start_it + 1) {
-      std::fprintf(stderr, "iteration %zu/%zu loss %.4e probe %.2f dB %.2f it/s ETA %s\n", r.iteration, total, r.loss,
-                   st->last_psnr, rate, fmt_time(eta).c_str());
+      note("iteration %zu/%zu loss %.4e probe %.2f dB %.2f it/s ETA %s\n", r.iteration, total, r.loss, st->last_psnr,
+           rate, fmt_time(eta).c_str());
       st->last_print = now;
     }
     if (!checkpoint.empty() && r.iteration % ck_every == 0) opt.save_checkpoint(checkpoint);
@@ -238,43 +260,62 @@ void print_families(const EvalResult& ev) {
                 f.psnr.mean, f.psnr.min, f.psnr.max, f.ssim.mean, f.psnr_ls.mean, f.ssim_ls.mean);
 }
 
+// The final evaluation and views.png, scored as `holocl evaluate phase.exr` scores it: the driven phase through the
+// optics' fringing. With the frames split rank 0 holds some frames only: it builds a model of all of them.
+EvalResult evaluate_run(const std::string& out, Optimizer& opt, const std::vector<float>& driven,
+                        LightFieldTargets& targets, const SceneInput& scene, const EvalSettings& es) {
+  const double te = now_s();
+  const OptimizeSettings& s = opt.settings();
+  std::unique_ptr<CoherentModel> all;
+  std::unique_ptr<SlmModel> all_slm;
+  if (opt.model().frames() < s.frames) {
+    all = std::make_unique<CoherentModel>(opt.model().device(), scene.optics, s.precision, s.fft, s.frames);
+    all_slm = std::make_unique<SlmModel>(opt.model().device(), scene.optics, s.precision, s.frames);
+  }
+  CoherentModel& model = all ? *all : opt.model();
+  bc::buffer drv = model.make_phase(driven), shown = model.make_phase();
+  (all_slm ? *all_slm : opt.slm()).fringe(drv, shown);
+  EvalResult ev = evaluate(model, shown, opt.scale(), targets.target_fn(), es);
+  note("evaluate: %zu pupils in %.1f s\n", ev.pupils.size(), now_s() - te);
+  write_views_png(out + "/views.png", model, shown, opt.scale(), targets, ev);
+  return ev;
+}
+
 // After the run: the stop line, memory, and every output file of the run folder.
-void write_run(const Args& a, Optimizer& opt, LightFieldTargets& targets, const SceneInput& scene,
-               const EvalSettings& es) {
-  const std::string out = a.get("out");
+void write_run(const Args& a, const std::string& out, Optimizer& opt, LightFieldTargets& targets,
+               const SceneInput& scene, const EvalSettings& es) {
+  // Every frame's phase (with the frames split, every rank sends its own to all); rank 0 writes.
+  const auto phase = opt.continuous_phase();
+  const auto driven = opt.driven_phase();
+  if (!opt.comm().is_root()) return;
   const double wall = opt.history().empty() ? 0.0 : opt.history().back().wall_s;
-  std::fprintf(stderr, "optimize: stopped (%s) after %zu iterations, %.1f s of optimization\n",
-               opt.stop_reason().c_str(), opt.iteration(), wall);
+  note("optimize: stopped (%s) after %zu iterations, %.1f s of optimization\n", opt.stop_reason().c_str(),
+       opt.iteration(), wall);
+  if (opt.comm().size() > 1)
+    note("optimize: rank 0 of %d waited %.3f s for the other ranks and spent %.3f s in the all-reduces\n",
+         opt.comm().size(), opt.wait_seconds(), opt.reduce_seconds());
   // Buffers only grow, so what is held now is the run's peak (FFT plans' work buffers not counted).
   const RunFacts f = run_facts(opt, scene.name);
-  std::fprintf(stderr, "optimize: device memory %.1f MiB (%zu bytes: model, targets, Adam, images)\n",
-               double(f.device_memory_bytes) / double(1 << 20), f.device_memory_bytes);
+  note("optimize: device memory %.1f MiB (%zu bytes: model, targets, Adam, images)\n",
+       double(f.device_memory_bytes) / double(1 << 20), f.device_memory_bytes);
   if (opt.scale_projections())
-    std::fprintf(stderr,
-                 "optimize: %zu scale step(s) would have crossed 0 and kept a tenth of the scale instead "
-                 "(a scene much darker than the model at s = 1? see --lr-scale)\n",
-                 opt.scale_projections());
+    note(
+        "optimize: %zu scale step(s) would have crossed 0 and kept a tenth of the scale instead "
+        "(a scene much darker than the model at s = 1? see --lr-scale)\n",
+        opt.scale_projections());
   {
     std::error_code ec;
     fs::create_directories(out, ec);
     if (ec || !fs::is_directory(out)) throw Error("--out", "cannot create the output folder '" + out + "'");
   }
   // phase.exr: the driven phase (each pixel's drive code through the LUT); the continuous one beside it.
-  const auto phase = opt.continuous_phase();
-  const auto driven = opt.driven_phase();
   write_phase_exr(out + "/phase.exr", scene.optics, driven, opt.scale(), f);
   write_phase_exr(out + "/phase_continuous.exr", scene.optics, phase, opt.scale(), f);
   write_slm_pngs(out, scene.optics, phase);
   write_convergence(out, opt.history());
   EvalResult ev;
   if (!a.is_set("no-eval")) {
-    const double te = now_s();
-    // Scored as `holocl evaluate phase.exr` scores it: the driven phase through the optics' fringing.
-    bc::buffer drv = opt.model().make_phase(driven), shown = opt.model().make_phase();
-    opt.slm().fringe(drv, shown);
-    ev = evaluate(opt.model(), shown, opt.scale(), targets.target_fn(), es);
-    std::fprintf(stderr, "evaluate: %zu pupils in %.1f s\n", ev.pupils.size(), now_s() - te);
-    write_views_png(out + "/views.png", opt.model(), shown, opt.scale(), targets, ev);
+    ev = evaluate_run(out, opt, driven, targets, scene, es);
   }
   write_metrics_json(out + "/metrics.json", f, opt.scale(), ev, es);
   print_families(ev);
@@ -284,46 +325,35 @@ void write_run(const Args& a, Optimizer& opt, LightFieldTargets& targets, const 
       out.c_str(), a.is_set("no-eval") ? "" : ", views.png");
 }
 
-int optimize(int argc, char** argv) {
-  Args a("optimize",
-         "(--lightfield LF.exr | --builtin NAME) [--optics OPTICS.json] --method slfh|focal-stack|stft "
-         "--iterations N --pupils B --seed S --out DIR");
-  optimize_options(a);
-  if (!a.parse(argc, argv)) return 0;
-
-  // Every argument is checked before a scene is rendered or a device touched.
-  OptimizeSettings s = optimize_settings(a);
+struct RunArgs {
+  OptimizeSettings s;
   std::optional<std::pair<double, double>> diameters;
-  if (a.has("pupil-diameters")) diameters = parse_range(a.get("pupil-diameters"), "--pupil-diameters");
-  const std::size_t ck_every = std::size_t(a.get_int("checkpoint-every", 1, 100000000));
-  EvalSettings es = eval_settings(a, s.sampler.z_min_mm, s.sampler.z_max_mm);
-  if (a.has("resume") && !fs::exists(a.get("resume")))
-    throw Error("--resume", "no such checkpoint: " + a.get("resume"));
-  check_writable_dir(a.get("out"));
-  if (a.has("checkpoint")) check_output_file(a.get("checkpoint"), "--checkpoint");
+  std::size_t ck_every = 50;
+};
 
+// One scene's optimization on `comm`'s ranks and its outputs in `out`; returns the exit status.
+int optimize_scene(const Args& a, RunArgs r, const Comm& comm, const std::string* lightfield, const std::string& out) {
+  OptimizeSettings& s = r.s;
   const double t0 = now_s();
-  SceneInput scene = load_scene(a);
+  SceneInput scene = load_scene(a, lightfield);
   const char* range_source = focus_range(a, scene, &s.sampler.z_min_mm, &s.sampler.z_max_mm);
-  es = eval_settings(a, s.sampler.z_min_mm, s.sampler.z_max_mm);
-  if (diameters) {
-    s.sampler.set_diameters_mm(scene.optics, diameters->first, diameters->second, "--pupil-diameters");
+  EvalSettings es = eval_settings(a, s.sampler.z_min_mm, s.sampler.z_max_mm);
+  if (r.diameters) {
+    s.sampler.set_diameters_mm(scene.optics, r.diameters->first, r.diameters->second, "--pupil-diameters");
     es.random_d_min_frac = s.sampler.d_min_frac;
     es.random_d_max_frac = s.sampler.d_max_frac;
   }
   s.validate();
   es.validate();
-  std::fprintf(stderr, "optimize: SLM %d bit(s), %s LUT, fringing %s, --quantize %s\n", scene.optics.slm.bits,
-               scene.optics.slm.linear() ? "linear" : "given", scene.optics.slm.fringing() ? "on" : "off",
-               to_string(s.quantize));
-  std::fprintf(
-      stderr, "optimize: %s on scene '%s' (%zux%zu views of %zux%zu, %zu channel(s)), B = %zu, focus %g..%g mm (%s)\n",
-      to_string(s.method), scene.name.c_str(), scene.lf.view_rows(), scene.lf.view_cols(), scene.lf.rows(),
-      scene.lf.cols(), scene.optics.channels(), s.pupils, s.sampler.z_min_mm, s.sampler.z_max_mm, range_source);
+  note("optimize: SLM %d bit(s), %s LUT, fringing %s, --quantize %s\n", scene.optics.slm.bits,
+       scene.optics.slm.linear() ? "linear" : "given", scene.optics.slm.fringing() ? "on" : "off",
+       to_string(s.quantize));
+  note("optimize: %s on scene '%s' (%zux%zu views of %zux%zu, %zu channel(s)), B = %zu, focus %g..%g mm (%s)\n",
+       to_string(s.method), scene.name.c_str(), scene.lf.view_rows(), scene.lf.view_cols(), scene.lf.rows(),
+       scene.lf.cols(), scene.optics.channels(), s.pupils, s.sampler.z_min_mm, s.sampler.z_max_mm, range_source);
   const double Eb = scene.optics.eyebox_min_mm();
-  std::fprintf(stderr,
-               "optimize: K = %zu frame(s), M = %zu spectral line(s) per channel, pupil diameters %.3g..%.3g mm\n",
-               s.frames, scene.optics.lines(), s.sampler.d_min_frac * Eb, s.sampler.d_max_frac * Eb);
+  note("optimize: K = %zu frame(s), M = %zu spectral line(s) per channel, pupil diameters %.3g..%.3g mm\n", s.frames,
+       scene.optics.lines(), s.sampler.d_min_frac * Eb, s.sampler.d_max_frac * Eb);
   std::optional<PhaseFile> init;
   if (a.has("init-phase")) {
     init = read_phase_exr(a.get("init-phase"), &scene.optics);
@@ -334,25 +364,81 @@ int optimize(int argc, char** argv) {
   Device dev = Device::select(a.get("device"));
   LightFieldTargets targets(dev, scene.lf, scene.optics, s.precision, scene.name);
   scene.lf = LightField();
-  Optimizer opt(dev, scene.optics, targets, s);
+  Optimizer opt(dev, scene.optics, targets, s, comm);
   if (init) opt.set_phase(init->phase);
   if (a.has("resume")) {
     opt.resume(a.get("resume"));
-    std::fprintf(stderr, "optimize: resumed at iteration %zu from %s\n", opt.iteration(), a.get("resume").c_str());
+    note("optimize: resumed at iteration %zu from %s\n", opt.iteration(), a.get("resume").c_str());
   }
-  std::fprintf(stderr, "optimize: setup %.1f s on %s (FFT %s, vector width %d, pruning %s)\n", now_s() - t0,
-               dev.info().name.c_str(), to_string(opt.model().fft_backend()), opt.model().vector_width(),
-               opt.model().pruning() ? "on" : "off");
-
+  note("optimize: setup %.1f s on %s (FFT %s, vector width %d, pruning %s)\n", now_s() - t0, dev.info().name.c_str(),
+       to_string(opt.model().fft_backend()), opt.model().vector_width(), opt.model().pruning() ? "on" : "off");
+  if (comm.size() > 1 && s.split_frames)
+    note("optimize: %d ranks, each holds its share of the K = %zu frames (rank 0: %zu)\n", comm.size(), s.frames,
+         opt.model().frames());
+  else if (comm.size() > 1)
+    note("optimize: %d ranks, each evaluates its share of the B = %zu pupils of an iteration\n", comm.size(), s.pupils);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  opt.run(progress_printer(a, opt, ck_every), &g_interrupt);
-  if (::isatty(2)) std::fprintf(stderr, "\n");
+  // On every rank: it prints on rank 0 only (note), and a checkpoint with the frames split needs every rank.
+  opt.run(progress_printer(a, opt, r.ck_every), &g_interrupt);
+  if (::isatty(2)) note("\n");
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
   if (a.has("checkpoint")) opt.save_checkpoint(a.get("checkpoint"));
-  write_run(a, opt, targets, scene, es);
-  return g_interrupt ? 130 : 0;
+  write_run(a, out, opt, targets, scene, es);
+  return g_interrupt || opt.stop_reason() == "interrupted" ? 130 : 0;
+}
+
+// Several --lightfield files (a dataset): rank r of P optimizes scenes r, r + P, ... alone, each into
+// DIR/<file stem>/. Everything is checked on every rank before the first scene starts.
+int optimize_scenes(const Args& a, const RunArgs& r, const Comm& comm, const std::vector<std::string>& files) {
+  for (const char* one : {"checkpoint", "resume", "init-phase"})
+    if (a.has(one))
+      throw Error("--" + std::string(one), "belongs to one run; with several --lightfield files give one file");
+  std::set<std::string> stems;
+  for (const std::string& f : files) {
+    if (!fs::is_regular_file(f) && !fs::is_directory(f)) throw Error("--lightfield", "no such light field: " + f);
+    if (!stems.insert(fs::path(f).stem().string()).second)
+      throw Error("--lightfield", "two files named '" + fs::path(f).stem().string() +
+                                      "': their output folders DIR/<name> would collide");
+  }
+  g_quiet = false;  // every rank reports its own scenes
+  int status = 0;
+  for (std::size_t i = std::size_t(comm.rank()); i < files.size() && !g_interrupt; i += std::size_t(comm.size())) {
+    const std::string out = (fs::path(a.get("out")) / fs::path(files[i]).stem()).string();
+    std::fprintf(stderr, "optimize: rank %d of %d: scene %zu of %zu, %s -> %s\n", comm.rank(), comm.size(), i + 1,
+                 files.size(), files[i].c_str(), out.c_str());
+    status = std::max(status, optimize_scene(a, r, Comm::self(), &files[i], out));
+  }
+  return status;
+}
+
+int optimize(int argc, char** argv) {
+  Args a("optimize",
+         "(--lightfield LF.exr [LF2.exr ...] | --builtin NAME) [--optics OPTICS.json] --method slfh|focal-stack|stft "
+         "--iterations N --pupils B --seed S --out DIR");
+  optimize_options(a);
+  a.several("lightfield");
+  if (!a.parse(argc, argv)) return 0;
+
+  const Comm comm = Comm::world();
+  g_quiet = !comm.is_root();
+  // Every argument is checked before a scene is rendered or a device touched.
+  RunArgs r;
+  r.s = optimize_settings(a);
+  if (a.has("pupil-diameters")) r.diameters = parse_range(a.get("pupil-diameters"), "--pupil-diameters");
+  r.ck_every = std::size_t(a.get_int("checkpoint-every", 1, 100000000));
+  (void)eval_settings(a, r.s.sampler.z_min_mm, r.s.sampler.z_max_mm);
+  if (a.has("resume") && !fs::exists(a.get("resume")))
+    throw Error("--resume", "no such checkpoint: " + a.get("resume"));
+  check_writable_dir(a.get("out"));
+  if (a.has("checkpoint")) check_output_file(a.get("checkpoint"), "--checkpoint");
+  const std::vector<std::string> files = a.all("lightfield");
+  const int status =
+      files.size() > 1 ? optimize_scenes(a, r, comm, files) : optimize_scene(a, r, comm, nullptr, a.get("out"));
+  // The job ends when every rank does: rank 0's outputs are complete before any rank reports success.
+  comm.barrier();
+  return status;
 }
 HOLOCL_VERB("optimize", "optimize an SLM phase (slfh, focal-stack or stft) and evaluate it", optimize);
 
@@ -373,7 +459,7 @@ int evaluate_verb(int argc, char** argv) {
   SceneInput scene = load_scene(a);
   const char* range_source = focus_range(a, scene, &zmin, &zmax);
   const EvalSettings es = eval_settings(a, zmin, zmax);
-  std::fprintf(stderr, "evaluate: focus range %g..%g mm (%s)\n", zmin, zmax, range_source);
+  note("evaluate: focus range %g..%g mm (%s)\n", zmin, zmax, range_source);
   // The display is the phase's: without --optics, the source spectrum stored with the phase is the one scored
   // (the scene fixes the geometry, which read_phase_exr checks against the file).
   if (!a.has("optics")) {
@@ -386,20 +472,19 @@ int evaluate_verb(int argc, char** argv) {
   LightFieldTargets targets(dev, scene.lf, scene.optics, prec, scene.name);
   CoherentModel model(dev, scene.optics, prec, fft, pf.frames);
   if (scene.optics.lines() > 1)
-    std::fprintf(stderr, "evaluate: %zu spectral lines per channel (the phase's spectrum)\n", scene.optics.lines());
+    note("evaluate: %zu spectral lines per channel (the phase's spectrum)\n", scene.optics.lines());
   bc::buffer phase = model.make_phase(pf.phase);
   if (scene.optics.slm.fringing()) {  // the display's fringing, applied to the driven phase the file holds
     SlmModel slm(dev, scene.optics, prec, pf.frames);
     bc::buffer driven = phase;
     phase = model.make_phase();
     slm.fringe(driven, phase);
-    std::fprintf(stderr, "evaluate: the optics' fringing applied to the phase\n");
+    note("evaluate: the optics' fringing applied to the phase\n");
   }
-  if (pf.frames > 1) std::fprintf(stderr, "evaluate: %zu frames, scored by their mean intensity\n", pf.frames);
+  if (pf.frames > 1) note("evaluate: %zu frames, scored by their mean intensity\n", pf.frames);
   const double t0 = now_s();
   EvalResult ev = evaluate(model, phase, pf.scale, targets.target_fn(), es);
-  std::fprintf(stderr, "evaluate: %zu pupils in %.1f s, focus range %g..%g mm\n", ev.pupils.size(), now_s() - t0, zmin,
-               zmax);
+  note("evaluate: %zu pupils in %.1f s, focus range %g..%g mm\n", ev.pupils.size(), now_s() - t0, zmin, zmax);
   write_eval_json(a.get("out"), ev, es);
   if (a.has("views-png")) write_views_png(a.get("views-png"), model, phase, pf.scale, targets, ev);
   print_families(ev);

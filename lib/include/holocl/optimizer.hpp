@@ -22,6 +22,7 @@
 
 #include "holocl/adam.hpp"
 #include "holocl/coherent.hpp"
+#include "holocl/comm.hpp"
 #include "holocl/sampler.hpp"
 #include "holocl/slm.hpp"
 
@@ -67,6 +68,11 @@ struct OptimizeSettings {
   Precision precision = Precision::f32;
   FftBackend fft = FftBackend::automatic;
   bool prune = true;  ///< pupil-band-limited evaluation (CoherentModel::set_pruning): same gradients, less work
+  /// Across MPI ranks (docs/scaling.md): false splits each iteration's pupils, true splits the K frames (each rank
+  /// holds K·r/P to K·(r+1)/P of them, their phases and Adam state, all the pupils, and per pupil the frames'
+  /// intensity sums are all-reduced). Needs K ≥ P. Not in the checkpoint's fingerprint: either split resumes the
+  /// other's checkpoint and a one-rank run's.
+  bool split_frames = false;
   /// The SLM model's surrogate for drive quantization (holocl/slm.hpp, docs/optimization.md "The SLM model").
   Quantize quantize = Quantize::none;
   /// Throws holocl::Error naming the field ("OptimizeSettings.pupils", "OptimizeSettings.phase_adam.lr") for bad
@@ -88,7 +94,11 @@ class PupilSchedule;
 
 class Optimizer {
  public:
-  Optimizer(Device& device, const Optics& optics, TargetSource& scene, OptimizeSettings settings);
+  /// `comm`: the ranks this optimization runs on (docs/scaling.md). Every rank builds the same Optimizer (same
+  /// settings, optics and scene) on its own device and calls the same methods; each iteration's B pupils are split
+  /// across the ranks, their loss and gradients all-reduced, and every rank takes the same Adam step. Rank 0 alone
+  /// probes, writes checkpoints and decides when to stop.
+  Optimizer(Device& device, const Optics& optics, TargetSource& scene, OptimizeSettings settings, Comm comm = {});
   ~Optimizer();
 
   /// Runs until the iteration count, the time budget or the plateau rule stops it, `progress` returns false, or
@@ -96,14 +106,25 @@ class Optimizer {
   std::size_t run(const ProgressFn& progress = {}, const std::atomic<bool>* interrupt = nullptr);
 
   std::size_t iteration() const noexcept { return iteration_; }
+  const Comm& comm() const noexcept { return comm_; }
+  /// Seconds this rank spent, over its runs, waiting for the other ranks to finish their pupils (a barrier before
+  /// each reduction: load imbalance) and in the reductions (the gradient's device → host → device copies and
+  /// the all-reduce itself). Both 0 on one rank.
+  double wait_seconds() const noexcept { return wait_s_; }
+  double reduce_seconds() const noexcept { return reduce_s_; }
+  /// Pupils [first, last) of a batch of B that this rank evaluates: the rank's contiguous share.
+  std::pair<std::size_t, std::size_t> pupil_share(std::size_t B) const noexcept;
   const std::vector<double>& scale() const noexcept { return scale_; }
   const std::vector<IterationRecord>& history() const noexcept { return history_; }
   const std::string& stop_reason() const noexcept { return stop_reason_; }
   /// Steps (channel × iteration) in this object's runs whose Adam update would have made the scale ≤ 0 and that
   /// kept a tenth of the previous scale instead (see run()).
   std::size_t scale_projections() const noexcept { return scale_projections_; }
-  /// The phase, wrapped to (−π, π], [frames][channels][rows][cols].
+  /// The phase, wrapped to (−π, π], [frames][channels][rows][cols]: every frame, on every rank (with split_frames
+  /// collective: every rank must call it, as for driven_phase, continuous_phase and save_checkpoint).
   std::vector<float> phase() const;
+  /// Frames [first, last) of the K this rank holds (all of them unless split_frames).
+  std::pair<std::size_t, std::size_t> frame_share() const noexcept { return {frame_lo_, frame_hi_}; }
   boost::compute::buffer& phase_buffer() noexcept { return phase_; }
   CoherentModel& model() noexcept { return model_; }
   /// The SLM model between the phase and the field (optics.slm; holocl/slm.hpp).
@@ -129,17 +150,33 @@ class Optimizer {
   std::vector<Pupil> next_pupils();
 
   /// Checkpoint: phase, scale, both Adam states, the pupil sampler's RNG state, the iteration, the history and
-  /// a fingerprint of the settings and optics; written atomically. resume() refuses a checkpoint whose
-  /// fingerprint differs (other optics, method, B, seed, precision...) and then continues bit for bit.
+  /// a fingerprint of the settings and optics; written atomically, by rank 0 only (other ranks return at once).
+  /// resume() refuses a checkpoint whose fingerprint differs (other optics, method, B, seed, precision...) and
+  /// then continues bit for bit; rank 0 reads the file and sends it to the others, so any number of ranks resumes
+  /// any checkpoint (the rank count is not part of the state).
   void save_checkpoint(const std::string& path) const;
   void resume(const std::string& path);
 
  private:
   /// One loss and gradient through the SLM model (optimizer_slm.cpp): φ → φ_shown → L → ∂L/∂φ into grad_.
   LossResult slm_loss_and_gradient(const std::vector<Pupil>& pupils, const TargetFn& targets);
+  /// This rank's share of the batch, then the all-reduce of L, ∂L/∂s and ∂L/∂φ (optimizer_mpi.cpp).
+  LossResult batch_loss_and_gradient(const std::vector<Pupil>& pupils, const TargetFn& targets);
+  /// Rank 0's stop reason for every rank ("" = go on): ranks that stopped apart would wait on each other forever.
+  std::string agreed_stop(std::string reason) const;
+  /// The checkpoint's bytes, read by rank 0 and broadcast.
+  std::string read_checkpoint(const std::string& path) const;
+  /// split_frames (optimizer_mpi.cpp): a pupil's image summed over the ranks, in place (CoherentModel::share_frames);
+  /// this rank's frames of `records` consecutive K-frame records (bytes of reals) into whole records on every rank,
+  /// and back; this rank's raw phase values as every frame's.
+  void reduce_image(boost::compute::buffer& image, std::size_t n);
+  std::vector<unsigned char> gather_frames(const std::vector<unsigned char>& mine, std::size_t records) const;
+  std::vector<unsigned char> my_frames(const std::vector<unsigned char>& all, std::size_t records) const;
+  std::vector<double> all_frames_raw() const;
   std::string fingerprint() const;
 
   Device& device_;
+  Comm comm_;
   Optics optics_;
   TargetSource& scene_;
   OptimizeSettings settings_;
@@ -155,7 +192,8 @@ class Optimizer {
   std::vector<Pupil> probe_;
   std::vector<IterationRecord> history_;
   std::size_t iteration_ = 0;
-  double elapsed_s_ = 0;
+  double elapsed_s_ = 0, wait_s_ = 0, reduce_s_ = 0;
+  std::size_t frame_lo_ = 0, frame_hi_ = 0;
   std::size_t scale_projections_ = 0;
   std::string stop_reason_;
   std::unique_ptr<PupilSchedule> schedule_;  ///< the method's pupils and targets (optimize/schedule.hpp)
