@@ -4,6 +4,7 @@
 #define BOOST_TEST_MODULE modes
 #include <boost/test/unit_test.hpp>
 #include <cmath>
+#include <functional>
 #include <random>
 
 #include "support/support.hpp"
@@ -317,7 +318,97 @@ std::vector<double> vjp(CoherentModel& m, const std::vector<double>& phase, cons
   m.view_vjp(ph, pupils, g, out);
   return test::download_real(out, m.phase_size(), m.precision());
 }
+
+// The taped path: view_batch keeps the fields, view_vjp reuses them. `images` gets the batch's views.
+std::vector<double> taped_vjp(CoherentModel& m, const std::vector<double>& phase, const std::vector<Pupil>& pupils,
+                              const std::vector<std::vector<double>>& G, std::vector<std::vector<double>>* images) {
+  std::vector<bc::buffer> g, I;
+  for (const auto& x : G) g.push_back(test::upload_real(x, m.precision()));
+  for (std::size_t j = 0; j < pupils.size(); ++j) I.push_back(m.make_image());
+  bc::buffer ph = test::upload_real(phase, m.precision()), out = m.make_phase();
+  ViewTape tape;
+  m.view_batch(ph, pupils, I, &tape);
+  BOOST_TEST(tape.pupils() == pupils.size());
+  BOOST_TEST(tape.bytes() == m.tape_bytes(pupils.size()));
+  m.view_vjp(ph, pupils, tape, g, out);
+  BOOST_TEST(tape.consumed());
+  if (images)
+    for (const bc::buffer& b : I) images->push_back(test::download_real(b, m.image_size(), m.precision()));
+  return test::download_real(out, m.phase_size(), m.precision());
+}
 }  // namespace
+
+// The taped VJP is the recomputing one without its forward: equal to rounding in double (one frame with padding,
+// and K = 2 frames × 3 spectral lines), the batch's images equal view()'s, and the FFT count drops by B + 1 per
+// mode.
+BOOST_AUTO_TEST_CASE(taped_view_vjp_equals_the_recomputing_one) {
+  for (std::size_t frames : {std::size_t(1), std::size_t(2)}) {
+    const Optics o =
+        frames == 1 ? make_optics(20, 24, {660, 440}, 2) : make_optics(20, 24, {660, 440}, 1, {15.0, 10.0}, 3);
+    CoherentModel m(device(), o, Precision::f64, FftBackend::automatic, frames);
+    const std::vector<Pupil> pupils = {pupil(2, -1, 7, 7), pupil(-3, 2, -4, 5, 1.0), pupil(0, 0, 0, 4)};
+    std::vector<std::vector<double>> G;
+    for (unsigned j = 0; j < 3; ++j) G.push_back(random_values(m.image_size(), 60 + j, -1, 1));
+    const auto phase = random_values(m.phase_size(), 61, 0, M_PI, true);
+    const std::size_t f0 = m.fft_count();
+    const auto ref = vjp(m, phase, pupils, G);
+    const std::size_t f1 = m.fft_count();
+    std::vector<std::vector<double>> I;
+    const auto g = taped_vjp(m, phase, pupils, G, &I);
+    const std::size_t f2 = m.fft_count(), nm = m.modes().size(), C = o.channels();
+    const double e = test::rel_l2(g, ref);
+    BOOST_TEST_MESSAGE("K = " << frames << ": taped vs recomputing view_vjp rel L2 " << e);
+    BOOST_TEST(e <= 1e-13);
+    // recomputing: (2B + 2) per mode; taped, forward included: (B + 1) + (B + 1)
+    BOOST_TEST(f1 - f0 == (2 * 3 + 2) * nm * C);
+    BOOST_TEST(f2 - f1 == (2 * 3 + 2) * nm * C);
+    for (std::size_t j = 0; j < pupils.size(); ++j) BOOST_TEST(test::rel_l2(I[j], view(m, phase, pupils[j])) <= 1e-15);
+    // and against central differences of Σ_j <G_j, I_j>
+    const double eps = 1e-5;
+    for (std::size_t i : {std::size_t(7), m.phase_size() - 11}) {
+      auto p = phase;
+      p[i] += eps;
+      const double lp = linear_loss(m, p, pupils, G);
+      p[i] -= 2 * eps;
+      const double fd = (lp - linear_loss(m, p, pupils, G)) / (2 * eps);
+      BOOST_TEST(std::fabs(g[i] - fd) <= 1e-6 * std::fabs(fd) + 1e-12);
+    }
+  }
+}
+
+BOOST_AUTO_TEST_CASE(taped_view_vjp_refuses_a_foreign_tape) {
+  const Optics o = make_optics(8, 8, {520});
+  CoherentModel m(device(), o, Precision::f32), other(device(), o, Precision::f32);
+  const std::vector<Pupil> two = {pupil(0, 0, 0, 3), pupil(1, 0, 0, 3)};
+  bc::buffer ph = m.make_phase(), ph2 = m.make_phase(), out = m.make_phase();
+  const std::vector<bc::buffer> g = {m.make_image(), m.make_image()};
+  std::vector<bc::buffer> I = {m.make_image(), m.make_image()};
+  const auto message = [&](const std::function<void()>& f) {
+    try {
+      f();
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  ViewTape empty;
+  BOOST_TEST(message([&] { m.view_vjp(ph, two, empty, g, out); }).find("holds no fields") != std::string::npos);
+  std::vector<bc::buffer> one_image = {m.make_image()};
+  BOOST_TEST(message([&] { m.view_batch(ph, two, one_image, nullptr); }).find("one image buffer per pupil") !=
+             std::string::npos);
+  ViewTape tape;
+  m.view_batch(ph, two, I, &tape);
+  BOOST_TEST(message([&] { other.view_vjp(ph, two, tape, g, out); }).find("another CoherentModel") !=
+             std::string::npos);
+  BOOST_TEST(message([&] { m.view_vjp(ph2, two, tape, g, out); }).find("another phase buffer") != std::string::npos);
+  BOOST_TEST(message([&] { m.view_vjp(ph, {two[1], two[0]}, tape, g, out); }).find("pupil 0") != std::string::npos);
+  BOOST_TEST(message([&] { m.view_vjp(ph, {two[0]}, tape, {g[0]}, out); }).find("2 pupil(s), got 1") !=
+             std::string::npos);
+  BOOST_TEST(message([&] { m.view_vjp(ph, two, tape, {g[0]}, out); }).find("one image per pupil") != std::string::npos);
+  BOOST_TEST(!tape.consumed());  // refused calls leave it usable
+  m.view_vjp(ph, two, tape, g, out);
+  BOOST_TEST(message([&] { m.view_vjp(ph, two, tape, g, out); }).find("already used") != std::string::npos);
+}
 
 // Issue 20: the VJP of the views against central differences of a linear functional of them, in double.
 BOOST_AUTO_TEST_CASE(view_vjp_against_finite_differences) {

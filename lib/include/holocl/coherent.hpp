@@ -15,6 +15,7 @@
 // the single coherent field above, computed by the same kernels as always.
 #include <boost/compute/buffer.hpp>
 #include <algorithm>
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <vector>
@@ -49,6 +50,34 @@ struct PrunePlan {
   /// every bin the pupil can pass in any channel (the whole axis where the small grid keeps the full length).
   int row_lo = 0, col_lo = 0;
   std::size_t box_rows = 0, box_cols = 0;
+};
+
+class CoherentModel;
+
+/// What CoherentModel::view_batch keeps so that view_vjp need not recompute the forward: per pupil j and mode
+/// (k, m) the complex field v_jkm = IFFT(P_j·H_j·U_km) on the computational grid, with the phase buffer and the
+/// pupils they came from. Memory: B·K·M·C·grid_rows·grid_cols complex values of the model's precision
+/// (CoherentModel::tape_bytes); where that does not fit, call view() and the recomputing view_vjp instead.
+/// A tape is consumed by the one view_vjp it serves (the backward works on the fields in place); recording into
+/// a used tape of the same size reuses its buffers.
+class ViewTape {
+ public:
+  ViewTape() = default;
+  /// Pupils recorded (0: nothing recorded, or consumed).
+  std::size_t pupils() const noexcept { return consumed_ ? 0 : pupils_.size(); }
+  bool consumed() const noexcept { return consumed_; }
+  /// Device bytes of the fields held.
+  std::size_t bytes() const;
+  /// True when `model` recorded it (tapes do not travel between models).
+  bool recorded_by(const CoherentModel& model) const noexcept;
+
+ private:
+  friend class CoherentModel;
+  std::uint64_t model_id_ = 0;
+  boost::compute::buffer phase_;
+  std::vector<Pupil> pupils_;
+  std::vector<boost::compute::buffer> fields_;  ///< [pupil][mode], pupil-major
+  bool consumed_ = true;
 };
 
 /// Fills `target` ([channels][rows][cols] reals of the model's precision) with pupil j's target image.
@@ -92,6 +121,14 @@ class CoherentModel {
   /// I = Σ_km w_km·|IFFT(P·H·U_km)|² for the phase last given to set_phase (|IFFT(P·H·U)|² for one mode);
   /// `intensity` gets [channels][rows][cols].
   void view(const Pupil& pupil, boost::compute::buffer& intensity);
+  /// The views of `phase` through B pupils in one call: intensities[j] gets pupil j's image (view()'s). With a
+  /// tape, each pupil's mode fields are kept in it for the view_vjp that follows (B + 1 FFTs per channel and mode
+  /// either way; the tape costs tape_bytes(B) of device memory). Inputs are checked before any device work; the
+  /// phase becomes the model's current one, as with set_phase.
+  void view_batch(const boost::compute::buffer& phase, const std::vector<Pupil>& pupils,
+                  std::vector<boost::compute::buffer>& intensities, ViewTape* tape = nullptr);
+  /// Device bytes a tape of `pupils` pupils holds: pupils·K·M·C·grid_rows·grid_cols complex values.
+  std::size_t tape_bytes(std::size_t pupils) const;
   /// Frame k alone, Σ_m w_m·|v_km|² (what the viewer would see if only frame k were shown).
   void view_frame(std::size_t frame, const Pupil& pupil, boost::compute::buffer& intensity);
 
@@ -110,6 +147,12 @@ class CoherentModel {
   /// ∂L/∂φ = Σ_j (∂I_j/∂φ)ᵀ·∂L/∂I_j into grad_phase (K images like the phase). The adjoint of every mode, as in
   /// loss_and_gradient: 2B + 2 FFTs per channel and mode; full grids (no pruning). Inputs are checked first.
   void view_vjp(const boost::compute::buffer& phase, const std::vector<Pupil>& pupils,
+                const std::vector<boost::compute::buffer>& grad_images, boost::compute::buffer& grad_phase);
+
+  /// The same product from the fields view_batch kept in `tape`, which must come from this model, the same phase
+  /// buffer (unchanged since) and the same pupils in the same order: B FFTs and one inverse FFT per channel and
+  /// mode, (2B + 2) with the forward, as autograd through FFTs. Consumes the tape. Inputs are checked first.
+  void view_vjp(const boost::compute::buffer& phase, const std::vector<Pupil>& pupils, ViewTape& tape,
                 const std::vector<boost::compute::buffer>& grad_images, boost::compute::buffer& grad_phase);
 
   /// Pupil-band-limited evaluation (docs/pruning.md): each pupil's inverse FFT, residual, FFT back and
@@ -145,6 +188,7 @@ class CoherentModel {
   void set_stage_hook(std::function<void(const char* stage)> hook) { stage_hook_ = std::move(hook); }
 
  private:
+  friend class ViewTape;
   std::function<void(const char*)> stage_hook_;
   void check_image(const boost::compute::buffer& b, const char* what) const;
   void check_phase(const boost::compute::buffer& b, const char* what) const;
@@ -159,6 +203,15 @@ class CoherentModel {
   void weight_field(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols, double weight,
                     const boost::compute::buffer& g, boost::compute::buffer& v);
   void accumulate_adjoint(std::size_t mode, const Pupil& p, bool add);
+  void accumulate_adjoint(std::size_t mode, const Pupil& p, bool add, const boost::compute::buffer& from);
+  // view() and view_batch: pupil p's fields (into `field(i)` per mode) and its image.
+  void view_fields(const Pupil& p, const std::function<boost::compute::buffer&(std::size_t)>& field,
+                   boost::compute::buffer& intensity);
+  void check_vjp_inputs(const char* what, const boost::compute::buffer& phase, const std::vector<Pupil>& pupils,
+                        const std::vector<boost::compute::buffer>& grad_images,
+                        const boost::compute::buffer& grad_phase);
+  void check_tape(const ViewTape& tape, const boost::compute::buffer& phase, const std::vector<Pupil>& pupils) const;
+  std::uint64_t id_ = 0;  ///< unique per model in the process (ViewTape::recorded_by)
 
   Device& device_;
   Optics optics_;

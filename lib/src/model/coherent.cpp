@@ -1,5 +1,6 @@
 #include "holocl/coherent.hpp"
 
+#include <atomic>
 #include <cmath>
 #include <sstream>
 
@@ -15,6 +16,8 @@ namespace holocl {
 CoherentModel::CoherentModel(Device& device, const Optics& optics, Precision precision, FftBackend fft,
                              std::size_t frames)
     : device_(device), optics_(optics), precision_(precision), frames_(frames) {
+  static std::atomic<std::uint64_t> next_id{1};
+  id_ = next_id++;
   optics_.validate();
   if (frames_ < 1 || frames_ > max_frames)
     throw Error("CoherentModel(frames)",
@@ -211,26 +214,34 @@ void CoherentModel::view(const Pupil& pupil, bc::buffer& intensity) {
   pupil.validate(optics_);
   check_image(intensity, "CoherentModel::view(intensity)");
   if (!have_phase_) throw Error("CoherentModel::view", "no phase: call set_phase first");
+  view_fields(
+      pupil, [&](std::size_t) -> bc::buffer& { return work_[0]; }, intensity);
+}
+
+void CoherentModel::view_fields(const Pupil& pupil, const std::function<bc::buffer&(std::size_t)>& field,
+                                bc::buffer& intensity) {
   const int C = int(optics_.channels());
   if (!single_mode()) {
     for (std::size_t i = 0; i < modes_.size(); ++i) {
-      apply_pupil(i, pupil, work_[0]);
-      fft_->inverse(device_.queue(), work_[0]);
+      bc::buffer& v = field(i);
+      apply_pupil(i, pupil, v);
+      fft_->inverse(device_.queue(), v);
       fft_count_ += C;
       accumulate_intensity(optics_.rows, optics_.cols, optics_.grid_rows(), optics_.grid_cols(), modes_[i].weight,
-                           i == 0, work_[0], intensity);
+                           i == 0, v, intensity);
     }
     return;
   }
-  apply_pupil(0, pupil, work_[0]);
-  fft_->inverse(device_.queue(), work_[0]);
+  bc::buffer& v = field(0);
+  apply_pupil(0, pupil, v);
+  fft_->inverse(device_.queue(), v);
   fft_count_ += C;
   k_intensity_.set_arg(0, int(optics_.rows));
   k_intensity_.set_arg(1, int(optics_.cols));
   k_intensity_.set_arg(2, int(optics_.grid_rows()));
   k_intensity_.set_arg(3, int(optics_.grid_cols()));
   k_intensity_.set_arg(4, C);
-  k_intensity_.set_arg(5, work_[0]);
+  k_intensity_.set_arg(5, v);
   k_intensity_.set_arg(6, intensity);
   launch_2d(device_.queue(), k_intensity_, optics_.cols, optics_.rows * C);
 }
@@ -349,7 +360,11 @@ void CoherentModel::weight_field(std::size_t rows, std::size_t cols, std::size_t
 }
 
 void CoherentModel::accumulate_adjoint(std::size_t mode, const Pupil& p, bool add) {
-  k_accumulate_.set_arg(0, work_[mode]);
+  accumulate_adjoint(mode, p, add, work_[mode]);
+}
+
+void CoherentModel::accumulate_adjoint(std::size_t mode, const Pupil& p, bool add, const bc::buffer& from) {
+  k_accumulate_.set_arg(0, from);
   k_accumulate_.set_arg(1, adjoint_[mode]);
   k_accumulate_.set_arg(2, int(add));
   set_pupil_args(k_accumulate_, 3, p, modes_[mode].line);
@@ -724,19 +739,7 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
 
 void CoherentModel::view_vjp(const bc::buffer& phase, const std::vector<Pupil>& pupils,
                              const std::vector<bc::buffer>& grad_images, bc::buffer& grad_phase) {
-  check_phase(phase, "CoherentModel::view_vjp(phase)");
-  check_phase(grad_phase, "CoherentModel::view_vjp(grad_phase)");
-  if (pupils.empty()) throw Error("CoherentModel::view_vjp(pupils)", "expected at least one pupil");
-  if (grad_images.size() != pupils.size())
-    throw Error("CoherentModel::view_vjp(grad_images)", "expected one image per pupil (" +
-                                                            std::to_string(pupils.size()) + "), got " +
-                                                            std::to_string(grad_images.size()));
-  for (std::size_t j = 0; j < pupils.size(); ++j) {
-    pupils[j].validate(optics_, "pupil " + std::to_string(j));
-    check_image(grad_images[j], ("CoherentModel::view_vjp(grad_images[" + std::to_string(j) + "])").c_str());
-  }
-  if (!k_weight_field_.get())
-    k_weight_field_ = device_.programs().kernel("intensity.cl", "weight_field", precision_, vec_define(vec_));
+  check_vjp_inputs("CoherentModel::view_vjp", phase, pupils, grad_images, grad_phase);
   set_phase(phase);
   auto& q = device_.queue();
   const std::size_t C = optics_.channels(), mrows = optics_.grid_rows(), mcols = optics_.grid_cols();
