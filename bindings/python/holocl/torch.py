@@ -16,6 +16,8 @@ does (it needs torch installed).
 """
 from __future__ import annotations
 
+import atexit
+import weakref
 from typing import Any, Callable, List, Optional, Sequence, Union
 
 import torch
@@ -78,15 +80,43 @@ def _unpack(ps, o, device):
     return pupils, _hc.Optics(**o), _hc._device(device)
 
 
+# The ViewTapes of live autograd graphs, dropped at interpreter exit: a graph still alive then (a loss kept in a
+# global) would otherwise hold holocl objects past the extension's teardown (see _pack).
+_live_tapes: "weakref.WeakSet[_TapeRef]" = weakref.WeakSet()
+
+
+@atexit.register
+def _drop_tapes():
+    for r in list(_live_tapes):
+        r.tape = None
+
+
+class _TapeRef:
+    __slots__ = ("tape", "__weakref__")
+
+    def __init__(self, tape):
+        self.tape = tape
+        _live_tapes.add(self)
+
+    def take(self):
+        t, self.tape = self.tape, None
+        return t
+
+
+_SAVE = {False: 0, True: 1, "auto": 2}
+
+
 class _View(torch.autograd.Function):
-    """I_j = view(φ, pupil_j) for B pupils; backward ∂L/∂φ = Σ_j (∂I_j/∂φ)ᵀ·∂L/∂I_j (CoherentModel::view_vjp)."""
+    """I_j = view(φ, pupil_j) for B pupils; backward ∂L/∂φ = Σ_j (∂I_j/∂φ)ᵀ·∂L/∂I_j (CoherentModel::view_vjp),
+    from the fields the forward kept (a ViewTape) or, without one, recomputing them."""
 
     @staticmethod
-    def forward(ctx, phase, pupils, optics, fft, device):
+    def forward(ctx, phase, pupils, optics, fft, device, save):
         p = phase.detach()
-        out = _holocl._view(device, p, pupils, False, optics, fft, None)
+        out, tape = _holocl._view_taped(device, p, pupils, optics, fft, save)
         ctx.save_for_backward(phase)
         ctx.holocl = (_pack(pupils, optics, device), fft)
+        ctx.tape = _TapeRef(tape) if tape is not None else None
         return torch.from_numpy(out)
 
     @staticmethod
@@ -100,26 +130,41 @@ class _View(torch.autograd.Function):
             g = g.contiguous()
         if g.dtype != phase.dtype:
             g = g.to(phase.dtype)
-        gphi = _holocl._view_vjp(device, phase.detach(), pupils, g, optics, fft)
-        return torch.from_numpy(gphi), None, None, None, None
+        # A graph run backward twice (retain_graph) finds the tape used: the extension then recomputes.
+        tape = ctx.tape.tape if ctx.tape is not None else None
+        if tape is not None:
+            gphi = _holocl._view_vjp_taped(tape, phase.detach(), pupils, g)
+            if tape.pupils == 0:  # used up: release its fields now rather than with the graph
+                ctx.tape.take()
+        else:
+            gphi = _holocl._view_vjp(device, phase.detach(), pupils, g, optics, fft)
+        return torch.from_numpy(gphi), None, None, None, None, None
 
 
 def view(phase: torch.Tensor, pupils, optics: Optional[_hc.Optics] = None, *, frames: Optional[int] = None,
-         fft: str = "auto", device=None) -> torch.Tensor:
+         fft: str = "auto", device=None, save_fields: Union[bool, str] = "auto") -> torch.Tensor:
     """The intensity images [B, C, H, W] of `phase` through B pupils, differentiable in phase.
 
     phase: [C, H, W] radians, or [K, C, H, W] for K frames (their mean intensity), float32 or float64 (the result
     has its dtype), CPU, contiguous, finite. frames: K, checked against the phase when given. pupils: a Pupil, a
-    pupil string or a sequence of them (one pupil still gives [1, C, H, W]). Backward: holocl.view_vjp (adjoint
-    kernels, 2B + 2 FFTs per channel and mode; the forward costs B + 1 more).
+    pupil string or a sequence of them (one pupil still gives [1, C, H, W]).
+    save_fields: the forward keeps each pupil's complex fields (B·K·M·C·H·W complex values of the phase's dtype,
+    times the padding², until backward) so that backward is the adjoint half alone: (B + 1) FFTs per channel and
+    mode forward, (B + 1) backward, (2B + 2) in all as torch autograd. False: keep nothing and recompute the forward
+    in backward ((2B + 2) more); "auto" (default): keep them while model and fields take at most half the device's
+    memory.
     """
     o = _hc._optics(optics)
     ps, _ = _hc._pupils(pupils, "pupils")
     check_tensor(phase, "phase", ndim=(3, 4))
     _frames_of(phase, frames)
+    if save_fields not in _SAVE:
+        raise ValueError(f"save_fields: expected True, False or 'auto', got {save_fields!r}")
+    dev = _hc._device(device)
     if phase.requires_grad and torch.is_grad_enabled():
-        return _View.apply(phase, ps, o, fft, _hc._device(device))
-    return torch.from_numpy(_holocl._view(_hc._device(device), phase.detach(), ps, False, o, fft, None))
+        return _View.apply(phase, ps, o, fft, dev, _SAVE[save_fields])
+    out, _ = _holocl._view_taped(dev, phase.detach(), ps, o, fft, 0)
+    return torch.from_numpy(out)
 
 
 def _precision(dtype: torch.dtype) -> str:

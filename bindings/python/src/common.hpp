@@ -42,6 +42,11 @@ struct DeviceHandle {
   /// `frames`: K of the phases the model takes (part of the key: a K-frame model holds K·M modes' buffers).
   CoherentModel& model(const Optics& optics, Precision precision, FftBackend fft, std::size_t frames = 1);
 
+  /// Used ViewTapes whose buffers the next holocl.torch.view forward records into: a training loop records one
+  /// per step, and fresh buffers of that size cost page faults on their first write. At most kSpareTapes.
+  std::vector<ViewTape> spare_tapes;
+  static constexpr std::size_t kSpareTapes = 2;
+
  private:
   struct Entry {
     std::string key;
@@ -148,6 +153,13 @@ nb::object download(DeviceHandle& d, const bc::buffer& buffer, Precision precisi
 void read_buffer(Device& d, const bc::buffer& buffer, std::size_t bytes, void* out);
 /// Writes the array's bytes into a new buffer (caller on the device, GIL released).
 bc::buffer upload(Device& d, const RealArray& a);
+/// A device buffer over `bytes` of host memory at `p` that the caller keeps alive while the buffer is in use: on a
+/// device whose buffers live in host memory (PoCL's CPU device) the kernels read and write `p` itself
+/// (CL_MEM_USE_HOST_PTR, no copy); elsewhere a device buffer, written from `p` when `input`. Caller on the device.
+bc::buffer host_buffer(Device& d, void* p, std::size_t bytes, bool input);
+/// Makes what kernels wrote into a host_buffer visible at `p`: a map and unmap where the buffer wraps `p` (no
+/// copy), else a read. Does not wait; the caller finishes the queue before reading `p`.
+void host_sync(Device& d, const bc::buffer& b, void* p, std::size_t bytes);
 
 Precision parse_precision(const std::string& text, const char* what);
 FftBackend parse_fft(const std::string& text);

@@ -113,25 +113,140 @@ PyLossResult loss_and_gradient_impl(DeviceHandle& d, const ModelFn& get_model, c
   return out;
 }
 
+/// A holocl.ViewTape: the fields CoherentModel::view_batch kept for one call of _view_taped, with what the
+/// backward needs to find its model again. The phase buffer wraps the caller's array (no copy on host-memory
+/// devices), which the tape holds so that it stays alive.
+struct PyViewTape {
+  DevicePtr device;
+  nb::ndarray<nb::ro> phase;
+  bc::buffer phase_buffer;
+  Optics optics;
+  Precision precision = Precision::f32;
+  FftBackend fft = FftBackend::automatic;
+  std::size_t frames = 1;
+  ViewTape tape;
+};
+
+/// Host memory for B results of `n` reals each, as one numpy array [B, ...] later: the kernels write into it
+/// through host_buffer (no copy on host-memory devices).
+template <class T>
+struct HostImages {
+  std::vector<T> values;
+  std::vector<bc::buffer> buffers;
+  HostImages(Device& dev, std::size_t B, std::size_t n) : values(B * n) {
+    for (std::size_t j = 0; j < B; ++j)
+      buffers.push_back(host_buffer(dev, values.data() + j * n, n * sizeof(T), false));
+  }
+  void sync(Device& dev) {
+    const std::size_t n = values.size() / buffers.size();
+    for (std::size_t j = 0; j < buffers.size(); ++j) host_sync(dev, buffers[j], values.data() + j * n, n * sizeof(T));
+    dev.queue().finish();
+  }
+};
+
+/// Wraps the arrays of target_arrays' result (B arrays, or one [B, C, H, W]) as one input buffer per pupil.
+std::vector<bc::buffer> wrap_images(Device& dev, const std::vector<RealArray>& arrays, std::size_t B,
+                                    std::size_t bytes_each) {
+  std::vector<bc::buffer> out;
+  for (std::size_t j = 0; j < B; ++j) {
+    const RealArray& a = arrays.size() == B ? arrays[j] : arrays[0];
+    const std::size_t at = arrays.size() == B ? 0 : j * bytes_each;
+    out.push_back(host_buffer(dev, static_cast<unsigned char*>(const_cast<void*>(a.data())) + at, bytes_each, true));
+  }
+  return out;
+}
+
 /// ∂L/∂φ (the phase's shape and dtype) given ∂L/∂I_j for the views of a validated phase through `pupils`
-/// (CoherentModel::view_vjp). Called with the GIL held; inputs are checked by the caller before any device work.
-nb::object view_vjp_impl(DeviceHandle& d, const ModelFn& get_model, const Optics& o, Precision p,
-                         const PhaseArray& phase, const std::vector<Pupil>& pupils,
-                         const std::vector<RealArray>& grads) {
+/// (CoherentModel::view_vjp, recomputing the fields). Called with the GIL held; inputs are checked by the caller
+/// before any device work. The kernels read the arrays and write the result's memory (host_buffer).
+template <class T>
+nb::object view_vjp_impl_t(DeviceHandle& d, const ModelFn& get_model, const Optics& o, Precision p,
+                           const PhaseArray& phase, const std::vector<Pupil>& pupils,
+                           const std::vector<RealArray>& grads) {
   const std::size_t n = o.channels() * o.rows * o.cols, rs = real_size(p), np = n * phase.frames;
-  std::vector<float> gf(p == Precision::f32 ? np : 0);
-  std::vector<double> gd(p == Precision::f64 ? np : 0);
+  std::optional<HostImages<T>> grad;
   on_device(d, [&] {
     CoherentModel& model = get_model();
     Device& dev = d.device;
-    bc::buffer phase_buf = upload(dev, phase.array);
-    std::vector<bc::buffer> gb = upload_images(dev, grads, pupils.size(), n * rs);
-    bc::buffer grad = model.make_phase();
-    model.view_vjp(phase_buf, pupils, gb, grad);
-    read_buffer(dev, grad, np * rs, p == Precision::f64 ? static_cast<void*>(gd.data()) : gf.data());
+    grad.emplace(dev, 1, np);
+    bc::buffer phase_buf = host_buffer(dev, const_cast<void*>(phase.array.data()), phase.array.bytes(), true);
+    std::vector<bc::buffer> gb = wrap_images(dev, grads, pupils.size(), n * rs);
+    model.view_vjp(phase_buf, pupils, gb, grad->buffers[0]);
+    grad->sync(dev);
   });
-  const auto dims = phase.dims(o);
-  return p == Precision::f64 ? to_numpy(std::move(gd), dims) : to_numpy(std::move(gf), dims);
+  return to_numpy(std::move(grad->values), phase.dims(o));
+}
+
+nb::object view_vjp_impl(DeviceHandle& d, const ModelFn& get_model, const Optics& o, Precision p,
+                         const PhaseArray& phase, const std::vector<Pupil>& pupils,
+                         const std::vector<RealArray>& grads) {
+  return p == Precision::f64 ? view_vjp_impl_t<double>(d, get_model, o, p, phase, pupils, grads)
+                             : view_vjp_impl_t<float>(d, get_model, o, p, phase, pupils, grads);
+}
+
+/// view_batch of a validated phase through every pupil: images [B, C, H, W] (the kernels write the returned
+/// array's memory), and a tape of the fields when `keep`.
+template <class T>
+nb::object view_taped_impl(DevicePtr d, const Optics& o, Precision p, FftBackend fft, const PhaseArray& ph,
+                           const std::vector<Pupil>& pupils, int save, std::unique_ptr<PyViewTape>& tape) {
+  const std::size_t n = o.channels() * o.rows * o.cols, B = pupils.size();
+  Device& dev = d->device;
+  std::optional<HostImages<T>> images;
+  bool keep = save != 0;
+  if (keep) {
+    tape = std::make_unique<PyViewTape>();
+    tape->device = d;
+    tape->phase = ph.array.array;
+    tape->optics = o;
+    tape->precision = p;
+    tape->fft = fft;
+    tape->frames = ph.frames;
+  }
+  on_device(*d, [&] {
+    CoherentModel& model = d->model(o, p, fft, ph.frames);
+    // "auto": keep the fields while model and tape take at most half the device's memory.
+    if (save == 2 && model.device_bytes() + model.tape_bytes(B) > dev.info().global_mem_bytes / 2) keep = false;
+    if (keep && !d->spare_tapes.empty()) {
+      tape->tape = std::move(d->spare_tapes.back());
+      d->spare_tapes.pop_back();
+    }
+    images.emplace(dev, B, n);
+    bc::buffer phase_buf = host_buffer(dev, const_cast<void*>(ph.array.data()), ph.array.bytes(), true);
+    model.view_batch(phase_buf, pupils, images->buffers, keep ? &tape->tape : nullptr);
+    if (keep) tape->phase_buffer = phase_buf;
+    images->sync(dev);
+  });
+  if (!keep) tape.reset();
+  std::vector<std::size_t> shape = image_dims(o);
+  shape.insert(shape.begin(), B);
+  return to_numpy(std::move(images->values), shape);
+}
+
+/// ∂L/∂φ from a tape (its model, phase and pupils checked); the recomputing view_vjp where the tape is spent or
+/// its model was evicted from the device's cache.
+template <class T>
+nb::object view_vjp_taped_impl(PyViewTape& t, const PhaseArray& ph, const std::vector<Pupil>& pupils,
+                               const std::vector<RealArray>& grads) {
+  const Optics& o = t.optics;
+  const std::size_t n = o.channels() * o.rows * o.cols, np = n * t.frames, rs = real_size(t.precision);
+  Device& dev = t.device->device;
+  std::optional<HostImages<T>> grad;
+  on_device(*t.device, [&] {
+    CoherentModel& model = t.device->model(o, t.precision, t.fft, t.frames);
+    grad.emplace(dev, 1, np);
+    std::vector<bc::buffer> gb = wrap_images(dev, grads, pupils.size(), n * rs);
+    if (t.tape.pupils() && t.tape.recorded_by(model)) {
+      check_args([&] { model.view_vjp(t.phase_buffer, pupils, t.tape, gb, grad->buffers[0]); });
+      // Spent: its buffers serve the next forward (the queue is in order, so its kernels come first).
+      if (t.device->spare_tapes.size() < DeviceHandle::kSpareTapes) t.device->spare_tapes.push_back(std::move(t.tape));
+      t.tape = ViewTape();
+    } else {
+      bc::buffer phase_buf = host_buffer(dev, const_cast<void*>(ph.array.data()), ph.array.bytes(), true);
+      model.view_vjp(phase_buf, pupils, gb, grad->buffers[0]);
+    }
+    grad->sync(dev);
+  });
+  return to_numpy(std::move(grad->values), ph.dims(o));
 }
 
 /// Views of a validated phase through every pupil, [B, C, H, W] (or [C, H, W] when `single`): the mean intensity
@@ -417,6 +532,55 @@ void bind_pupil(nb::module_& m) {
       nb::arg("text"), nb::arg("what") = "pupil");
 }
 
+/// holocl.torch.view's path: views that keep their fields (ViewTape) and the product that reuses them.
+void bind_view_tape(nb::module_& m) {
+  nb::class_<PyViewTape>(m, "ViewTape",
+                         "The complex fields of one view batch (B·K·M·C·grid complex values), kept by "
+                         "holocl.torch.view's forward so that its backward skips the forward's FFTs")
+      .def_prop_ro(
+          "pupils", [](const PyViewTape& t) { return t.tape.pupils(); }, "pupils held (0 once used)")
+      .def_prop_ro(
+          "nbytes", [](const PyViewTape& t) { return t.tape.bytes(); }, "device bytes of the fields");
+
+  m.def(
+      "_view_taped",
+      [](DevicePtr d, nb::handle phase, const std::vector<Pupil>& pupils, const Optics& optics, const std::string& fft,
+         int save) {
+        check_args([&] { optics.validate(); });
+        PhaseArray ph = phase_array(phase, "phase", optics, std::nullopt, image_hint(optics));
+        validate_pupils(pupils, optics, "pupils");
+        if (!d->device.supports(ph.array.precision))
+          value_error("phase: float64 needs double precision, which device '" + d->device.info().name + "' lacks");
+        const FftBackend b = parse_fft(fft);
+        std::unique_ptr<PyViewTape> tape;
+        nb::object images = ph.array.precision == Precision::f64
+                                ? view_taped_impl<double>(d, optics, ph.array.precision, b, ph, pupils, save, tape)
+                                : view_taped_impl<float>(d, optics, ph.array.precision, b, ph, pupils, save, tape);
+        nb::object t = tape ? nb::cast(tape.release(), nb::rv_policy::take_ownership) : nb::none();
+        return nb::make_tuple(images, t);
+      },
+      nb::arg("device"), nb::arg("phase"), nb::arg("pupils"), nb::arg("optics"), nb::arg("fft"), nb::arg("save"),
+      "(images [B, C, H, W], tape or None): the views, and with save 1 (or 2, 'auto': when model and tape take at "
+      "most half the device's memory) the fields for _view_vjp_taped");
+
+  m.def(
+      "_view_vjp_taped",
+      [](PyViewTape& t, nb::handle phase, const std::vector<Pupil>& pupils, nb::handle grad_images) {
+        PhaseArray ph = phase_array(phase, "phase", t.optics, t.precision, image_hint(t.optics), t.frames);
+        if (ph.array.data() != t.phase.data())
+          value_error(
+              "tape: recorded for another phase array (the tape wraps the phase given to the forward, "
+              "which must be passed unchanged)");
+        validate_pupils(pupils, t.optics, "pupils");
+        auto gs = target_arrays(grad_images, pupils.size(), t.optics, t.precision, "grad_images", "image(s) ∂L/∂I");
+        return t.precision == Precision::f64 ? view_vjp_taped_impl<double>(t, ph, pupils, gs)
+                                             : view_vjp_taped_impl<float>(t, ph, pupils, gs);
+      },
+      nb::arg("tape"), nb::arg("phase"), nb::arg("pupils"), nb::arg("grad_images"),
+      "∂L/∂φ from the tape of _view_taped (B + 1 FFTs per channel and mode); recomputes the forward where the tape "
+      "was used already or its model left the device's cache");
+}
+
 void bind_loss_functions(nb::module_& m) {
   nb::class_<PyLossResult>(m, "LossResult",
                            "L = (1/B)·Σ_j mean_{c,x} (s_c·I_j − T_j)², its gradients and each pupil's share of L")
@@ -676,6 +840,7 @@ void bind_core(nb::module_& m) {
   bind_optics(m);
   bind_pupil(m);
   bind_loss_functions(m);
+  bind_view_tape(m);
   bind_model(m);
   bind_metrics(m);
 }

@@ -175,6 +175,27 @@ bc::buffer upload(Device& d, const RealArray& a) {
   return b;
 }
 
+bc::buffer host_buffer(Device& d, void* p, std::size_t bytes, bool input) {
+  bytes = std::max<std::size_t>(bytes, 1);
+  if (d.info().host_unified_memory)
+    return bc::buffer(d.context(), bytes,
+                      (input ? bc::buffer::read_only : bc::buffer::read_write) | bc::buffer::use_host_ptr, p);
+  bc::buffer b(d.context(), bytes);
+  if (input) d.queue().enqueue_write_buffer(b, 0, bytes, p);
+  return b;
+}
+
+void host_sync(Device& d, const bc::buffer& b, void* p, std::size_t bytes) {
+  if (!d.info().host_unified_memory) {
+    d.queue().enqueue_read_buffer_async(b, 0, bytes, p);
+    return;
+  }
+  // The map of a CL_MEM_USE_HOST_PTR buffer points into `p`; mapping brings the device's writes there.
+  bc::event mapped;
+  void* m = d.queue().enqueue_map_buffer_async(b, CL_MAP_READ, 0, bytes, mapped);
+  d.queue().enqueue_unmap_buffer(b, m);
+}
+
 nb::object download(DeviceHandle& d, const bc::buffer& buffer, Precision precision,
                     const std::vector<std::size_t>& shape) {
   std::size_t n = 1;

@@ -111,6 +111,56 @@ def test_view_frames_gradient_matches_view_vjp(rng):
         ht.view(phase, PUPILS, optics=o, frames=3)
 
 
+@pytest.mark.parametrize("padding,frames", [(1, 1), (2, 1), (1, 2)])
+def test_saved_fields_give_the_recomputed_gradient(fp64, rng, padding, frames):
+    """The forward's ViewTape (save_fields) against the recomputing backward, double: equal to rounding; a graph
+    run backward twice (the tape spent) recomputes and agrees too."""
+    o = small_optics(rows=16, cols=20, padding=padding)
+    shape = (3, 16, 20) if frames == 1 else (frames, 3, 16, 20)
+    phase = rng.normal(0, np.pi, shape)
+    w = torch.from_numpy(rng.normal(0, 1, (2, 3, 16, 20)))
+    grads = {}
+    for save in (True, False):
+        p = torch.from_numpy(phase.copy()).requires_grad_(True)
+        I = ht.view(p, PUPILS, optics=o, save_fields=save)
+        np.testing.assert_array_equal(I.detach().numpy(), holocl.view(phase, PUPILS, optics=o))
+        loss = (I * w).sum() + (I ** 2).mean()
+        loss.backward(retain_graph=True)
+        grads[save] = p.grad.clone()
+        p.grad = None
+        loss.backward()  # second pass: the tape was used, the extension recomputes
+        np.testing.assert_allclose(p.grad.numpy(), grads[save].numpy(), rtol=1e-12, atol=1e-14)
+    g, ref = grads[True].numpy(), grads[False].numpy()
+    rel = np.linalg.norm(g - ref) / np.linalg.norm(ref)
+    print(f"\n[save_fields vs recompute, padding {padding}, frames {frames}] rel L2 {rel:.2e}")
+    assert rel <= 1e-13
+
+
+def test_view_tape_size_and_refusals(rng):
+    o = small_optics(rows=16, cols=20, padding=2)
+    phase = rng.normal(0, np.pi, (3, 16, 20)).astype(np.float32)
+    dev = holocl.default_device()
+    images, tape = holocl._holocl._view_taped(dev, phase, PUPILS, o, "auto", 1)
+    assert images.shape == (2, 3, 16, 20)
+    assert tape.pupils == 2 and tape.nbytes == 2 * 3 * 32 * 40 * 8  # B·C·(padded grid) complex float32
+    _, none = holocl._holocl._view_taped(dev, phase, PUPILS, o, "auto", 0)
+    assert none is None
+    g = np.ones((2, 3, 16, 20), np.float32)
+    with pytest.raises(ValueError, match="tape: recorded for another phase array"):
+        holocl._holocl._view_vjp_taped(tape, phase.copy(), PUPILS, g)
+    with pytest.raises(ValueError, match=r"pupil 0 .* differs from the one the tape was recorded for"):
+        holocl._holocl._view_vjp_taped(tape, phase, PUPILS[::-1], g)
+    with pytest.raises(ValueError, match=r"tape was recorded for 2 pupil\(s\), got 1"):
+        holocl._holocl._view_vjp_taped(tape, phase, PUPILS[:1], g[:1])
+    with pytest.raises(ValueError, match="save_fields: expected True, False or 'auto'"):
+        ht.view(torch.from_numpy(phase).requires_grad_(True), PUPILS, optics=o, save_fields="yes")
+    a = holocl._holocl._view_vjp_taped(tape, phase, PUPILS, g)
+    assert tape.pupils == 0  # used
+    b = holocl._holocl._view_vjp_taped(tape, phase, PUPILS, g)  # recomputes
+    np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-6 * np.abs(b).max())
+    np.testing.assert_allclose(a, holocl.view_vjp(phase, PUPILS, g, optics=o), rtol=1e-6, atol=1e-6 * np.abs(b).max())
+
+
 def test_slfh_loss_against_loss_and_gradient(rng):
     o = small_optics(rows=48, cols=64)
     lf = holocl.scene("layers", 3, optics=o, seed=3)
