@@ -80,10 +80,13 @@ inline real slm_uniform(ulong seed, ulong index) {
 // Forward (straight-through): the hard sample, LUT[argmax(ℓ/τ + g)] (the nearest code as τ → 0). Backward: the
 // derivative of the soft expectation E = Σ y_m·v_m (v_m = φ − d_m, the level unwrapped next to φ):
 // ∂E/∂φ = (1/τ)·Σ y_m·v_m·(ℓ'_m − Σ_k y_k·ℓ'_k), ℓ'_m = −2·d_m/Δ², written to `jac` for slm_scale.
+// soft 1 (soft-to-hard annealing): no noise, and the forward pass is the soft expectation E itself (wrapped into
+// [0, 2π) as the continuous surrogate is), so that forward and backward are one function; it tends to the nearest
+// code as τ → 0.
 __kernel void slm_gumbel(const int n, const int plane, const int channels, const int levels, const real tau,
                          const ulong seed, __global const real* phase, __global const real* wrapped,
                          __global const int* wcode, __global const int* woff, __global const int* wlen,
-                         __global const real* lut, __global real* out, __global real* jac) {
+                         __global const real* lut, __global real* out, __global real* jac, const int soft) {
   const int i = get_global_id(0);
   if (i >= n) return;
   const int c = (i / plane) % channels;
@@ -101,8 +104,8 @@ __kernel void slm_gumbel(const int n, const int plane, const int channels, const
     real dk = p - w[t];
     dk -= SLM_TWO_PI * rint(dk * (REAL_C(1.0) / SLM_TWO_PI));
     d[k] = dk;
-    const real u = slm_uniform(seed, (ulong)i * 16 + (ulong)k);
-    z[k] = -dk * dk * inv2 / tau - log(-log(u));
+    z[k] = -dk * dk * inv2 / tau;
+    if (!soft) z[k] -= log(-log(slm_uniform(seed, (ulong)i * 16 + (ulong)k)));
     if (z[k] > best) best = z[k], pick = t;
     zmax = fmax(zmax, z[k]);
   }
@@ -112,7 +115,7 @@ __kernel void slm_gumbel(const int n, const int plane, const int channels, const
     sy += y, syv += y * v, syl += y * l, syvl += y * v * l;
   }
   syv /= sy, syl /= sy, syvl /= sy;
-  out[i] = lut[c * levels + wcode[woff[c] + pick]];
+  out[i] = soft ? slm_wrap(syv) : lut[c * levels + wcode[woff[c] + pick]];
   jac[i] = (syvl - syv * syl) / tau;
 }
 

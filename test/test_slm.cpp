@@ -3,12 +3,15 @@
 #define BOOST_TEST_MODULE slm
 #include <unistd.h>
 
+#include <algorithm>
 #include <boost/test/unit_test.hpp>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <random>
 
+#include "holocl/detail/launch.hpp"
+#include "holocl/optimizer.hpp"
 #include "holocl/outputs.hpp"
 #include "holocl/png.hpp"
 #include "support/support.hpp"
@@ -434,5 +437,123 @@ BOOST_AUTO_TEST_CASE(reflect_folds_without_jumps) {
     BOOST_TEST(s[i] <= 2 * M_PI);
     BOOST_TEST(std::fabs(std::remainder(s[i] - double(host[i]), 2 * M_PI)) <= 1e-6);
     if (i) BOOST_TEST(std::fabs(s[i] - s[i - 1]) <= 26.0 / double(phi.size() - 1) + 1e-12);  // no jumps
+  }
+}
+
+// ScaleFit::pupil against its definition: each pupil j's least-squares scale s_j = ΣI·T / ΣI² per channel, the
+// mean of the learned-scale losses at those scales, and (s_j being optimal, ∂L/∂s_j = 0) the learned-scale gradient
+// at s_j, averaged and taken back through the fringing adjoint. The loss is compared with the run's first record,
+// the gradient with its first Adam step, which moves each pixel by −lr·sign(∂L/∂φ).
+BOOST_AUTO_TEST_CASE(pupil_scale_fit_is_the_learned_loss_at_each_pupils_scale) {
+  const Optics o = make_optics(12, 16, 3, 1, 1.0);
+  const std::size_t n = 3 * 12 * 16;
+  test::FlatScene scene(n);
+  OptimizeSettings s;
+  s.pupils = 3;
+  s.iterations = 1;
+  s.probe_every = 0;
+  s.scale_fit = ScaleFit::pupil;
+  Optimizer run(device(), o, scene, s), twin(device(), o, scene, s);
+  auto& q = device().queue();
+  const std::vector<double> phi0 = read_reals(q, twin.phase_buffer(), n, Precision::f32);
+  const std::vector<Pupil> pupils = twin.next_pupils();
+  CoherentModel& m = twin.model();
+  bc::buffer shown = m.make_phase(), img = m.make_image();
+  twin.slm().forward(twin.phase_buffer(), shown, Quantize::none);
+  const std::vector<double> sh = read_reals(q, shown, n, Precision::f32), target(n, 0.25);
+  m.set_phase(shown);
+  double loss = 0;
+  std::vector<double> grad(n, 0.0), scales;
+  for (const Pupil& p : pupils) {
+    m.view(p, img);
+    const std::vector<double> I = read_reals(q, img, n, Precision::f32);
+    std::vector<double> sj(3);
+    for (std::size_t c = 0; c < 3; ++c) {
+      double ii = 0, it = 0;
+      for (std::size_t i = c * n / 3; i < (c + 1) * n / 3; ++i) ii += I[i] * I[i], it += I[i] * target[i];
+      sj[c] = ii > 0 ? it / ii : 0.0;  // a pupil this small grid sends no light in c: s = 0, no gradient
+    }
+    std::vector<double> g;
+    loss += test::loss_and_gradient(m, {p}, {target}, sh, sj, &g).loss / 3;
+    for (std::size_t i = 0; i < n; ++i) grad[i] += g[i] / 3;
+    scales.insert(scales.end(), sj.begin(), sj.end());
+  }
+  // The pupils' scales differ: one learned scale could not give this loss.
+  std::vector<double> lit;
+  std::copy_if(scales.begin(), scales.end(), std::back_inserter(lit), [](double v) { return v > 0; });
+  BOOST_TEST(lit.size() >= 3u);
+  BOOST_TEST(*std::max_element(lit.begin(), lit.end()) > 1.2 * *std::min_element(lit.begin(), lit.end()));
+  bc::buffer gs = m.make_phase(), gp = m.make_phase();
+  write_reals(q, gs, grad, Precision::f32);
+  twin.slm().adjoint(gs, gp);
+  const std::vector<double> expected = read_reals(q, gp, n, Precision::f32);
+  run.run();
+  BOOST_TEST(run.history().at(0).loss == loss, boost::test_tools::tolerance(1e-5));
+  const std::vector<double> phi1 = read_reals(q, run.phase_buffer(), n, Precision::f32);
+  double gmax = 0;
+  for (double v : expected) gmax = std::max(gmax, std::abs(v));
+  std::size_t checked = 0, agree = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (std::abs(expected[i]) < 1e-3 * gmax) continue;
+    ++checked;
+    agree += (phi0[i] - phi1[i] > 0) == (expected[i] > 0);
+  }
+  BOOST_TEST(checked > n / 2);
+  BOOST_TEST(agree == checked);
+}
+
+// soft (soft-to-hard): the forward pass is the noise-free soft expectation E = Σ y·v, y = softmax(−(d/Δ)²/τ), wrapped
+// into [0, 2π); the backward pass its derivative (finite differences of E); and as τ falls it becomes the nearest
+// code, which the display shows. 1 bit (0/π) and 3 bits.
+BOOST_AUTO_TEST_CASE(soft_is_the_annealed_soft_expectation) {
+  for (int bits : {1, 3}) {
+    const Optics o = make_optics(6, 8, 1, 1, 0, bits);
+    SlmModel slm(device(), o, Precision::f64, 1);
+    const SlmCoder coder(o);
+    const std::size_t n = slm.size();
+    const auto& w = coder.wrapped(0);
+    const double step = 2 * M_PI / double(w.size());
+    auto soft = [&](double phi, double tau) {
+      const double p = phi - 2 * M_PI * std::floor(phi / (2 * M_PI));
+      std::vector<double> z(w.size()), v(w.size());
+      double zmax = -INFINITY, sy = 0, syv = 0;
+      for (std::size_t k = 0; k < w.size(); ++k) {
+        double d = p - w[k];
+        d -= 2 * M_PI * std::rint(d / (2 * M_PI));
+        z[k] = -d * d / (step * step) / tau;
+        v[k] = phi - d;
+        zmax = std::max(zmax, z[k]);
+      }
+      for (std::size_t k = 0; k < w.size(); ++k) sy += std::exp(z[k] - zmax), syv += std::exp(z[k] - zmax) * v[k];
+      return syv / sy;
+    };
+    const auto phi = random_values(n, 21, -6, 6);
+    bc::buffer ph = test::upload_real(phi, Precision::f64), shown = test::upload_real(phi, Precision::f64);
+    for (double tau : {0.7, 0.002}) {
+      slm.set_schedule({tau, tau});
+      slm.forward(ph, shown, Quantize::soft, 3, 10, 1);
+      const auto s = test::download_real(shown, n, Precision::f64);
+      bc::buffer g = test::upload_real(std::vector<double>(n, 1.0), Precision::f64),
+                 out = test::upload_real(std::vector<double>(n), Precision::f64);
+      slm.adjoint(g, out);
+      const auto jac = test::download_real(out, n, Precision::f64);
+      const double eps = 1e-7;
+      std::size_t hard = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        const double e = soft(phi[i], tau), wrapped = e - 2 * M_PI * std::floor(e / (2 * M_PI));
+        const double diff = std::remainder(s[i] - wrapped, 2 * M_PI);  // 2π − 1e-16 and 0 are one phase
+        BOOST_TEST(std::fabs(diff) <= 1e-9, "pixel " << i << ": " << s[i] << " against " << wrapped);
+        const double fd = (soft(phi[i] + eps, tau) - soft(phi[i] - eps, tau)) / (2 * eps);
+        BOOST_TEST(std::fabs(jac[i] - fd) <= 1e-4 * std::fabs(fd) + 1e-6,
+                   "pixel " << i << ": " << jac[i] << " fd " << fd);
+        const double code = coder.value(0, coder.code(0, phi[i]));
+        hard += std::fabs(std::remainder(s[i] - code, 2 * M_PI)) < 1e-6;
+      }
+      // Cold, the soft phase is the code's (pixels within a hair of a midpoint excepted); warm, it is not.
+      if (tau < 0.01)
+        BOOST_TEST(hard >= n - 2);
+      else
+        BOOST_TEST(hard < n / 2);
+    }
   }
 }

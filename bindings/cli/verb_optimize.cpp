@@ -166,18 +166,31 @@ void optimize_options(Args& a) {
   a.flag("no-eval", "skip the final evaluation (metrics.json then has no families)");
   a.option("prune", "on: each pupil's work on a grid just large enough for its band (same gradients, less work); off",
            d.prune ? "on" : "off");
-  // Default none: bench/slm measured it best or within 0.05 dB of the best at every b (docs/optimization.md).
+  // auto: what bench/slm measured best for the optics' bits (docs/optimization.md, "The SLM model").
   a.option("quantize",
            "SLM drive quantization in the optimization: none (quantize the output only), ste "
-           "(straight-through), gumbel (Gumbel-softmax, straight-through) or reflect (continuous, folded "
-           "into [0, 2π] without wraps: for fringing)",
-           "none");
+           "(straight-through), gumbel (Gumbel-softmax, straight-through), soft (soft-to-hard annealing), "
+           "reflect (continuous, folded into [0, 2π] without wraps: for fringing) or auto (soft for a 1- or "
+           "2-bit SLM, else none)",
+           "auto");
+  a.option("scale-fit",
+           "the loss's intensity scale: learned (one per channel for all pupils, by Adam) or pupil (each pupil's "
+           "least-squares scale, as psnr_ls scores: for fringing, whose eyebox brightness varies)",
+           "learned");
   a.option("init-phase", "start from this phase EXR (e.g. a run's phase_continuous.exr) instead of N(0, σ)");
 }
 
 OptimizeSettings optimize_settings(const Args& a) {
   OptimizeSettings s;
-  s.quantize = parse_quantize(a.get("quantize"));
+  const std::string qz = a.get("quantize");
+  if (qz != "auto") {
+    try {
+      s.quantize = parse_quantize(qz);
+    } catch (const Error&) {
+      throw Error("--quantize", "expected auto, none, ste, gumbel, soft or reflect, got '" + qz + "'");
+    }
+  }
+  s.scale_fit = parse_scale_fit(a.get("scale-fit"), "--scale-fit");
   s.method = parse_method(a.get("method"));
   s.iterations = std::size_t(a.get_int("iterations", 1, 100000000));
   s.pupils = std::size_t(a.get_int("pupils", 1, 64));
@@ -304,6 +317,7 @@ int optimize(int argc, char** argv) {
 
   const double t0 = now_s();
   SceneInput scene = load_scene(a);
+  if (a.get("quantize") == "auto") s.quantize = scene.optics.slm.bits <= 2 ? Quantize::soft : Quantize::none;
   const char* range_source = focus_range(a, scene, &s.sampler.z_min_mm, &s.sampler.z_max_mm);
   es = eval_settings(a, s.sampler.z_min_mm, s.sampler.z_max_mm);
   if (diameters) {
@@ -313,9 +327,9 @@ int optimize(int argc, char** argv) {
   }
   s.validate();
   es.validate();
-  std::fprintf(stderr, "optimize: SLM %d bit(s), %s LUT, fringing %s, --quantize %s\n", scene.optics.slm.bits,
-               scene.optics.slm.linear() ? "linear" : "given", scene.optics.slm.fringing() ? "on" : "off",
-               to_string(s.quantize));
+  std::fprintf(stderr, "optimize: SLM %d bit(s), %s LUT, fringing %s, --quantize %s, --scale-fit %s\n",
+               scene.optics.slm.bits, scene.optics.slm.linear() ? "linear" : "given",
+               scene.optics.slm.fringing() ? "on" : "off", to_string(s.quantize), to_string(s.scale_fit));
   std::fprintf(
       stderr, "optimize: %s on scene '%s' (%zux%zu views of %zux%zu, %zu channel(s)), B = %zu, focus %g..%g mm (%s)\n",
       to_string(s.method), scene.name.c_str(), scene.lf.view_rows(), scene.lf.view_cols(), scene.lf.rows(),

@@ -28,6 +28,15 @@
 namespace holocl {
 
 enum class Method { slfh, focal_stack, stft };
+
+/// The intensity scale the loss compares with the target (docs/optimization.md, "The SLM model"):
+///   learned  one s per channel for every pupil, learned by Adam (the seed's loss; the default);
+///   pupil    each pupil's own least-squares s per channel, s = ΣI·T / ΣI², the scale psnr_ls scores with, so the
+///            loss ignores how the brightness varies across the eyebox (fringing makes it vary); the learned s is
+///            still trained (against the learned-scale loss) for the outputs and the probe.
+enum class ScaleFit { learned, pupil };
+const char* to_string(ScaleFit f);
+ScaleFit parse_scale_fit(const std::string& text, const std::string& what = "OptimizeSettings.scale_fit");
 const char* to_string(Method m);
 Method parse_method(const std::string& text, const std::string& what = "OptimizeSettings.method");
 
@@ -69,6 +78,7 @@ struct OptimizeSettings {
   bool prune = true;  ///< pupil-band-limited evaluation (CoherentModel::set_pruning): same gradients, less work
   /// The SLM model's surrogate for drive quantization (holocl/slm.hpp, docs/optimization.md "The SLM model").
   Quantize quantize = Quantize::none;
+  ScaleFit scale_fit = ScaleFit::learned;
   /// Throws holocl::Error naming the field ("OptimizeSettings.pupils", "OptimizeSettings.phase_adam.lr") for bad
   /// values.
   void validate() const;
@@ -135,6 +145,13 @@ class Optimizer {
   void fill_target(std::size_t j, const Pupil& p, boost::compute::buffer& t);
   /// One loss and gradient through the SLM model (optimizer_slm.cpp): φ → φ_shown → L → ∂L/∂φ into grad_.
   LossResult slm_loss_and_gradient(const std::vector<Pupil>& pupils, const TargetFn& targets);
+  /// The loss with each pupil's least-squares scale (ScaleFit::pupil) for `shown`, ∂L/∂shown into `grad`.
+  LossResult pupil_fit_loss(const boost::compute::buffer& shown, const std::vector<Pupil>& pupils,
+                            const TargetFn& targets, boost::compute::buffer& grad);
+  /// Whether an iteration goes through slm_loss_and_gradient (a non-identity SLM model or ScaleFit::pupil).
+  bool through_slm() const noexcept {
+    return !slm_.identity(settings_.quantize) || settings_.scale_fit != ScaleFit::learned;
+  }
   std::string fingerprint() const;
 
   Device& device_;
@@ -145,6 +162,8 @@ class Optimizer {
   SlmModel slm_;
   boost::compute::buffer shown_,
       grad_shown_;  ///< φ_shown and ∂L/∂φ_shown, allocated when the model is not the identity
+  std::vector<boost::compute::buffer> fit_images_;  ///< ScaleFit::pupil: B images, then their ∂L/∂I
+  boost::compute::buffer fit_target_;
   PupilSampler sampler_;
   DeviceAdam phase_adam_;
   HostAdam scale_adam_;

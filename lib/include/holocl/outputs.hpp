@@ -35,6 +35,7 @@ struct RunFacts {
   double pupil_d_min_mm = 0, pupil_d_max_mm = 0;  ///< the training pupils' diameter range; 0: not reported
   std::string quantize;                           ///< the SLM model's surrogate (holocl/slm.hpp); empty: not reported
   int slm_bits = 8;                               ///< optics.slm.bits, reported with quantize
+  std::string scale_fit = "learned";              ///< the loss's scale (ScaleFit), reported with quantize
 };
 
 /// The facts of a run from its optimizer (settings, iterations, stop reason, wall time, FFT backend, device,

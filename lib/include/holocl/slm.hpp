@@ -10,6 +10,8 @@
 //   ste     forward LUT[code(φ)] (what the display shows), backward identity (straight-through)
 //   gumbel  forward LUT[a Gumbel-softmax hard sample over the codes] (straight-through), backward the derivative
 //           of the soft expectation, temperature τ_t = τ0·(τ1/τ0)^{t/(T−1)} over the run's T iterations
+//   soft    soft-to-hard: forward the noise-free soft expectation of gumbel's softmax (wrapped into [0, 2π)),
+//           backward its exact derivative, the same temperature schedule; the nearest code as τ → 0
 //   reflect forward tri(φ), φ mod 4π folded into [0, 2π] (continuous in φ: no 2π jumps for fringing to spread),
 //           backward ±1; the outputs drive the codes of tri(φ) (drive_input())
 // The optimizer calls forward(φ → φ_shown), CoherentModel::loss_and_gradient(φ_shown → ∂L/∂φ_shown), then
@@ -27,7 +29,7 @@
 
 namespace holocl {
 
-enum class Quantize { none, ste, gumbel, reflect };
+enum class Quantize { none, ste, gumbel, reflect, soft };
 const char* to_string(Quantize q);
 Quantize parse_quantize(const std::string& text, const std::string& what = "OptimizeSettings.quantize");
 

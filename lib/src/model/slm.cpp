@@ -17,6 +17,7 @@ const char* to_string(Quantize q) {
     case Quantize::ste: return "ste";
     case Quantize::gumbel: return "gumbel";
     case Quantize::reflect: return "reflect";
+    case Quantize::soft: return "soft";
   }
   return "?";
 }
@@ -26,7 +27,8 @@ Quantize parse_quantize(const std::string& t, const std::string& what) {
   if (t == "ste") return Quantize::ste;
   if (t == "gumbel") return Quantize::gumbel;
   if (t == "reflect") return Quantize::reflect;
-  throw Error(what, "expected none, ste, gumbel or reflect, got '" + t + "'");
+  if (t == "soft") return Quantize::soft;
+  throw Error(what, "expected none, ste, gumbel, soft or reflect, got '" + t + "'");
 }
 
 SlmModel::SlmModel(Device& device, const Optics& optics, Precision precision, std::size_t frames)
@@ -141,7 +143,7 @@ void SlmModel::forward(const bc::buffer& phase, bc::buffer& shown, Quantize q, s
                        std::size_t iterations, std::uint64_t seed) {
   jac_valid_ = false;
   bc::buffer& driven = fringing() ? driven_ : shown;
-  if (q == Quantize::gumbel) {
+  if (q == Quantize::gumbel || q == Quantize::soft) {
     if (!jac_.get()) jac_ = bc::buffer(device_.context(), n_ * real_size(precision_));
     bc::kernel& k = k_gumbel_;
     k.set_arg(0, int(n_));
@@ -158,6 +160,7 @@ void SlmModel::forward(const bc::buffer& phase, bc::buffer& shown, Quantize q, s
     k.set_arg(11, lut_);
     k.set_arg(12, driven);
     k.set_arg(13, jac_);
+    k.set_arg(14, int(q == Quantize::soft));
     launch_1d(device_.queue(), k, n_);
     jac_valid_ = true;
   } else if (q == Quantize::reflect) {

@@ -200,8 +200,8 @@ std::size_t Optimizer::run(const ProgressFn& progress, const std::atomic<bool>* 
     }
     const double t0 = now_s();
     const std::vector<Pupil> pupils = next_pupils();
-    LossResult r = slm_.identity(settings_.quantize) ? model_.loss_and_gradient(phase_, scale_, pupils, targets, grad_)
-                                                     : slm_loss_and_gradient(pupils, targets);
+    LossResult r = through_slm() ? slm_loss_and_gradient(pupils, targets)
+                                 : model_.loss_and_gradient(phase_, scale_, pupils, targets, grad_);
     phase_adam_.step(phase_, grad_, "∂L/∂φ at iteration " + std::to_string(iteration_ + 1));
     const std::vector<double> before = scale_;
     scale_adam_.step(scale_, r.grad_scale);
@@ -273,6 +273,7 @@ std::string Optimizer::fingerprint() const {
     << ";scene=" << scene_.name() << ";optics=" << optics_.to_json();
   if (settings_.frames > 1) s << ";K=" << settings_.frames;  // absent for one frame: older checkpoints still match
   if (settings_.quantize != Quantize::none) s << ";quantize=" << to_string(settings_.quantize);
+  if (settings_.scale_fit != ScaleFit::learned) s << ";scale_fit=" << to_string(settings_.scale_fit);
   return s.str();
 }
 

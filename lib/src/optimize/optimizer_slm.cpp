@@ -16,12 +16,64 @@ void ensure(bc::buffer& b, const CoherentModel& m) {
 }
 }  // namespace
 
+const char* to_string(ScaleFit f) { return f == ScaleFit::pupil ? "pupil" : "learned"; }
+
+ScaleFit parse_scale_fit(const std::string& t, const std::string& what) {
+  if (t == "learned") return ScaleFit::learned;
+  if (t == "pupil") return ScaleFit::pupil;
+  throw Error(what, "expected learned or pupil, got '" + t + "'");
+}
+
 LossResult Optimizer::slm_loss_and_gradient(const std::vector<Pupil>& pupils, const TargetFn& targets) {
-  ensure(shown_, model_);
-  ensure(grad_shown_, model_);
-  slm_.forward(phase_, shown_, settings_.quantize, iteration_, settings_.iterations, settings_.seed);
-  LossResult r = model_.loss_and_gradient(shown_, scale_, pupils, targets, grad_shown_);
-  slm_.adjoint(grad_shown_, grad_);
+  const bool model = !slm_.identity(settings_.quantize);
+  if (model) {
+    ensure(shown_, model_);
+    ensure(grad_shown_, model_);
+    slm_.forward(phase_, shown_, settings_.quantize, iteration_, settings_.iterations, settings_.seed);
+  }
+  const bc::buffer& shown = model ? shown_ : phase_;
+  bc::buffer& grad = model ? grad_shown_ : grad_;
+  LossResult r = settings_.scale_fit == ScaleFit::pupil
+                     ? pupil_fit_loss(shown, pupils, targets, grad)
+                     : model_.loss_and_gradient(shown, scale_, pupils, targets, grad);
+  if (model) slm_.adjoint(grad_shown_, grad_);
+  return r;
+}
+
+// L = (1/B)·Σ_j mean_{c,x} (s_jc·I_j − T_j)² with s_jc = ΣI_j·T_j / ΣI_j² over channel c. s_jc minimizes L, so
+// ∂L/∂s_jc = 0 and ∂L/∂I_j is the fixed-scale one with s = s_jc: 2·s_jc·(s_jc·I_j − T_j)/(B·n), which view_vjp
+// takes back to the phase. grad_scale is that of the learned-scale loss at scale_, which keeps training scale_.
+LossResult Optimizer::pupil_fit_loss(const bc::buffer& shown, const std::vector<Pupil>& pupils, const TargetFn& targets,
+                                     bc::buffer& grad) {
+  const std::size_t B = pupils.size(), n = model_.image_size(), C = optics_.channels(), N = n / C;
+  const Precision prec = settings_.precision;
+  auto& q = device_.queue();
+  while (fit_images_.size() < B) fit_images_.push_back(model_.make_image());
+  if (!fit_target_.get()) fit_target_ = model_.make_image();
+  model_.set_phase(shown);
+  LossResult r;
+  r.grad_scale.assign(C, 0.0);
+  const double norm = 1.0 / (double(B) * double(n));
+  for (std::size_t j = 0; j < B; ++j) {
+    model_.view(pupils[j], fit_images_[j]);
+    targets(j, pupils[j], fit_target_);
+    const std::vector<double> I = read_reals(q, fit_images_[j], n, prec), T = read_reals(q, fit_target_, n, prec);
+    std::vector<double> g(n);
+    for (std::size_t c = 0; c < C; ++c) {
+      double ii = 0, it = 0;
+      for (std::size_t i = c * N; i < (c + 1) * N; ++i) ii += I[i] * I[i], it += I[i] * T[i];
+      const double s = ii > 0 ? it / ii : 0.0;
+      for (std::size_t i = c * N; i < (c + 1) * N; ++i) {
+        const double e = s * I[i] - T[i];
+        r.loss += e * e * norm;
+        g[i] = 2 * s * e * norm;
+      }
+      r.grad_scale[c] += 2 * (scale_[c] * ii - it) * norm;
+    }
+    write_reals(q, fit_images_[j], g, prec);
+  }
+  const std::vector<bc::buffer> grads(fit_images_.begin(), fit_images_.begin() + std::ptrdiff_t(B));
+  model_.view_vjp(shown, pupils, grads, grad);
   return r;
 }
 
