@@ -129,10 +129,12 @@ struct PyOptimizer {
     return download(*device, t, p, {optics.channels(), optics.rows, optics.cols});
   }
 
-  /// phase.exr as `holocl optimize` writes it (readable by `holocl view` and `holocl evaluate`).
-  void write_phase(const std::string& path) {
+  /// phase.exr as `holocl optimize` writes it (readable by `holocl view` and `holocl evaluate`): the driven
+  /// phase, each pixel's drive code through the LUT; `continuous`: phase_continuous.exr, the optimized phase.
+  void write_phase(const std::string& path, bool continuous) {
     on_device(*device, [&] {
-      write_phase_exr(path, optics, optimizer->phase(), optimizer->scale(), run_facts(*optimizer, targets->name()));
+      const std::vector<float> phase = continuous ? optimizer->continuous_phase() : optimizer->driven_phase();
+      write_phase_exr(path, optics, phase, optimizer->scale(), run_facts(*optimizer, targets->name()));
     });
   }
 
@@ -313,8 +315,10 @@ void bind_optimizer(nb::module_& m) {
       .def("view", &PyOptimizer::view, nb::arg("pupil"), nb::arg("frame") = nb::none(),
            "What the current phase shows through the pupil (no scale): the frames' mean intensity, or frame `frame`")
       .def("target", &PyOptimizer::target, nb::arg("pupil"), "The light field refocused for the pupil")
-      .def("write_phase_exr", &PyOptimizer::write_phase, nb::arg("path"),
-           "phase.exr as `holocl optimize` writes it: wrapped phase, holocl.optics, holocl.scale, run facts")
+      .def("write_phase_exr", &PyOptimizer::write_phase, nb::arg("path"), nb::arg("continuous") = false,
+           "phase.exr as `holocl optimize` writes it: the driven phase (each pixel's drive code through the "
+           "optics' LUT, what `holocl view/evaluate` then show), holocl.optics, holocl.scale, run facts; "
+           "continuous=True: phase_continuous.exr, the optimized phase wrapped to (−π, π]")
       .def("probe_psnr", [](PyOptimizer& o) { return on_device(*o.device, [&] { return o.optimizer->probe_psnr(); }); })
       .def(
           "next_pupils",

@@ -101,6 +101,17 @@ def test_optimize_matches_cli_optimize_bit_for_bit(workdir, cli):
     res = holocl.optimize(lf, holocl.Optics(rows=48, cols=64), iterations=6, pupils=2, seed=4)
     np.testing.assert_array_equal(res.phase, ref.phase)
     assert res.scale == pytest.approx(ref.scale, rel=1e-6)  # holocl.scale is stored as float32
+    # Optimizer.write_phase_exr writes the CLI's two files: the driven phase and, continuous=True, the optimized one.
+    res.optimizer.write_phase_exr(str(workdir / "phase.exr"))
+    res.optimizer.write_phase_exr(str(workdir / "phase_continuous.exr"), continuous=True)
+    for name in ("phase.exr", "phase_continuous.exr"):
+        np.testing.assert_array_equal(holocl.read_phase_exr(str(workdir / name)).phase,
+                                      holocl.read_phase_exr(str(workdir / "run" / name)).phase)
+    driven = holocl.read_phase_exr(str(workdir / "phase.exr")).phase.astype(np.float64)
+    step = np.array(o.phase_range_pi)[:, None, None] * np.pi / 256  # the default 8-bit linear LUT
+    codes = driven / step
+    np.testing.assert_allclose(codes, np.round(codes), atol=1e-4)  # on the code grid
+    assert np.abs(driven - res.phase).max() > 0  # and not the continuous phase
 
 
 def test_phase_written_here_is_read_by_cli_view_and_evaluate(workdir, cli):
@@ -111,7 +122,7 @@ def test_phase_written_here_is_read_by_cli_view_and_evaluate(workdir, cli):
     lf = holocl.scene("cards", 3, optics=o, seed=5)
     lf.write(str(workdir / "lf.exr"))
     res = holocl.optimize(lf, o, iterations=8, pupils=2, probe_every=0)
-    res.optimizer.write_phase_exr(str(workdir / "phase.exr"))
+    res.optimizer.write_phase_exr(str(workdir / "phase.exr"), continuous=True)
     back = holocl.read_phase_exr(str(workdir / "phase.exr"))
     np.testing.assert_array_equal(back.phase, res.phase)
     assert back.optics == o and back.scale == pytest.approx(res.scale, rel=1e-6)

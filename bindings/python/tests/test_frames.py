@@ -170,7 +170,7 @@ def test_optimize_two_frames(workdir):
     assert len(ds) == 2 and all(lo - 1e-9 <= d <= hi + 1e-9 for d in ds)
     # phase.exr: two parts, read back as written
     path = workdir / "phase.exr"
-    res.optimizer.write_phase_exr(str(path))
+    res.optimizer.write_phase_exr(str(path), continuous=True)
     back = holocl.read_phase_exr(str(path))
     assert back.frames == 2 and back.scale == pytest.approx(res.scale, rel=1e-6)
     np.testing.assert_array_equal(back.phase, res.phase)
