@@ -38,9 +38,9 @@ void reduce_gradient(const Comm& comm, bc::command_queue& q, bc::buffer& grad, s
 }  // namespace
 
 LossResult Optimizer::batch_loss_and_gradient(const std::vector<Pupil>& pupils, const TargetFn& targets) {
-  const bool identity = slm_.identity(settings_.quantize);
+  const bool slm = through_slm();
   auto local = [&](const std::vector<Pupil>& p) {
-    return identity ? model_.loss_and_gradient(phase_, scale_, p, targets, grad_) : slm_loss_and_gradient(p, targets);
+    return slm ? slm_loss_and_gradient(p, targets) : model_.loss_and_gradient(phase_, scale_, p, targets, grad_);
   };
   // One rank, or the frames split: every rank has all the pupils, and the model completes each pupil's image over
   // the ranks (reduce_image), so the loss and ∂L/∂s come out whole and ∂L/∂φ of this rank's frames needs no sum.
