@@ -107,6 +107,30 @@ BOOST_AUTO_TEST_CASE(family_pupils_follow_their_definitions) {
   BOOST_TEST(zmax - zmin > 0.9 * 12);
 }
 
+BOOST_AUTO_TEST_CASE(viewing_eyebox_bounds_every_family) {
+  const Optics o = tiny_optics();
+  const double Eb = o.eyebox_min_mm(), eps = 1e-12;
+  EvalSettings s;
+  s.eyebox_frac = 0.6;
+  const double W = 0.6 * Eb;
+  for (Family f : all_families())
+    for (const auto& p : family_pupils(f, o, s)) {
+      BOOST_TEST(std::fabs(p.x) + p.d / 2 <= W / 2 + eps);
+      BOOST_TEST(std::fabs(p.y) + p.d / 2 <= W / 2 + eps);
+    }
+  // Diameters stay fractions of E_b; the light-field grid's corners move to the corners of W.
+  const auto lf = family_pupils(Family::light_field, o, s);
+  BOOST_TEST(std::fabs(lf[0].d - Eb / 8) < eps);
+  BOOST_TEST(std::fabs(lf[0].x + (W / 2 - Eb / 16)) < eps);
+  BOOST_TEST(std::fabs(lf[8].y - (W / 2 - Eb / 16)) < eps);
+  s.count = 400;
+  double xmax = 0;
+  for (const auto& p : family_pupils(Family::random, o, s)) xmax = std::max(xmax, std::fabs(p.x) + p.d / 2);
+  BOOST_TEST(xmax > 0.9 * W / 2);
+  const auto va = family_pupils(Family::varying_aperture, o, s);
+  BOOST_TEST(std::fabs(va.back().d - Eb / 2) < eps);
+}
+
 BOOST_AUTO_TEST_CASE(settings_are_validated) {
   const Optics o = tiny_optics();
   auto where = [&](auto mutate) {
@@ -124,6 +148,10 @@ BOOST_AUTO_TEST_CASE(settings_are_validated) {
   BOOST_TEST(where([](EvalSettings& s) { s.families = {}; }) == "evaluate.families");
   BOOST_TEST(where([](EvalSettings& s) { s.families = {Family::random, Family::random}; }) == "evaluate.families");
   BOOST_TEST(where([](EvalSettings& s) { s.soft_mm = -1; }) == "evaluate.soft_mm");
+  // The viewing eyebox must hold the largest pupil (d_max = E_b/2 by default) and lie inside E_b.
+  BOOST_TEST(where([](EvalSettings& s) { s.eyebox_frac = 0.4; }) == "evaluate.eyebox_frac");
+  BOOST_TEST(where([](EvalSettings& s) { s.eyebox_frac = 1.5; }) == "evaluate.eyebox_frac");
+  BOOST_TEST(where([](EvalSettings& s) { s.eyebox_frac = NAN; }) == "evaluate.eyebox_frac");
   BOOST_TEST(parse_family("focal_stack") == Family::focal_stack);
   BOOST_TEST(test::error_where([] { parse_family("stack"); }) == "family");
 }

@@ -96,6 +96,23 @@ BOOST_AUTO_TEST_CASE(sampler_distribution_and_determinism) {
   BOOST_TEST(zmax > 19.8);
   BOOST_TEST(dmin < Eb / 8 * 1.02);
   BOOST_TEST(dmax > Eb / 2 * 0.99);
+  // A viewing eyebox W smaller than E_b: every disk stays inside W, and the centres still reach its edges.
+  SamplerSettings sw;
+  sw.eyebox_frac = 0.7;
+  PupilSampler w(o, sw, 42);
+  const double W = 0.7 * Eb;
+  double reach = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const Pupil p = w.next();
+    BOOST_TEST(std::fabs(p.x) + p.d / 2 <= W / 2 + 1e-12);
+    BOOST_TEST(std::fabs(p.y) + p.d / 2 <= W / 2 + 1e-12);
+    reach = std::max(reach, std::fabs(p.x) + p.d / 2);
+  }
+  BOOST_TEST(reach > 0.99 * W / 2);
+  sw.eyebox_frac = 0.3;  // smaller than the largest pupil (E_b/2)
+  BOOST_TEST(test::error_where([&] { PupilSampler(o, sw, 1); }) == "pupil sampler");
+  sw.eyebox_frac = 1.2;
+  BOOST_TEST(test::error_where([&] { PupilSampler(o, sw, 1); }) == "pupil sampler");
   // The RNG state round-trips.
   Rng r(7);
   r.normal();

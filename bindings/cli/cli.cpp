@@ -35,6 +35,7 @@ const std::pair<const char*, const char*> kFieldFlags[] = {
     {"OptimizeSettings.time_budget_s", "--time-budget"},
     {"OptimizeSettings.plateau_tol", "--plateau-tol"},
     {"pupil", "--pupil"},
+    {"evaluate.eyebox_frac", "--eyebox-frac"},
 };
 }  // namespace
 

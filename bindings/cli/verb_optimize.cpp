@@ -46,6 +46,10 @@ void scene_options(Args& a) {
   a.option("eval-count", "pupils per evaluation family", default_text(EvalSettings{}.count));
   // 12345, not EvalSettings{}.seed (1): the command line has always drawn its random family from this seed.
   a.option("eval-seed", "seed of the random evaluation family", "12345");
+  a.option("eyebox-frac",
+           "side of the viewing eyebox W as a fraction of the blue eyebox E_b, where training and evaluation "
+           "pupils lie; below 1 the band outside W is a no-care region for the light the images do not use",
+           "1");
 }
 
 struct SceneInput {
@@ -119,6 +123,7 @@ EvalSettings eval_settings(const Args& a, double zmin, double zmax) {
   e.seed = std::uint64_t(a.get_int("eval-seed", 0, (1ll << 62)));
   e.z_min_mm = zmin;
   e.z_max_mm = zmax;
+  e.eyebox_frac = a.get_double("eyebox-frac", 1e-6, 1);
   e.validate();
   return e;
 }
@@ -311,6 +316,7 @@ int optimize(int argc, char** argv) {
     es.random_d_min_frac = s.sampler.d_min_frac;
     es.random_d_max_frac = s.sampler.d_max_frac;
   }
+  s.sampler.eyebox_frac = es.eyebox_frac;
   s.validate();
   es.validate();
   std::fprintf(stderr, "optimize: SLM %d bit(s), %s LUT, fringing %s, --quantize %s\n", scene.optics.slm.bits,

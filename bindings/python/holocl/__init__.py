@@ -375,6 +375,7 @@ _FLAT_SETTINGS = {
     "d_max_frac": ("sampler", "d_max_frac"),
     "z_min_mm": ("sampler", "z_min_mm"),
     "z_max_mm": ("sampler", "z_max_mm"),
+    "eyebox_frac": ("sampler", "eyebox_frac"),
 }
 
 
@@ -452,9 +453,13 @@ class OptimizeResult:
 
     def evaluate(self, lightfield, settings: Optional[EvalSettings] = None, **kwargs) -> EvalResult:
         """evaluate() of this phase (all its frames) and scale with the optimizer's optics; when optimize() got
-        pupil_diameters, the random family uses that range, as `holocl optimize --pupil-diameters` does."""
+        pupil_diameters, the random family uses that range, as `holocl optimize --pupil-diameters` does, and the
+        families lie in its viewing eyebox (eyebox_frac), as with `--eyebox-frac`."""
         if self.optimizer.pupil_diameters is not None and "pupil_diameters" not in kwargs:
             kwargs["pupil_diameters"] = self.optimizer.pupil_diameters
+        w = self.optimizer.settings.sampler.eyebox_frac
+        if w != 1 and settings is None and "eyebox_frac" not in kwargs:
+            kwargs["eyebox_frac"] = w  # the families lie where the display was trained to be seen
         return evaluate(self.phase, self.scale, lightfield, self.optics, settings, **kwargs)
 
 
@@ -465,7 +470,8 @@ def optimize(lightfield, optics: Optional[Optics] = None, settings: Optional[Opt
 
     settings: OptimizeSettings; keyword arguments set its fields (method, iterations, pupils, frames, seed,
     init_sigma, focal_planes, stft_filter_frac, time_budget_s, plateau, plateau_tol, probe_every, probe_pupils,
-    precision, fft) and the shorthands lr, lr_scale, d_min_frac, d_max_frac, z_min_mm, z_max_mm.
+    precision, fft) and the shorthands lr, lr_scale, d_min_frac, d_max_frac, z_min_mm, z_max_mm,
+    eyebox_frac (the viewing eyebox W/E_b of the training pupils, also used by result.evaluate()).
     frames=K: K phase patterns optimized jointly against the mean of their intensities (result phase
     [K, C, H, W]). pupil_diameters=(min_mm, max_mm): the training pupils' diameters in mm, 0 < min ≤ max ≤ E_b
     (default E_b/8 to E_b/2), also used by result.evaluate() for the random family, as the CLI does.

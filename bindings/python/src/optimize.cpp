@@ -201,6 +201,8 @@ void bind_settings(nb::module_& m) {
       .def_rw("d_max_frac", &SamplerSettings::d_max_frac)
       .def_rw("z_min_mm", &SamplerSettings::z_min_mm)
       .def_rw("z_max_mm", &SamplerSettings::z_max_mm)
+      .def_rw("eyebox_frac", &SamplerSettings::eyebox_frac,
+              "side of the viewing eyebox as a fraction of E_b, in [d_max_frac, 1]: centres stay inside it")
       .def(
           "set_diameters_mm",
           [](SamplerSettings& s, const Optics& o, double lo, double hi, const std::string& what) {
@@ -357,6 +359,7 @@ void bind_eval_settings(nb::module_& m) {
       .def_rw("light_field_d_frac", &EvalSettings::light_field_d_frac)
       .def_rw("seed", &EvalSettings::seed)
       .def_rw("soft_mm", &EvalSettings::soft_mm)
+      .def_rw("eyebox_frac", &EvalSettings::eyebox_frac, "viewing eyebox W/E_b: every family's pupils lie inside it")
       .def("validate", [](const EvalSettings& s) { check_args([&] { s.validate(); }); })
       .def("__copy__", [](const EvalSettings& s) { return s; });
   m.def("all_families", [] { return family_names(all_families()); });

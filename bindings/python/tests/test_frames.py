@@ -176,6 +176,24 @@ def test_optimize_two_frames(workdir):
     np.testing.assert_array_equal(back.phase, res.phase)
 
 
+def test_viewing_eyebox_bounds_training_and_evaluation_pupils():
+    o = small_optics()
+    lf = holocl.scene("layers", 3, optics=o, seed=3)
+    w = 0.6 * o.eyebox_min_mm
+    res = holocl.optimize(lf, o, iterations=2, pupils=2, probe_every=0, frames=2, eyebox_frac=0.6)
+    assert res.optimizer.settings.sampler.eyebox_frac == pytest.approx(0.6)
+    ev = res.evaluate(lf, count=3)  # the families follow the training's viewing eyebox
+    assert ev.settings.eyebox_frac == pytest.approx(0.6)
+    for r in ev.pupils:
+        assert abs(r.pupil.x) + r.pupil.d / 2 <= w / 2 + 1e-9 and abs(r.pupil.y) + r.pupil.d / 2 <= w / 2 + 1e-9
+    corners = [r.pupil for r in ev.pupils if r.family == "light_field"]
+    assert max(abs(p.x) for p in corners) == pytest.approx(w / 2 - o.eyebox_min_mm / 16)
+    sampler = holocl.PupilSampler(o, res.optimizer.settings.sampler, 5)
+    assert all(abs(p.x) + p.d / 2 <= w / 2 + 1e-9 for p in sampler.sample(200))
+    with pytest.raises((holocl.ArgumentError, holocl.Error), match="eyebox"):
+        holocl.optimize(lf, o, iterations=1, eyebox_frac=0.3)  # smaller than the largest pupil, E_b/2
+
+
 def test_two_frame_phase_file_matches_cli_view(workdir, cli, rng):
     o = small_optics()
     phase = rng.normal(0, np.pi, (2, 3, 24, 32)).astype(np.float32)

@@ -27,7 +27,7 @@ Family parse_family(const std::string& text, const std::string& what = "family")
 std::vector<Family> all_families();
 
 /// Pupil-family definitions. Diameters are fractions of the blue eyebox E_b (Optics::eyebox_min_mm()); every
-/// pupil disk lies inside the E_b square, |x| + d/2 ≤ E_b/2 and |y| + d/2 ≤ E_b/2.
+/// pupil disk lies inside the viewing eyebox W = eyebox_frac·E_b, |x| + d/2 ≤ W/2 and |y| + d/2 ≤ W/2.
 struct EvalSettings {
   std::vector<Family> families = all_families();
   std::size_t count = 8;             ///< pupils of varying_aperture, focal_stack and random
@@ -40,6 +40,7 @@ struct EvalSettings {
   double light_field_d_frac = 1.0 / 8;  ///< light_field: fixed diameter
   std::uint64_t seed = 1;               ///< random family (splitmix64 stream; platform-independent)
   double soft_mm = 0;                   ///< pupil edge (Pupil::soft_mm) of every evaluated pupil
+  double eyebox_frac = 1.0;             ///< W/E_b: the training sampler's viewing eyebox (SamplerSettings)
 
   /// Throws holocl::Error naming the offending field ("evaluate.z_max_mm") and what was expected.
   void validate() const;

@@ -11,8 +11,9 @@
 namespace holocl {
 
 /// Pupil distribution of SLFH training (defaults: docs/physics.md §7.2):
-///   d ~ U[d_min_frac·E_b, d_max_frac·E_b];  centre (x, y) ~ U over |x|, |y| ≤ E_b/2 − d/2 (the disk stays inside
-///   the blue eyebox E_b, the one every colour shares);  z ~ U[z_min_mm, z_max_mm].
+///   d ~ U[d_min_frac·E_b, d_max_frac·E_b];  centre (x, y) ~ U over |x|, |y| ≤ W/2 − d/2 with W = eyebox_frac·E_b
+///   (the disk stays inside the viewing eyebox W, a centred square of the blue eyebox E_b, the one every colour
+///   shares);  z ~ U[z_min_mm, z_max_mm].
 /// The same physical pupil serves every colour.
 /// The focus range (SLM-space mm) of sampled pupils and evaluation when neither the user nor the scene gives one.
 inline constexpr double kDefaultFocusMinMm = 0.0, kDefaultFocusMaxMm = 20.0;
@@ -22,6 +23,10 @@ struct SamplerSettings {
   double d_max_frac = 1.0 / 2.0;
   double z_min_mm = kDefaultFocusMinMm;
   double z_max_mm = kDefaultFocusMaxMm;
+  /// Side of the viewing eyebox W as a fraction of E_b, in [d_max_frac, 1]. Below 1 the band between W and E_b is
+  /// a no-care region no pupil sees, where a phase-only SLM can send the light its images do not use
+  /// (docs/optimization.md, "The viewing eyebox").
+  double eyebox_frac = 1.0;
   void validate(const std::string& what) const;
   /// Sets d_min_frac and d_max_frac from diameters in mm of the optics' blue eyebox E_b; expects
   /// 0 < lo_mm ≤ hi_mm ≤ E_b (else holocl::Error naming `what`).

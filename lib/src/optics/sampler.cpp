@@ -12,6 +12,12 @@ void SamplerSettings::validate(const std::string& what) const {
     throw Error(what, "pupil diameters must satisfy 0 < d_min ≤ d_max ≤ E_b");
   if (!std::isfinite(z_min_mm) || !std::isfinite(z_max_mm) || z_max_mm < z_min_mm)
     throw Error(what, "focus range must be finite with z_min ≤ z_max");
+  if (!(eyebox_frac >= d_max_frac) || !(eyebox_frac <= 1)) {
+    std::ostringstream s;
+    s << "the viewing eyebox must satisfy d_max ≤ W ≤ E_b: expected eyebox_frac in [" << d_max_frac << ", 1], got "
+      << eyebox_frac;
+    throw Error(what, s.str());
+  }
 }
 
 void SamplerSettings::set_diameters_mm(const Optics& optics, double lo, double hi, const std::string& what) {
@@ -33,7 +39,7 @@ PupilSampler::PupilSampler(const Optics& optics, SamplerSettings settings, std::
 Pupil PupilSampler::next() {
   Pupil p;
   p.d = eyebox_ * rng_.uniform(settings_.d_min_frac, settings_.d_max_frac);
-  const double h = 0.5 * (eyebox_ - p.d);
+  const double h = 0.5 * (settings_.eyebox_frac * eyebox_ - p.d);
   p.x = rng_.uniform(-h, h);
   p.y = rng_.uniform(-h, h);
   p.z = rng_.uniform(settings_.z_min_mm, settings_.z_max_mm);

@@ -103,6 +103,15 @@ void EvalSettings::validate() const {
       throw Error("evaluate.random_d_max_frac", s.str());
     }
   }
+  {
+    const double largest = std::max({d_max_frac, focal_stack_d_frac, light_field_d_frac, random_d_max_frac});
+    if (!(eyebox_frac >= largest) || !(eyebox_frac <= 1)) {
+      std::ostringstream s;
+      s << "expected a viewing eyebox no smaller than the largest pupil and no larger than E_b, in [" << largest
+        << ", 1], got " << eyebox_frac;
+      throw Error("evaluate.eyebox_frac", s.str());
+    }
+  }
   if (d_max_frac < d_min_frac) {
     std::ostringstream s;
     s << "expected d_max_frac ≥ d_min_frac (" << d_min_frac << "), got " << d_max_frac;
@@ -114,20 +123,20 @@ void EvalSettings::validate() const {
 std::vector<Pupil> family_pupils(Family family, const Optics& optics, const EvalSettings& s) {
   s.validate();
   optics.validate();
-  const double E = optics.eyebox_min_mm();
+  const double Eb = optics.eyebox_min_mm(), E = s.eyebox_frac * Eb;
   const double z_mid = 0.5 * (s.z_min_mm + s.z_max_mm);
   std::vector<Pupil> out;
   switch (family) {
     case Family::varying_aperture:
       for (std::size_t i = 0; i < s.count; ++i)
-        out.push_back(make(0, 0, z_mid, E * linspace(s.d_min_frac, s.d_max_frac, i, s.count), s));
+        out.push_back(make(0, 0, z_mid, Eb * linspace(s.d_min_frac, s.d_max_frac, i, s.count), s));
       break;
     case Family::focal_stack:
       for (std::size_t i = 0; i < s.count; ++i)
-        out.push_back(make(0, 0, linspace(s.z_min_mm, s.z_max_mm, i, s.count), E * s.focal_stack_d_frac, s));
+        out.push_back(make(0, 0, linspace(s.z_min_mm, s.z_max_mm, i, s.count), Eb * s.focal_stack_d_frac, s));
       break;
     case Family::light_field: {
-      const double d = E * s.light_field_d_frac, h = E / 2 - d / 2;
+      const double d = Eb * s.light_field_d_frac, h = E / 2 - d / 2;
       const std::size_t n = s.light_field_grid;
       for (std::size_t r = 0; r < n; ++r)
         for (std::size_t c = 0; c < n; ++c)
@@ -136,8 +145,8 @@ std::vector<Pupil> family_pupils(Family family, const Optics& optics, const Eval
     }
     case Family::random: {
       SplitMix64 rng(s.seed);  // std::uniform_real_distribution differs between libraries
-      const double d_lo = E * (s.random_d_min_frac > 0 ? s.random_d_min_frac : s.d_min_frac);
-      const double d_hi = E * (s.random_d_max_frac > 0 ? s.random_d_max_frac : s.d_max_frac);
+      const double d_lo = Eb * (s.random_d_min_frac > 0 ? s.random_d_min_frac : s.d_min_frac);
+      const double d_hi = Eb * (s.random_d_max_frac > 0 ? s.random_d_max_frac : s.d_max_frac);
       for (std::size_t i = 0; i < s.count; ++i) {
         const double d = d_lo + (d_hi - d_lo) * rng.uniform();
         const double h = E / 2 - d / 2;
@@ -267,6 +276,7 @@ std::string eval_json(const EvalResult& result, const EvalSettings& settings) {
           {"channels", "mean of per-channel SSIM"}}},
         {"ls_scale", "s*_c = sum(I*T)/sum(I^2) per channel and pupil"}}},
   };
+  if (settings.eyebox_frac != 1) j["settings"]["eyebox_frac"] = settings.eyebox_frac;  // absent: the whole E_b
   return j.dump(2) + "\n";
 }
 

@@ -273,6 +273,7 @@ std::string Optimizer::fingerprint() const {
     << ";scene=" << scene_.name() << ";optics=" << optics_.to_json();
   if (settings_.frames > 1) s << ";K=" << settings_.frames;  // absent for one frame: older checkpoints still match
   if (settings_.quantize != Quantize::none) s << ";quantize=" << to_string(settings_.quantize);
+  if (settings_.sampler.eyebox_frac != 1) s << ";W=" << settings_.sampler.eyebox_frac;
   return s.str();
 }
 
