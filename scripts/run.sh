@@ -2,9 +2,14 @@
 # Sets up a fresh machine, builds holocl and runs the main job (the README's first command): SLFH on the
 # built-in scene `layers` with 8 time-multiplexed frames, then says where the pictures are.
 # Why 8 frames × 150 iterations at 540×960: one frame is speckle through small pupils; the mean of K jointly
-# optimized frames lowers the speckle contrast (1/√K for independent patterns), and 8 frames are what fits in a few minutes on two
-# cores (each iteration costs K times a one-frame iteration); 540×960 keeps enough speckle grains per image for the
-# scene to show (at 270×480 the same K is visibly worse).
+# optimized frames lowers the speckle contrast (1/√K for independent patterns), and 8 frames are what fits in a few
+# minutes on two cores (each iteration costs K times a one-frame iteration); 540×960 keeps enough speckle grains per
+# image for the scene to show (at 270×480 the same K is visibly worse). Why --eyebox-frac 0.6: a phase-only SLM's
+# images through pupils tiling the whole eyebox add up to a flat field, so pupils far from the centre showed the
+# scene's negative; viewing pupils inside the central 60 % of the blue eyebox leave the rest for that light. Why
+# --pupil-diameters 2.75:5.5 (E_b/8 to E_b/4, eye-sized): large training pupils all cover the centre, so small
+# ones spread the training over the viewing eyebox and its corners turn from a negative to a faint positive
+# (docs/optimization.md, "The viewing eyebox").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
@@ -16,7 +21,7 @@ export CLFFT_CACHE_PATH="${CLFFT_CACHE_PATH:-$PWD/build/clfft-cache}"
 OUT="${1:-out/layers}"
 build/bindings/cli/holocl info
 build/bindings/cli/holocl optimize --builtin layers --size 540x960 --views 7 --method slfh --frames 8 \
-  --iterations 150 --pupils 4 --seed 1 --out "$OUT"
+  --iterations 150 --pupils 4 --eyebox-frac 0.6 --pupil-diameters 2.75:5.5 --seed 1 --out "$OUT"
 echo
 echo "Pictures: $OUT/views.png (target, frame 0 alone and the 8-frame mean, per pupil family) and $OUT/convergence.png;"
 echo "SLM drive images: $OUT/slm_<R|G|B>_<frame>.png; numbers: $OUT/metrics.json, $OUT/convergence.csv."
