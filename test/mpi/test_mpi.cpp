@@ -15,38 +15,12 @@
 #include "holocl/comm.hpp"
 #include "support/support.hpp"
 
-namespace bc = boost::compute;
-using namespace holocl;
-using holocl::test::device;
-
 namespace {
 
 const Comm& world() {
   static const Comm w = Comm::world();
   return w;
 }
-
-// Targets a reference phase shows through each pupil: a consistent problem whose loss the optimizer lowers.
-class ReferenceScene : public TargetSource {
- public:
-  ReferenceScene(const Optics& o, Precision p) : model_(device(), o, p) {
-    Rng rng(99);
-    std::vector<double> ph(model_.image_size());
-    for (auto& v : ph) v = M_PI * rng.normal();
-    phase_ = test::upload_real(ph, p);
-    model_.set_phase(phase_);
-  }
-  void refocus(const Pupil& pupil, bc::buffer& t) override { model_.view(pupil, t); }
-  void view(std::size_t, std::size_t, bc::buffer& t) override { model_.view(Pupil{}, t); }
-  std::size_t view_rows() const override { return 3; }
-  std::size_t view_cols() const override { return 3; }
-  double baseline_mm() const override { return model_.optics().eyebox_min_mm() / 2; }
-  std::string name() const override { return "reference"; }
-
- private:
-  CoherentModel model_;
-  bc::buffer phase_;
-};
 
 Optics small_optics(std::size_t channels) {
   Optics o;

@@ -114,7 +114,37 @@ std::string row(const char* id, F&& call, const std::string& expected, Match mat
   return got;
 }
 
+// A scene whose targets are what a reference phase shows through each pupil (views: 3×3 pupils of diameter b):
+// a consistent problem, so an optimizer must drive the loss down. Used by the optimizer and MPI suites.
+class ReferenceScene : public TargetSource {
+ public:
+  ReferenceScene(const Optics& o, Precision p) : model_(device(), o, p) {
+    Rng rng(99);
+    std::vector<double> ph(model_.image_size());
+    for (auto& v : ph) v = M_PI * rng.normal();
+    phase_ = test::upload_real(ph, p);
+    model_.set_phase(phase_);
+  }
+  void refocus(const Pupil& pupil, bc::buffer& t) override { model_.view(pupil, t); }
+  void view(std::size_t i, std::size_t j, bc::buffer& t) override {
+    Pupil p;
+    p.x = (double(j) - 1) * baseline_mm();
+    p.y = (double(i) - 1) * baseline_mm();
+    p.d = baseline_mm();
+    model_.view(p, t);
+  }
+  std::size_t view_rows() const override { return 3; }
+  std::size_t view_cols() const override { return 3; }
+  double baseline_mm() const override { return model_.optics().eyebox_min_mm() / 2; }
+  std::string name() const override { return "reference"; }
+
+ private:
+  CoherentModel model_;
+  bc::buffer phase_;
+};
+
 }  // namespace holocl::test
 
 using namespace holocl;
 using holocl::test::device;
+using holocl::test::ReferenceScene;
