@@ -155,6 +155,46 @@ BOOST_AUTO_TEST_CASE(pupils_across_ranks_match_one_rank) {
   }
 }
 
+namespace {
+
+// The first half of `s` on every rank, checkpointed (rank 0 writes), then resumed on one rank and on every rank
+// and run to the end: both must end, to f32 rounding through 8 Adam steps, where the uninterrupted run does.
+void check_resume_anywhere(const Optics& o, ReferenceScene& scene, const OptimizeSettings& s, const char* what) {
+  OptimizeSettings half = s;
+  half.iterations = s.iterations / 2;
+  std::string ck =
+      (std::filesystem::temp_directory_path() / ("holocl_mpi_" + std::string(what) + "_" + std::to_string(::getpid())))
+          .string();
+  world().broadcast(ck, 0);
+  {
+    Optimizer first(device(), o, scene, half, world());
+    first.run();
+    first.save_checkpoint(ck);  // collective: rank 0 writes every frame and its Adam state, the others return
+  }
+  world().barrier();
+  Optimizer on_one(device(), o, scene, s, Comm::self());
+  on_one.resume(ck);
+  BOOST_TEST(on_one.iteration() == half.iterations);
+  on_one.run();
+  Optimizer on_all(device(), o, scene, s, world());
+  on_all.resume(ck);
+  BOOST_TEST(on_all.iteration() == half.iterations);
+  on_all.run();
+  Optimizer straight(device(), o, scene, s, Comm::self());
+  straight.run();
+  const Compared a = compare(on_one, straight), b = compare(on_all, straight);
+  BOOST_TEST_MESSAGE(what << ": resumed on 1 vs straight on 1: max |Δφ| " << a.phase_diff
+                          << " rad; resumed on every rank: " << b.phase_diff << " rad");
+  BOOST_TEST(on_one.iteration() == s.iterations);
+  BOOST_TEST(on_one.history().size() == s.iterations);
+  BOOST_TEST(a.phase_diff <= 1e-3);
+  BOOST_TEST(b.phase_diff <= 1e-3);
+  world().barrier();
+  if (world().is_root()) std::filesystem::remove(ck);
+}
+
+}  // namespace
+
 // A checkpoint written by the two-rank run resumes on one rank (and on two): the run goes on where it stopped and
 // ends, to rounding, where the uninterrupted runs end.
 BOOST_AUTO_TEST_CASE(checkpoint_of_two_ranks_resumes_on_one) {
@@ -163,35 +203,7 @@ BOOST_AUTO_TEST_CASE(checkpoint_of_two_ranks_resumes_on_one) {
   OptimizeSettings s;
   s.iterations = 8;
   s.probe_every = 0;
-  OptimizeSettings half = s;
-  half.iterations = 4;
-  std::string ck = (std::filesystem::temp_directory_path() / ("holocl_mpi_ck_" + std::to_string(::getpid()))).string();
-  world().broadcast(ck, 0);
-  {
-    Optimizer first(device(), o, scene, half, world());
-    first.run();
-    first.save_checkpoint(ck);  // rank 0 writes, the others return at once
-  }
-  world().barrier();
-  Optimizer on_one(device(), o, scene, s, Comm::self());
-  on_one.resume(ck);
-  BOOST_TEST(on_one.iteration() == 4u);
-  on_one.run();
-  Optimizer on_two(device(), o, scene, s, world());
-  on_two.resume(ck);
-  BOOST_TEST(on_two.iteration() == 4u);
-  on_two.run();
-  Optimizer straight(device(), o, scene, s, Comm::self());
-  straight.run();
-  const Compared a = compare(on_one, straight), b = compare(on_two, straight);
-  BOOST_TEST_MESSAGE("resumed on 1 vs straight on 1: max |Δφ| " << a.phase_diff
-                                                                << " rad; resumed on 2: " << b.phase_diff << " rad");
-  BOOST_TEST(on_one.iteration() == 8u);
-  BOOST_TEST(on_one.history().size() == 8u);
-  BOOST_TEST(a.phase_diff <= 1e-3);  // as above: f32 rounding through 8 Adam steps
-  BOOST_TEST(b.phase_diff <= 1e-3);
-  world().barrier();
-  if (world().is_root()) std::filesystem::remove(ck);
+  check_resume_anywhere(o, scene, s, "pupils");
 }
 
 // Rank 0 decides when to stop: a time budget, which each rank's clock would reach at another iteration, stops
@@ -278,30 +290,5 @@ BOOST_AUTO_TEST_CASE(frames_split_checkpoint_resumes_on_one) {
   s.iterations = 8;
   s.probe_every = 0;
   s.split_frames = true;
-  OptimizeSettings half = s;
-  half.iterations = 4;
-  std::string ck = (std::filesystem::temp_directory_path() / ("holocl_mpi_fck_" + std::to_string(::getpid()))).string();
-  world().broadcast(ck, 0);
-  {
-    Optimizer first(device(), o, scene, half, world());
-    first.run();
-    first.save_checkpoint(ck);  // collective: rank 0 writes every frame and its Adam state
-  }
-  world().barrier();
-  Optimizer on_one(device(), o, scene, s, Comm::self());
-  on_one.resume(ck);
-  BOOST_TEST(on_one.iteration() == 4u);
-  on_one.run();
-  Optimizer on_two(device(), o, scene, s, world());
-  on_two.resume(ck);
-  on_two.run();
-  Optimizer straight(device(), o, scene, s, Comm::self());
-  straight.run();
-  const Compared a = compare(on_one, straight), b = compare(on_two, straight);
-  BOOST_TEST_MESSAGE("frames split, resumed on 1 vs straight on 1: max |Δφ| "
-                     << a.phase_diff << " rad; resumed split: " << b.phase_diff);
-  BOOST_TEST(a.phase_diff <= 1e-3);
-  BOOST_TEST(b.phase_diff <= 1e-3);
-  world().barrier();
-  if (world().is_root()) std::filesystem::remove(ck);
+  check_resume_anywhere(o, scene, s, "frames");
 }

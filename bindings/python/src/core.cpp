@@ -87,6 +87,18 @@ struct PyLossResult {
 /// `get_model` runs under the device lock: a cached model may be evicted by another thread as soon as it is released.
 using ModelFn = std::function<CoherentModel&()>;
 
+// The model a phase-taking call runs on: float64 on a device without doubles is refused first, then the device's
+// model for these optics, precision, FFT backend and frame count is built (or reused) when the call first needs it.
+ModelFn phase_model(const DevicePtr& d, const Optics& optics, const PhaseArray& ph, const std::string& fft) {
+  if (!d->device.supports(ph.array.precision))
+    value_error("phase: float64 needs double precision, which device '" + d->device.info().name + "' lacks");
+  const FftBackend b = parse_fft(fft);
+  DeviceHandle* dh = d.get();
+  const Precision p = ph.array.precision;
+  const std::size_t K = ph.frames;
+  return [dh, optics, p, b, K]() -> CoherentModel& { return dh->model(optics, p, b, K); };
+}
+
 PyLossResult loss_and_gradient_impl(DeviceHandle& d, const ModelFn& get_model, const Optics& o, Precision p,
                                     const PhaseArray& phase, const std::vector<double>& scale,
                                     const std::vector<Pupil>& pupils, const std::vector<RealArray>& targets) {
@@ -600,15 +612,9 @@ void bind_loss_functions(nb::module_& m) {
         PhaseArray ph = phase_array(phase, "phase", optics, std::nullopt, image_hint(optics));
         const auto fr = frame_arg(frame, ph.frames);
         validate_pupils(pupils, optics, single ? "pupil" : "pupils");
-        if (!d->device.supports(ph.array.precision))
-          value_error("phase: float64 needs double precision, which device '" + d->device.info().name + "' lacks");
-        const FftBackend b = parse_fft(fft);
-        DeviceHandle* dh = d.get();
+        const ModelFn model = phase_model(d, optics, ph, fft);
         const Precision p = ph.array.precision;
-        const std::size_t K = ph.frames;
-        return view_impl(
-            *d, [&]() -> CoherentModel& { return dh->model(optics, p, b, K); }, optics, p, &ph.array, pupils, single,
-            fr);
+        return view_impl(*d, model, optics, p, &ph.array, pupils, single, fr);
       },
       nb::arg("device"), nb::arg("phase"), nb::arg("pupils"), nb::arg("single"), nb::arg("optics"), nb::arg("fft"),
       nb::arg("frame") = nb::none());
@@ -622,14 +628,9 @@ void bind_loss_functions(nb::module_& m) {
         check_scale(scale, optics);
         validate_pupils(pupils, optics, "pupils");
         auto ts = target_arrays(targets, pupils.size(), optics, ph.array.precision);
-        if (!d->device.supports(ph.array.precision))
-          value_error("phase: float64 needs double precision, which device '" + d->device.info().name + "' lacks");
-        const FftBackend b = parse_fft(fft);
-        DeviceHandle* dh = d.get();
+        const ModelFn model = phase_model(d, optics, ph, fft);
         const Precision p = ph.array.precision;
-        const std::size_t K = ph.frames;
-        return loss_and_gradient_impl(
-            *d, [&]() -> CoherentModel& { return dh->model(optics, p, b, K); }, optics, p, ph, scale, pupils, ts);
+        return loss_and_gradient_impl(*d, model, optics, p, ph, scale, pupils, ts);
       },
       nb::arg("device"), nb::arg("phase"), nb::arg("scale"), nb::arg("pupils"), nb::arg("targets"), nb::arg("optics"),
       nb::arg("fft"));
@@ -643,14 +644,9 @@ void bind_loss_functions(nb::module_& m) {
         validate_pupils(pupils, optics, "pupils");
         auto gs =
             target_arrays(grad_images, pupils.size(), optics, ph.array.precision, "grad_images", "image(s) ∂L/∂I");
-        if (!d->device.supports(ph.array.precision))
-          value_error("phase: float64 needs double precision, which device '" + d->device.info().name + "' lacks");
-        const FftBackend b = parse_fft(fft);
-        DeviceHandle* dh = d.get();
+        const ModelFn model = phase_model(d, optics, ph, fft);
         const Precision p = ph.array.precision;
-        const std::size_t K = ph.frames;
-        return view_vjp_impl(
-            *d, [&]() -> CoherentModel& { return dh->model(optics, p, b, K); }, optics, p, ph, pupils, gs);
+        return view_vjp_impl(*d, model, optics, p, ph, pupils, gs);
       },
       nb::arg("device"), nb::arg("phase"), nb::arg("pupils"), nb::arg("grad_images"), nb::arg("optics"),
       nb::arg("fft"));
