@@ -144,6 +144,8 @@ row Q1 "holocl optimize: error: --quantize: expected auto, none, ste, gumbel, so
   "$holocl" optimize --builtin layers --size 32x48 --quantize round --out run
 row Q3 "holocl optimize: error: --scale-fit: expected learned or pupil, got 'each'" run \
   "$holocl" optimize --builtin layers --size 32x48 --scale-fit each --out run
+row M1 "holocl optimize: error: --split: expected pupils or frames, got 'ranks'" run \
+  "$holocl" optimize --builtin layers --size 32x48 --split ranks --out run
 echo '{"slm": {"bits": 4, "fringing": {"sigma_px": 4.5}}}' >fringing.json
 row Q2 "holocl optimize: error: fringing.json: optics.slm.fringing.sigma_px: expected σ in pixels with 0 ≤ σ ≤ 4, got 4.5" \
   run "$holocl" optimize --builtin layers --size 32x48 --optics fringing.json --out run
