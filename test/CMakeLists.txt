@@ -63,6 +63,11 @@ set(HOLOCL_MPI_TESTS mpi_optimizer cli_mpi)
 if(HOLOCL_MPI)
   set(HOLOCL_MPI_ENV ${HOLOCL_TEST_ENV} "OMPI_ALLOW_RUN_AS_ROOT=1" "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1"
       "OMPI_MCA_btl=self,vader")
+  if(CMAKE_CXX_FLAGS MATCHES "fsanitize=address")
+    # Sanitizer build: Open MPI's leaks reach the suppressions only through the slow unwinder (test/sanitizers).
+    list(APPEND HOLOCL_MPI_ENV
+         "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/test/sanitizers/lsan.supp:print_suppressions=1:fast_unwind_on_malloc=0")
+  endif()
   set(HOLOCL_MPIRUN ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe ${MPIEXEC_PREFLAGS})
   add_executable(test_mpi mpi/test_mpi.cpp)
   target_link_libraries(test_mpi PRIVATE holocl_test_support MPI::MPI_C)

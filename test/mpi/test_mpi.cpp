@@ -92,7 +92,7 @@ void check_allreduce() {
       expected[i] = acc;
     }
     world().allreduce_sum(v);
-    BOOST_TEST((std::memcmp(v.data(), expected.data(), n * sizeof(T)) == 0), "n = " << n);
+    BOOST_TEST((n == 0 || std::memcmp(v.data(), expected.data(), n * sizeof(T)) == 0), "n = " << n);
   }
 }
 
