@@ -53,6 +53,9 @@ struct PrunePlan {
 };
 
 class CoherentModel;
+namespace detail {
+class PrunedPath;
+}
 
 /// What CoherentModel::view_batch keeps so that view_vjp need not recompute the forward: per pupil j and mode
 /// (k, m) the complex field v_jkm = IFFT(P_j·H_j·U_km) on the computational grid, with the phase buffer and the
@@ -89,6 +92,8 @@ class CoherentModel {
   /// images, frame after frame. Spectral lines come from optics.spectrum.
   CoherentModel(Device& device, const Optics& optics, Precision precision = Precision::f32,
                 FftBackend fft = FftBackend::automatic, std::size_t frames = 1);
+  ~CoherentModel();
+  CoherentModel(CoherentModel&&) noexcept;
   static constexpr std::size_t max_frames = 64;
 
   const Optics& optics() const noexcept { return optics_; }
@@ -178,7 +183,7 @@ class CoherentModel {
   std::size_t fft_count() const noexcept { return fft_count_; }
   /// Transforms of pruned pupils, none full-size 2-D: three on the small grid and the target's row and column
   /// passes (each batched transform counts once per channel).
-  std::size_t small_fft_count() const noexcept { return small_fft_count_; }
+  std::size_t small_fft_count() const noexcept;
   /// Bytes of the device buffers this model holds now; the pruned path's are allocated on the first pruned pupil
   /// and grow to the largest small grid seen, so after a run this is the run's peak. FFT plans' own work buffers
   /// (VkFFT, clFFT temporaries; FFTW's are host memory) are not counted: the plans do not report them.
@@ -191,14 +196,12 @@ class CoherentModel {
   void share_frames(std::size_t total_frames, ImageReduce reduce);
   /// Diagnostics: called after each stage of a pruned pupil, with the stage's name, once the queue has finished
   /// it (so the hook can time stages; it serializes the queue). Empty (the default): no waits, no calls.
-  void set_stage_hook(std::function<void(const char* stage)> hook) { stage_hook_ = std::move(hook); }
+  void set_stage_hook(std::function<void(const char* stage)> hook);
 
  private:
   friend class ViewTape;
-  std::function<void(const char*)> stage_hook_;
   void check_image(const boost::compute::buffer& b, const char* what) const;
   void check_phase(const boost::compute::buffer& b, const char* what) const;
-  void set_pupil_args(boost::compute::kernel& k, unsigned first, const Pupil& p, std::size_t line = 0);
   bool single_mode() const noexcept { return modes_.size() == 1 && !reduce_; }
   ImageReduce reduce_;  ///< share_frames: completes a pupil's image over the ranks
   void make_mode_kernels();
@@ -235,16 +238,13 @@ class CoherentModel {
   boost::compute::buffer image_;  ///< multi-mode only: the image Σ w|v|², then its residual term g
   boost::compute::kernel k_field_, k_grad_, k_apply_, k_accumulate_, k_gain_, k_intensity_, k_residual_;
   boost::compute::kernel k_field_mode_, k_grad_mode_, k_acc_intensity_, k_residual_image_, k_weight_field_;
-  void evaluate_pruned(const Pupil& p, const PrunePlan& plan, double coef, double norm, std::vector<double>& partials,
-                       double& loss_j, std::vector<double>& grad_scale);
-  // Steps of evaluate_pruned: the stage hook, the small grid's kernels and buffers, a band kernel's arguments, and
-  // the target low-passed to the band (returns its energy outside the band).
-  void stage(const char* name);
-  void reserve_pruned(const PrunePlan& plan);
-  void set_band_args(boost::compute::kernel& k, unsigned first, const Pupil& p, const PrunePlan& plan, double gain,
-                     std::size_t mode);
-  double band_limited_target(const PrunePlan& plan, FftPlan& small_fft, std::vector<double>& host_partials);
-  // Steps of loss_and_gradient: one pupil on the full grid (returns its loss), and ∂L/∂φ from the adjoints.
+  // Steps of loss_and_gradient: one pupil on the full grid or on its small grid (each returns the pupil's loss),
+  // the residual step both share, and ∂L/∂φ from the adjoints.
+  double evaluate_pruned(const Pupil& p, const PrunePlan& plan, double coef, double norm,
+                         std::vector<double>& host_partials, std::vector<double>& grad_scale);
+  void residual_step(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols, double coef,
+                     const boost::compute::buffer& target, std::vector<boost::compute::buffer>& fields,
+                     boost::compute::buffer& image);
   double evaluate_full(const Pupil& p, double coef, double norm, bool add, std::vector<double>& host_partials,
                        std::vector<double>& grad_scale);
   void phase_gradient(const boost::compute::buffer& phase, boost::compute::buffer& grad_phase);
@@ -257,15 +257,9 @@ class CoherentModel {
                 const boost::compute::buffer& scale, const boost::compute::buffer& target,
                 const boost::compute::buffer& v);
   void sum_partials(std::size_t mrows, std::vector<double>& host, std::vector<double>& rr, std::vector<double>& ri);
-  double target_energy(const boost::compute::buffer& target, std::size_t rows, std::size_t cols,
-                       std::vector<double>& host_partials);
-  std::vector<boost::compute::buffer> small_;   ///< per mode: the pupil's field on the small grid
-  std::vector<boost::compute::buffer> centre_;  ///< per line: the small grid's centre bins
-  boost::compute::buffer small_t_, small_treal_, small_image_, rowspec_, colspec_;
-  boost::compute::kernel k_crop_, k_accbox_, k_bandcols_, k_bandrows_, k_r2c_, k_re_, k_energy_;
-  boost::compute::buffer energy_;  ///< per-row sums of squares (row_sum_squares)
+  std::unique_ptr<detail::PrunedPath> pruned_;  ///< the pupil-band-limited path (model/pruned_path.hpp)
   int vec_ = 1;
-  std::size_t fft_count_ = 0, small_fft_count_ = 0;
+  std::size_t fft_count_ = 0;
   bool have_phase_ = false;
 };
 

@@ -9,6 +9,7 @@
 #include "holocl/detail/launch.hpp"
 #include "holocl/detail/programs.hpp"
 #include "holocl/detail/tuning.hpp"
+#include "model/pruned_path.hpp"
 
 namespace bc = boost::compute;
 
@@ -90,12 +91,17 @@ CoherentModel::CoherentModel(Device& device, const Optics& optics, Precision pre
   k_apply_ = p.kernel("spectrum.cl", "apply_pupil", precision_, sv);
   k_accumulate_ = p.kernel("spectrum.cl", "accumulate_adjoint", precision_, sv);
   k_gain_ = p.kernel("spectrum.cl", "pupil_gain", precision_, sv);
-  // The pruned path's kernels are built on first use: a run without pruning never compiles them.
   if (single_mode()) {
     k_intensity_ = p.kernel("intensity.cl", "intensity", precision_);
     k_residual_ = p.kernel("intensity.cl", "residual_adjoint", precision_, v);
   }
+  // Its kernels and buffers come with the first pruned pupil: a run without pruning never builds them.
+  pruned_ = std::make_unique<detail::PrunedPath>(device_, optics_, precision_, fft_->backend(), vec_, band_run_,
+                                                 spectrum_defines_);
 }
+
+CoherentModel::~CoherentModel() = default;
+CoherentModel::CoherentModel(CoherentModel&&) noexcept = default;
 
 // The multi-mode path's kernels and buffers: every phase scaled by λ/λ_m, an image buffer for the modes' sum.
 void CoherentModel::make_mode_kernels() {
@@ -163,10 +169,6 @@ void CoherentModel::check_image(const bc::buffer& b, const char* what) const {
                           std::to_string(optics_.rows) + "×" + std::to_string(optics_.cols) + " " +
                           to_string(precision_) + " values (" + std::to_string(need) + " bytes), got " +
                           std::to_string(b.get() ? b.size() : 0) + " bytes");
-}
-
-void CoherentModel::set_pupil_args(bc::kernel& k, unsigned i, const Pupil& p, std::size_t line) {
-  kernel_args::pupil(k, i, optics_, lambda_.at(line), p, precision_);
 }
 
 void CoherentModel::set_phase(const bc::buffer& phase) {
@@ -275,69 +277,6 @@ void CoherentModel::pupil_gain(const Pupil& pupil, bc::buffer& out) {
   launch_2d(device_.queue(), k_gain_, optics_.grid_cols() / vec_, optics_.grid_rows() * optics_.channels());
 }
 
-namespace {
-// Smallest size ≥ n that is a multiple of 8 (every vector width) with no prime factor above 5 (fast for every FFT
-// backend): at most ~12 % larger than needed, from a short list, so the small grids reuse few FFT plans.
-std::size_t friendly_size(std::size_t n) {
-  for (std::size_t s = (n + 7) / 8 * 8;; s += 8) {
-    std::size_t r = s / 8;
-    for (std::size_t f : {2, 3, 5})
-      while (r % f == 0) r /= f;
-    if (r == 1) return s;
-  }
-}
-}  // namespace
-
-PrunePlan CoherentModel::prune_plan(const Pupil& p) const {
-  PrunePlan plan;
-  const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols(), L = lines();
-  plan.centre.assign(2 * C * L, 0);
-  // Half-width of the pupil's box in bins, per axis, over every channel and spectral line (the shortest λ spans
-  // the most bins). Each line's field is centred on its own bin; the intensity, a modulus, does not see the shift.
-  const double reach = 0.5 * p.d + 0.5 * p.soft_mm;
-  double hy = 0, hx = 0;
-  for (std::size_t c = 0; c < C; ++c) {
-    const std::vector<SpectralLine> spectral = optics_.spectral_lines(c);
-    for (std::size_t m = 0; m < L; ++m) {
-      const double lambda_mm = L == 1 ? optics_.wavelength_mm(c) : spectral[m].wavelength_nm * 1e-6;
-      const double bins_per_mm_y = double(M) * optics_.pitch_mm() / (lambda_mm * optics_.f1_mm);
-      const double bins_per_mm_x = double(N) * optics_.pitch_mm() / (lambda_mm * optics_.f1_mm);
-      hy = std::max(hy, reach * bins_per_mm_y);
-      hx = std::max(hx, reach * bins_per_mm_x);
-      plan.centre[2 * (m * C + c)] = int(std::lround(p.y * bins_per_mm_y));
-      plan.centre[2 * (m * C + c) + 1] = int(std::lround(p.x * bins_per_mm_x));
-    }
-  }
-  // The box is the centre bin ± (ceil(h) + 1) (one bin of margin for the rounding of the centre): width W.
-  // Intensity and adjoint are exact on a small grid of m ≥ 2·W + 1 (docs/pruning.md).
-  const std::size_t wy = 2 * std::size_t(std::ceil(hy) + 1) + 1, wx = 2 * std::size_t(std::ceil(hx) + 1) + 1;
-  plan.rows = friendly_size(2 * wy + 1);
-  plan.cols = friendly_size(2 * wx + 1);
-  plan.row_lo = -int(wy / 2);
-  plan.col_lo = -int(wx / 2);
-  plan.box_rows = wy;
-  plan.box_cols = wx;
-  if (plan.cols % std::size_t(vec_) != 0) plan.cols = N;  // the residual kernel's width must divide the columns
-  // An axis the small grid would not shrink keeps the full length and no shift, so every bin maps to itself.
-  if (plan.rows >= M) {
-    plan.rows = M;
-    plan.row_lo = -int(M / 2);
-    plan.box_rows = M;
-    for (std::size_t c = 0; c < C * L; ++c) plan.centre[2 * c] = 0;
-  }
-  if (plan.cols >= N) {
-    plan.cols = N;
-    plan.col_lo = -int(N / 2);
-    plan.box_cols = N;
-    for (std::size_t c = 0; c < C * L; ++c) plan.centre[2 * c + 1] = 0;
-  }
-  // The target's low-pass costs its row FFTs over the full grid and a read of the whole target for its energy, so
-  // a pruned pupil pays off only below a share of the pixels (prune_max_fraction_, below the break-even
-  // bench_pruning measured).
-  plan.pruned = pruning() && double(plan.rows * plan.cols) <= prune_max_fraction_ * double(M * N);
-  return plan;
-}
-
 void CoherentModel::residual(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols, double coef,
                              const bc::buffer& scale, const bc::buffer& target, const bc::buffer& v) {
   const kernel_args::FieldGrid g{int(rows), int(cols), int(mrows), int(mcols), int(optics_.channels())};
@@ -389,213 +328,39 @@ void CoherentModel::sum_partials(std::size_t mrows, std::vector<double>& host, s
   }
 }
 
-double CoherentModel::target_energy(const bc::buffer& target, std::size_t rows, std::size_t cols,
-                                    std::vector<double>& host_rows) {
-  const std::size_t n = optics_.channels() * rows, rs = real_size(precision_);
-  k_energy_.set_arg(0, int(n));
-  k_energy_.set_arg(1, int(cols));
-  k_energy_.set_arg(2, target);
-  k_energy_.set_arg(3, energy_);
-  launch_1d(device_.queue(), k_energy_, n);
-  double e = 0;
-  if (precision_ == Precision::f64) {
-    host_rows.resize(n);
-    device_.queue().enqueue_read_buffer(energy_, 0, n * rs, host_rows.data());
-    for (double x : host_rows) e += x;
-  } else {
-    std::vector<float> f(n);
-    device_.queue().enqueue_read_buffer(energy_, 0, n * rs, f.data());
-    for (float x : f) e += x;
-  }
-  return e;
-}
-
-namespace {
-// Buffers of the pruned path grow to the largest small grid seen, so a run that never prunes allocates none.
-void reserve(bc::buffer& b, const bc::context& ctx, std::size_t bytes) {
-  if (b.get() == nullptr || b.size() < bytes) b = bc::buffer(ctx, bytes);
-}
-}  // namespace
-
 std::size_t CoherentModel::device_bytes() const {
   std::size_t n = 0;
-  for (const bc::buffer* b : {&target_, &scale_, &partials_, &image_, &small_t_, &small_treal_, &small_image_,
-                              &rowspec_, &colspec_, &energy_})
+  for (const bc::buffer* b : {&target_, &scale_, &partials_, &image_})
     if (b->get() != nullptr) n += b->size();
-  for (const auto* list : {&lambda_, &alpha_, &spectrum_, &work_, &adjoint_, &small_, &centre_})
+  for (const auto* list : {&lambda_, &alpha_, &spectrum_, &work_, &adjoint_})
     for (const bc::buffer& b : *list)
       if (b.get() != nullptr) n += b.size();
-  return n;
+  return n + pruned_->device_bytes();
 }
 
-void CoherentModel::stage(const char* name) {
-  // With a stage hook set (bench_pruning's stage table), each stage is waited for and reported by name.
-  if (!stage_hook_) return;
-  device_.queue().finish();
-  stage_hook_(name);
-}
+PrunePlan CoherentModel::prune_plan(const Pupil& p) const { return pruned_->plan(p, pruning(), prune_max_fraction_); }
 
-void CoherentModel::reserve_pruned(const PrunePlan& plan) {
-  auto& ctx = device_.context();
-  const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols(), L = lines();
-  const std::size_t ms = plan.rows, ns = plan.cols, rs = real_size(precision_), nm = modes_.size();
-  const bool half = N % 2 == 0;
-  if (!k_crop_.get()) {
-    Programs& pr = device_.programs();
-    // The spectrum.cl program the full path already built (same defines): no further build.
-    const std::string& v = spectrum_defines_;
-    k_crop_ = pr.kernel("spectrum.cl", "crop_pupil", precision_, v);
-    k_accbox_ = pr.kernel("spectrum.cl", "accumulate_box", precision_, v);
-    k_bandcols_ = pr.kernel("spectrum.cl", "band_columns", precision_, v);
-    k_bandrows_ = pr.kernel("spectrum.cl", "band_rows", precision_, v);
-    if (!half) k_r2c_ = pr.kernel("blas.cl", "real_to_complex", precision_);
-    k_re_ = pr.kernel("blas.cl", "complex_real_part", precision_);
-    k_energy_ = pr.kernel("metrics.cl", "row_sum_squares", precision_);
-    rowspec_ = bc::buffer(ctx, C * M * N * (half ? 1 : 2) * rs);
-    energy_ = bc::buffer(ctx, C * M * rs);
-    for (std::size_t m = 0; m < L; ++m) centre_.emplace_back(ctx, 2 * C * sizeof(cl_int));
-    small_.resize(nm);
-  }
-  for (bc::buffer& b : small_) reserve(b, ctx, C * ms * ns * 2 * rs);
-  reserve(small_t_, ctx, C * ms * ns * 2 * rs);
-  reserve(small_treal_, ctx, C * ms * ns * rs);
-  if (!single_mode()) reserve(small_image_, ctx, C * ms * ns * rs);
-  reserve(colspec_, ctx, C * ns * M * 2 * rs);
-  for (std::size_t m = 0; m < L; ++m) {
-    std::vector<cl_int> centre(plan.centre.begin() + 2 * C * m, plan.centre.begin() + 2 * C * (m + 1));
-    device_.queue().enqueue_write_buffer(centre_[m], 0, centre.size() * sizeof(cl_int), centre.data());
-  }
-}
+std::size_t CoherentModel::small_fft_count() const noexcept { return pruned_->small_fft_count(); }
 
-void CoherentModel::set_band_args(bc::kernel& k, unsigned i, const Pupil& p, const PrunePlan& plan, double gain,
-                                  std::size_t mode) {
-  const std::size_t line = modes_[mode].line;
-  k.set_arg(i++, int(plan.rows));
-  k.set_arg(i++, int(plan.cols));
-  k.set_arg(i++, centre_[line]);
-  set_real_arg(k, i++, gain, precision_);
-  k.set_arg(i++, plan.row_lo);
-  k.set_arg(i++, int(plan.box_rows));
-  k.set_arg(i++, plan.col_lo);
-  k.set_arg(i++, int(plan.box_cols));
-  set_pupil_args(k, i, p, line);
-}
+void CoherentModel::set_stage_hook(std::function<void(const char*)> hook) { pruned_->set_stage_hook(std::move(hook)); }
 
-double CoherentModel::band_limited_target(const PrunePlan& plan, FftPlan& small_fft,
-                                          std::vector<double>& host_partials) {
-  auto& q = device_.queue();
-  const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols();
-  const std::size_t ms = plan.rows, ns = plan.cols;
-  // A real row of even length is transformed as N/2 complex values (half the work, no complex copy of the target).
-  const bool half = N % 2 == 0;
-  // Plans are cached by the planner: after the first pupil of a size these are lookups. The band's columns come
-  // in one size per pupil size: transient (no measuring on first use). The row pass has one shape per model and
-  // is worth measuring.
-  auto& planner = device_.fft();
-  auto row_fft = planner.plan({1, half ? N / 2 : N, C * M}, precision_, fft_->backend());
-  auto col_fft = planner.plan({1, M, C * ns}, precision_, fft_->backend(), FftPlanning::transient);
-  // Row FFTs (the target itself read as complex pairs when half), the band's ns columns, their column FFTs, the
-  // band's ms rows. Exact: the separable 2-D DFT restricted to the band's bins.
-  if (half) {
-    row_fft->execute(q, FftDirection::forward, target_, rowspec_);
-  } else {
-    k_r2c_.set_arg(0, int(C * M * N));
-    k_r2c_.set_arg(1, target_);
-    k_r2c_.set_arg(2, rowspec_);
-    launch_1d(q, k_r2c_, C * M * N);
-    row_fft->forward(q, rowspec_);
-  }
-  stage("target row FFTs");
-  k_bandcols_.set_arg(0, rowspec_);
-  k_bandcols_.set_arg(1, colspec_);
-  k_bandcols_.set_arg(2, int(ns));
-  k_bandcols_.set_arg(3, int(M));
-  k_bandcols_.set_arg(4, int(N));
-  k_bandcols_.set_arg(5, int(C));
-  k_bandcols_.set_arg(6, int(half));
-  launch_2d(q, k_bandcols_, ns / 2 + 1, (M + band_run_ - 1) / band_run_ * C);  // column pair ±m × runs of rows
-  stage("band_columns");
-  col_fft->forward(q, colspec_);
-  stage("target column FFTs");
-  const double to_small = double(ms * ns) / double(M * N);
-  k_bandrows_.set_arg(0, colspec_);
-  k_bandrows_.set_arg(1, small_t_);
-  k_bandrows_.set_arg(2, int(ms));
-  k_bandrows_.set_arg(3, int(ns));
-  set_real_arg(k_bandrows_, 4, to_small, precision_);
-  k_bandrows_.set_arg(5, int(M));
-  k_bandrows_.set_arg(6, int(C));
-  launch_2d(q, k_bandrows_, ms, (ns + band_run_ - 1) / band_run_ * C);  // small row × runs of columns
-  stage("band_rows");
-  small_fft.inverse(q, small_t_);
-  stage("small inverse FFT, target");
-  k_re_.set_arg(0, int(C * ms * ns));
-  k_re_.set_arg(1, small_t_);
-  k_re_.set_arg(2, small_treal_);
-  launch_1d(q, k_re_, C * ms * ns);
-  stage("real part");
-  // The loss stays the full-grid loss: add the target's energy outside the band, Σ_x T² − (M·N/(ms·ns))·Σ T_lp².
-  const double to_full = 1.0 / to_small;
-  const double energy_out =
-      target_energy(target_, M, N, host_partials) - to_full * target_energy(small_treal_, ms, ns, host_partials);
-  stage("target energies");
-  return energy_out;
-}
-
-void CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, double coef, double norm,
-                                    std::vector<double>& host_partials, double& loss_j,
-                                    std::vector<double>& grad_scale) {
-  auto& q = device_.queue();
-  stage("target");  // the TargetFn's work and whatever else was queued before this pupil
-  const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols();
-  const std::size_t ms = plan.rows, ns = plan.cols, rs = real_size(precision_), nm = modes_.size();
-  reserve_pruned(plan);
-  const double to_small = double(ms * ns) / double(M * N), to_full = 1.0 / to_small;
-  // The small grid comes in one size per pupil size: transient (no measuring on first use).
-  auto small_fft = device_.fft().plan({ms, ns, C}, precision_, fft_->backend(), FftPlanning::transient);
-  // Each mode's field, sampled on the small grid (frequency-shifted to the pupil's centre bin for its line).
-  const std::size_t box_items = (plan.box_cols + vec_ - 1) / vec_;
-  for (std::size_t i = 0; i < nm; ++i) {
-    k_crop_.set_arg(0, spectrum_[i]);
-    k_crop_.set_arg(1, small_[i]);
-    const int zero = 0;
-    q.enqueue_fill_buffer(small_[i], &zero, 1, 0, C * ms * ns * 2 * rs);
-    set_band_args(k_crop_, 2, p, plan, to_small, i);
-    launch_2d(q, k_crop_, box_items, plan.box_rows * C);
-    stage("crop_pupil");
-    small_fft->inverse(q, small_[i]);
-    stage("small inverse FFT, field");
-  }
-  // The target low-passed to the small grid's band.
-  const double energy_out = band_limited_target(plan, *small_fft, host_partials);
-  // Residual and adjoint source on the small grid; sums scale back to the full grid by M·N/(ms·ns).
-  if (single_mode()) {
-    residual(ms, ns, ms, ns, coef, scale_, small_treal_, small_[0]);
-  } else {
-    for (std::size_t i = 0; i < nm; ++i)
-      accumulate_intensity(ms, ns, ms, ns, modes_[i].weight, i == 0, small_[i], small_image_);
-    if (reduce_) reduce_(small_image_, C * ms * ns);
-    residual_image(ms, ns, coef, small_treal_, small_image_);
-    for (std::size_t i = 0; i < nm; ++i) weight_field(ms, ns, ms, ns, modes_[i].weight, small_image_, small_[i]);
-  }
-  stage("residual_adjoint");
-  for (std::size_t i = 0; i < nm; ++i) {
-    small_fft->forward(q, small_[i]);
-    stage("small FFT, adjoint");
-    k_accbox_.set_arg(0, small_[i]);
-    k_accbox_.set_arg(1, adjoint_[i]);
-    set_band_args(k_accbox_, 2, p, plan, to_full, i);
-    launch_2d(q, k_accbox_, box_items, plan.box_rows * C);
-    stage("accumulate_box");
-  }
-  small_fft_count_ += (2 * nm + 3) * C;  // per mode two on the small grid; the target's row, column and small passes
+double CoherentModel::evaluate_pruned(const Pupil& p, const PrunePlan& plan, double coef, double norm,
+                                      std::vector<double>& host_partials, std::vector<double>& grad_scale) {
+  const std::size_t C = optics_.channels(), ms = plan.rows, ns = plan.cols;
+  const double to_full = 1.0 / (double(ms * ns) / double(optics_.grid_rows() * optics_.grid_cols()));
+  const detail::PrunedPath::Modes modes{modes_, spectrum_, adjoint_, lambda_, !single_mode()};
+  const double energy_out = pruned_->evaluate(
+      p, plan, modes, target_,
+      [&](std::size_t rows, std::size_t cols, const bc::buffer& target, std::vector<bc::buffer>& fields,
+          bc::buffer& image) { residual_step(rows, cols, rows, cols, coef, target, fields, image); });
   std::vector<double> rr, ri;
   sum_partials(ms, host_partials, rr, ri);
-  loss_j = energy_out * norm;
+  double lj = energy_out * norm;
   for (std::size_t c = 0; c < C; ++c) {
-    loss_j += rr[c] * norm * to_full;
+    lj += rr[c] * norm * to_full;
     grad_scale[c] += 2.0 * ri[c] * norm * to_full;
   }
+  return lj;
 }
 
 LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::vector<double>& scale,
@@ -615,37 +380,39 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
       grad_phase);
 }
 
+// The residual step on a rows × cols image inside an mrows × mcols field (the full grid, or a pruned pupil's small
+// grid): one mode's fused residual adjoint, or the modes' weighted intensity sum (completed over the ranks that
+// share the frames), its residual, and each mode's adjoint source. The residual's partial sums go to partials_.
+void CoherentModel::residual_step(std::size_t rows, std::size_t cols, std::size_t mrows, std::size_t mcols, double coef,
+                                  const bc::buffer& target, std::vector<bc::buffer>& fields, bc::buffer& image) {
+  if (single_mode()) return residual(rows, cols, mrows, mcols, coef, scale_, target, fields[0]);
+  const std::size_t nm = modes_.size();
+  for (std::size_t i = 0; i < nm; ++i)
+    accumulate_intensity(rows, cols, mrows, mcols, modes_[i].weight, i == 0, fields[i], image);
+  if (reduce_) reduce_(image, optics_.channels() * rows * cols);
+  residual_image(rows, cols, coef, target, image);
+  for (std::size_t i = 0; i < nm; ++i) weight_field(rows, cols, mrows, mcols, modes_[i].weight, image, fields[i]);
+}
+
 double CoherentModel::evaluate_full(const Pupil& p, double coef, double norm, bool add,
                                     std::vector<double>& host_partials, std::vector<double>& grad_scale) {
   auto& q = device_.queue();
   const std::size_t C = optics_.channels(), nm = modes_.size();
-  const std::size_t mrows = optics_.grid_rows(), mcols = optics_.grid_cols();
-  std::vector<double> rr, ri;
-  if (single_mode()) {
-    apply_pupil(0, p, work_[0]);
-    fft_->inverse(q, work_[0]);
-    residual(optics_.rows, optics_.cols, mrows, mcols, coef, scale_, target_, work_[0]);
-    fft_->forward(q, work_[0]);
-    accumulate_adjoint(0, p, add);
-    fft_count_ += 2 * C;
-    sum_partials(mrows, host_partials, rr, ri);
-  } else {
-    // Every mode's field through the pupil first: the residual is that of their weighted intensity sum.
-    for (std::size_t i = 0; i < nm; ++i) {
-      apply_pupil(i, p, work_[i]);
-      fft_->inverse(q, work_[i]);
-      accumulate_intensity(optics_.rows, optics_.cols, mrows, mcols, modes_[i].weight, i == 0, work_[i], image_);
-    }
-    if (reduce_) reduce_(image_, image_size());
-    residual_image(optics_.rows, optics_.cols, coef, target_, image_);
-    for (std::size_t i = 0; i < nm; ++i) {
-      weight_field(optics_.rows, optics_.cols, mrows, mcols, modes_[i].weight, image_, work_[i]);
-      fft_->forward(q, work_[i]);
-      accumulate_adjoint(i, p, add);
-    }
-    fft_count_ += 2 * nm * C;
-    sum_partials(optics_.rows, host_partials, rr, ri);
+  // Every mode's field through the pupil first: a multi-mode residual is that of their weighted intensity sum.
+  for (std::size_t i = 0; i < nm; ++i) {
+    apply_pupil(i, p, work_[i]);
+    fft_->inverse(q, work_[i]);
   }
+  residual_step(optics_.rows, optics_.cols, optics_.grid_rows(), optics_.grid_cols(), coef, target_, work_, image_);
+  for (std::size_t i = 0; i < nm; ++i) {
+    fft_->forward(q, work_[i]);
+    accumulate_adjoint(i, p, add);
+  }
+  fft_count_ += 2 * nm * C;
+  std::vector<double> rr, ri;
+  // The fused single-mode kernel leaves partial sums per row of the computational grid, the image kernels per row
+  // of the image.
+  sum_partials(single_mode() ? optics_.grid_rows() : optics_.rows, host_partials, rr, ri);
   double lj = 0;
   for (std::size_t c = 0; c < C; ++c) {
     lj += rr[c] * norm;
@@ -717,8 +484,7 @@ LossResult CoherentModel::loss_and_gradient(const bc::buffer& phase, const std::
   for (std::size_t j = 0; j < B; ++j) {
     targets(j, pupils[j], target_);
     if (plans[j].pruned) {
-      double lj = 0;
-      evaluate_pruned(pupils[j], plans[j], coef, norm, host_partials, lj, out.grad_scale);
+      const double lj = evaluate_pruned(pupils[j], plans[j], coef, norm, host_partials, out.grad_scale);
       out.pupil_loss.push_back(lj);
       out.loss += lj;
       ++out.pruned_pupils;

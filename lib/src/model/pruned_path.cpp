@@ -1,0 +1,244 @@
+#include "model/pruned_path.hpp"
+
+#include <cmath>
+
+#include "holocl/detail/kernel_args.hpp"
+#include "holocl/detail/launch.hpp"
+#include "holocl/detail/programs.hpp"
+
+namespace bc = boost::compute;
+
+namespace holocl::detail {
+
+namespace {
+// Smallest size ≥ n that is a multiple of 8 (every vector width) with no prime factor above 5 (fast for every FFT
+// backend): at most ~12 % larger than needed, from a short list, so the small grids reuse few FFT plans.
+std::size_t friendly_size(std::size_t n) {
+  for (std::size_t s = (n + 7) / 8 * 8;; s += 8) {
+    std::size_t r = s / 8;
+    for (std::size_t f : {2, 3, 5})
+      while (r % f == 0) r /= f;
+    if (r == 1) return s;
+  }
+}
+
+// Buffers of the pruned path grow to the largest small grid seen, so a run that never prunes allocates none.
+void reserve_bytes(bc::buffer& b, const bc::context& ctx, std::size_t bytes) {
+  if (b.get() == nullptr || b.size() < bytes) b = bc::buffer(ctx, bytes);
+}
+}  // namespace
+
+PrunedPath::PrunedPath(Device& device, const Optics& optics, Precision precision, FftBackend backend, int vec,
+                       std::size_t band_run, std::string spectrum_defines)
+    : device_(device),
+      optics_(optics),
+      precision_(precision),
+      backend_(backend),
+      vec_(vec),
+      band_run_(band_run),
+      spectrum_defines_(std::move(spectrum_defines)) {}
+
+PrunePlan PrunedPath::plan(const Pupil& p, bool enabled, double max_fraction) const {
+  PrunePlan plan;
+  const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols(), L = optics_.lines();
+  plan.centre.assign(2 * C * L, 0);
+  // Half-width of the pupil's box in bins, per axis, over every channel and spectral line (the shortest λ spans
+  // the most bins). Each line's field is centred on its own bin; the intensity, a modulus, does not see the shift.
+  const double reach = 0.5 * p.d + 0.5 * p.soft_mm;
+  double hy = 0, hx = 0;
+  for (std::size_t c = 0; c < C; ++c) {
+    const std::vector<SpectralLine> spectral = optics_.spectral_lines(c);
+    for (std::size_t m = 0; m < L; ++m) {
+      const double lambda_mm = L == 1 ? optics_.wavelength_mm(c) : spectral[m].wavelength_nm * 1e-6;
+      const double bins_per_mm_y = double(M) * optics_.pitch_mm() / (lambda_mm * optics_.f1_mm);
+      const double bins_per_mm_x = double(N) * optics_.pitch_mm() / (lambda_mm * optics_.f1_mm);
+      hy = std::max(hy, reach * bins_per_mm_y);
+      hx = std::max(hx, reach * bins_per_mm_x);
+      plan.centre[2 * (m * C + c)] = int(std::lround(p.y * bins_per_mm_y));
+      plan.centre[2 * (m * C + c) + 1] = int(std::lround(p.x * bins_per_mm_x));
+    }
+  }
+  // The box is the centre bin ± (ceil(h) + 1) (one bin of margin for the rounding of the centre): width W.
+  // Intensity and adjoint are exact on a small grid of m ≥ 2·W + 1 (docs/pruning.md).
+  const std::size_t wy = 2 * std::size_t(std::ceil(hy) + 1) + 1, wx = 2 * std::size_t(std::ceil(hx) + 1) + 1;
+  plan.rows = friendly_size(2 * wy + 1);
+  plan.cols = friendly_size(2 * wx + 1);
+  plan.row_lo = -int(wy / 2);
+  plan.col_lo = -int(wx / 2);
+  plan.box_rows = wy;
+  plan.box_cols = wx;
+  if (plan.cols % std::size_t(vec_) != 0) plan.cols = N;  // the residual kernel's width must divide the columns
+  // An axis the small grid would not shrink keeps the full length and no shift, so every bin maps to itself.
+  if (plan.rows >= M) {
+    plan.rows = M;
+    plan.row_lo = -int(M / 2);
+    plan.box_rows = M;
+    for (std::size_t c = 0; c < C * L; ++c) plan.centre[2 * c] = 0;
+  }
+  if (plan.cols >= N) {
+    plan.cols = N;
+    plan.col_lo = -int(N / 2);
+    plan.box_cols = N;
+    for (std::size_t c = 0; c < C * L; ++c) plan.centre[2 * c + 1] = 0;
+  }
+  // The target's low-pass costs its row FFTs over the full grid and a read of the whole target for its energy, so
+  // a pruned pupil pays off only below a share of the pixels (the tuned bar, below the break-even bench_pruning
+  // measured).
+  plan.pruned = enabled && double(plan.rows * plan.cols) <= max_fraction * double(M * N);
+  return plan;
+}
+
+double PrunedPath::energy(const bc::buffer& image, std::size_t rows, std::size_t cols) {
+  const std::size_t n = optics_.channels() * rows;
+  set_args(k_energy_, precision_, int(n), int(cols), image, energy_);
+  launch_1d(device_.queue(), k_energy_, n);
+  double e = 0;
+  for (double x : read_reals(device_.queue(), energy_, n, precision_)) e += x;
+  return e;
+}
+
+std::size_t PrunedPath::device_bytes() const {
+  std::size_t n = 0;
+  for (const bc::buffer* b : {&small_t_, &small_treal_, &small_image_, &rowspec_, &colspec_, &energy_})
+    if (b->get() != nullptr) n += b->size();
+  for (const auto* list : {&small_, &centre_})
+    for (const bc::buffer& b : *list)
+      if (b.get() != nullptr) n += b.size();
+  return n;
+}
+
+void PrunedPath::stage(const char* name) {
+  // With a stage hook set (bench_pruning's stage table), each stage is waited for and reported by name.
+  if (!stage_hook_) return;
+  device_.queue().finish();
+  stage_hook_(name);
+}
+
+void PrunedPath::reserve(const PrunePlan& plan, const Modes& m) {
+  auto& ctx = device_.context();
+  const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols(), L = optics_.lines();
+  const std::size_t ms = plan.rows, ns = plan.cols, rs = real_size(precision_), nm = m.modes.size();
+  const bool half = N % 2 == 0;
+  if (!k_crop_.get()) {
+    Programs& pr = device_.programs();
+    // The spectrum.cl program the full path already built (same defines): no further build.
+    const std::string& v = spectrum_defines_;
+    k_crop_ = pr.kernel("spectrum.cl", "crop_pupil", precision_, v);
+    k_accbox_ = pr.kernel("spectrum.cl", "accumulate_box", precision_, v);
+    k_bandcols_ = pr.kernel("spectrum.cl", "band_columns", precision_, v);
+    k_bandrows_ = pr.kernel("spectrum.cl", "band_rows", precision_, v);
+    if (!half) k_r2c_ = pr.kernel("blas.cl", "real_to_complex", precision_);
+    k_re_ = pr.kernel("blas.cl", "complex_real_part", precision_);
+    k_energy_ = pr.kernel("metrics.cl", "row_sum_squares", precision_);
+    rowspec_ = bc::buffer(ctx, C * M * N * (half ? 1 : 2) * rs);
+    energy_ = bc::buffer(ctx, C * M * rs);
+    for (std::size_t l = 0; l < L; ++l) centre_.emplace_back(ctx, 2 * C * sizeof(cl_int));
+  }
+  small_.resize(nm);
+  for (bc::buffer& b : small_) reserve_bytes(b, ctx, C * ms * ns * 2 * rs);
+  reserve_bytes(small_t_, ctx, C * ms * ns * 2 * rs);
+  reserve_bytes(small_treal_, ctx, C * ms * ns * rs);
+  if (m.image) reserve_bytes(small_image_, ctx, C * ms * ns * rs);
+  reserve_bytes(colspec_, ctx, C * ns * M * 2 * rs);
+  for (std::size_t l = 0; l < L; ++l) {
+    std::vector<cl_int> centre(plan.centre.begin() + 2 * C * l, plan.centre.begin() + 2 * C * (l + 1));
+    device_.queue().enqueue_write_buffer(centre_[l], 0, centre.size() * sizeof(cl_int), centre.data());
+  }
+}
+
+void PrunedPath::set_band_args(bc::kernel& k, unsigned i, const Pupil& p, const PrunePlan& plan, double gain,
+                               std::size_t line, const Modes& m) {
+  k.set_arg(i++, int(plan.rows));
+  k.set_arg(i++, int(plan.cols));
+  k.set_arg(i++, centre_[line]);
+  set_real_arg(k, i++, gain, precision_);
+  k.set_arg(i++, plan.row_lo);
+  k.set_arg(i++, int(plan.box_rows));
+  k.set_arg(i++, plan.col_lo);
+  k.set_arg(i++, int(plan.box_cols));
+  kernel_args::pupil(k, i, optics_, m.lambda_mm.at(line), p, precision_);
+}
+
+double PrunedPath::band_limited_target(const PrunePlan& plan, const bc::buffer& target, FftPlan& small_fft) {
+  auto& q = device_.queue();
+  const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols();
+  const std::size_t ms = plan.rows, ns = plan.cols;
+  // A real row of even length is transformed as N/2 complex values (half the work, no complex copy of the target).
+  const bool half = N % 2 == 0;
+  // Plans are cached by the planner: after the first pupil of a size these are lookups. The band's columns come
+  // in one size per pupil size: transient (no measuring on first use). The row pass has one shape per model and
+  // is worth measuring.
+  auto& planner = device_.fft();
+  auto row_fft = planner.plan({1, half ? N / 2 : N, C * M}, precision_, backend_);
+  auto col_fft = planner.plan({1, M, C * ns}, precision_, backend_, FftPlanning::transient);
+  // Row FFTs (the target itself read as complex pairs when half), the band's ns columns, their column FFTs, the
+  // band's ms rows. Exact: the separable 2-D DFT restricted to the band's bins.
+  if (half) {
+    row_fft->execute(q, FftDirection::forward, target, rowspec_);
+  } else {
+    set_args(k_r2c_, precision_, int(C * M * N), target, rowspec_);
+    launch_1d(q, k_r2c_, C * M * N);
+    row_fft->forward(q, rowspec_);
+  }
+  stage("target row FFTs");
+  set_args(k_bandcols_, precision_, rowspec_, colspec_, int(ns), int(M), int(N), int(C), int(half));
+  launch_2d(q, k_bandcols_, ns / 2 + 1, (M + band_run_ - 1) / band_run_ * C);  // column pair ±m × runs of rows
+  stage("band_columns");
+  col_fft->forward(q, colspec_);
+  stage("target column FFTs");
+  const double to_small = double(ms * ns) / double(M * N), to_full = 1.0 / to_small;
+  set_args(k_bandrows_, precision_, colspec_, small_t_, int(ms), int(ns), RealArg{to_small}, int(M), int(C));
+  launch_2d(q, k_bandrows_, ms, (ns + band_run_ - 1) / band_run_ * C);  // small row × runs of columns
+  stage("band_rows");
+  small_fft.inverse(q, small_t_);
+  stage("small inverse FFT, target");
+  set_args(k_re_, precision_, int(C * ms * ns), small_t_, small_treal_);
+  launch_1d(q, k_re_, C * ms * ns);
+  stage("real part");
+  // The loss stays the full-grid loss: add the target's energy outside the band, Σ_x T² − (M·N/(ms·ns))·Σ T_lp².
+  const double energy_out = energy(target, M, N) - to_full * energy(small_treal_, ms, ns);
+  stage("target energies");
+  return energy_out;
+}
+
+double PrunedPath::evaluate(const Pupil& p, const PrunePlan& plan, const Modes& m, const bc::buffer& target,
+                            const Residual& residual) {
+  auto& q = device_.queue();
+  stage("target");  // the TargetFn's work and whatever else was queued before this pupil
+  const std::size_t C = optics_.channels(), M = optics_.grid_rows(), N = optics_.grid_cols();
+  const std::size_t ms = plan.rows, ns = plan.cols, rs = real_size(precision_), nm = m.modes.size();
+  reserve(plan, m);
+  const double to_small = double(ms * ns) / double(M * N), to_full = 1.0 / to_small;
+  // The small grid comes in one size per pupil size: transient (no measuring on first use).
+  auto small_fft = device_.fft().plan({ms, ns, C}, precision_, backend_, FftPlanning::transient);
+  // Each mode's field, sampled on the small grid (frequency-shifted to the pupil's centre bin for its line).
+  const std::size_t box_items = (plan.box_cols + vec_ - 1) / vec_;
+  for (std::size_t i = 0; i < nm; ++i) {
+    k_crop_.set_arg(0, m.spectrum[i]);
+    k_crop_.set_arg(1, small_[i]);
+    const int zero = 0;
+    q.enqueue_fill_buffer(small_[i], &zero, 1, 0, C * ms * ns * 2 * rs);
+    set_band_args(k_crop_, 2, p, plan, to_small, m.modes[i].line, m);
+    launch_2d(q, k_crop_, box_items, plan.box_rows * C);
+    stage("crop_pupil");
+    small_fft->inverse(q, small_[i]);
+    stage("small inverse FFT, field");
+  }
+  const double energy_out = band_limited_target(plan, target, *small_fft);
+  // Residual and adjoint source on the small grid; its sums scale back to the full grid by M·N/(ms·ns).
+  residual(ms, ns, small_treal_, small_, small_image_);
+  stage("residual_adjoint");
+  for (std::size_t i = 0; i < nm; ++i) {
+    small_fft->forward(q, small_[i]);
+    stage("small FFT, adjoint");
+    k_accbox_.set_arg(0, small_[i]);
+    k_accbox_.set_arg(1, m.adjoint[i]);
+    set_band_args(k_accbox_, 2, p, plan, to_full, m.modes[i].line, m);
+    launch_2d(q, k_accbox_, box_items, plan.box_rows * C);
+    stage("accumulate_box");
+  }
+  small_fft_count_ += (2 * nm + 3) * C;  // per mode two on the small grid; the target's row, column and small passes
+  return energy_out;
+}
+
+}  // namespace holocl::detail
