@@ -8,7 +8,9 @@
 # images through pupils tiling the whole eyebox add up to a flat field, so pupils far from the centre showed the
 # scene's negative; viewing pupils inside the central 60 % of the blue eyebox leave the rest for that light. Why
 # --pupil-diameters 2.75:5.5 (E_b/8 to E_b/4, eye-sized): large training pupils all cover the centre, so small
-# ones spread the training over the viewing eyebox and its corners turn from a negative to a faint positive
+# ones spread the training over the viewing eyebox. Why --pupil-centres clamped: with centres uniform where a disk
+# fits, a pupil in a corner of the viewing eyebox is overlapped by a quarter as many training pupils as one in the
+# middle; eye positions uniform over the whole eyebox, disks moved inside, train corners and middle alike
 # (docs/optimization.md, "The viewing eyebox").
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -21,7 +23,8 @@ export CLFFT_CACHE_PATH="${CLFFT_CACHE_PATH:-$PWD/build/clfft-cache}"
 OUT="${1:-out/layers}"
 build/bindings/cli/holocl info
 build/bindings/cli/holocl optimize --builtin layers --size 540x960 --views 7 --method slfh --frames 8 \
-  --iterations 150 --pupils 4 --eyebox-frac 0.6 --pupil-diameters 2.75:5.5 --seed 1 --out "$OUT"
+  --iterations 150 --pupils 4 --eyebox-frac 0.6 --pupil-diameters 2.75:5.5 --pupil-centres clamped --seed 1 \
+  --out "$OUT"
 echo
 echo "Pictures: $OUT/views.png (target, frame 0 alone and the 8-frame mean, per pupil family) and $OUT/convergence.png;"
 echo "SLM drive images: $OUT/slm_<R|G|B>_<frame>.png; numbers: $OUT/metrics.json, $OUT/convergence.csv."

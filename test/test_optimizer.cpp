@@ -1,5 +1,6 @@
 // Adam (T14), the pupil sampler, the optimizer loop and bit-exact checkpoint/resume.
 #define BOOST_TEST_MODULE optimizer
+#include <array>
 #include <boost/test/unit_test.hpp>
 #include <cmath>
 #include <cstdio>
@@ -109,6 +110,42 @@ BOOST_AUTO_TEST_CASE(sampler_distribution_and_determinism) {
   BOOST_TEST(test::error_where([&] { PupilSampler(o, sw, 1); }) == "pupil sampler");
   sw.eyebox_frac = 1.2;
   BOOST_TEST(test::error_where([&] { PupilSampler(o, sw, 1); }) == "pupil sampler");
+  // Clamped centres: the eye uniform over W, the disk moved inside it. Every disk stays in W; a share d/W of the
+  // draws per axis sits on the clamp; and the centre of the pupil in W's corner is covered as often as W's centre
+  // (uniform centres cover it at a quarter of the centre's rate). With d = E_b/4 and W = 0.6·E_b, d/W = 5/12: 4000 draws give a
+  // binomial standard deviation of 0.008 on that share and ~4 % on the coverage counts (~700 each), so the bounds
+  // below are 5σ or more away from the expected values.
+  SamplerSettings sc;
+  sc.eyebox_frac = 0.6;
+  sc.d_min_frac = sc.d_max_frac = 0.25;
+  const double Wc = 0.6 * Eb, dc = 0.25 * Eb, hc = Wc / 2 - dc / 2;
+  auto coverage = [&](bool clamp) {
+    sc.clamp_centres = clamp;
+    PupilSampler cs(o, sc, 7);
+    std::size_t at_clamp = 0, centre = 0, corner = 0;
+    for (int i = 0; i < 4000; ++i) {
+      const Pupil p = cs.next();
+      BOOST_TEST(std::fabs(p.x) + p.d / 2 <= Wc / 2 + 1e-12);
+      BOOST_TEST(std::fabs(p.y) + p.d / 2 <= Wc / 2 + 1e-12);
+      at_clamp += std::fabs(p.x) == hc;
+      centre += std::fabs(p.x) <= dc / 2 && std::fabs(p.y) <= dc / 2;
+      corner += p.x >= hc - dc / 2 && p.y >= hc - dc / 2;  // covers the centre of the corner pupil (hc, hc)
+    }
+    return std::array<double, 3>{at_clamp / 4000.0, double(corner) / double(centre), double(centre)};
+  };
+  const auto cl = coverage(true), un = coverage(false);
+  BOOST_TEST(std::fabs(cl[0] - 5.0 / 12.0) < 0.04);
+  BOOST_TEST(un[0] == 0.0);
+  BOOST_TEST(cl[1] > 0.8);
+  BOOST_TEST(cl[1] < 1.25);
+  BOOST_TEST(un[1] < 0.4);
+  // The same two draws per centre: both streams stay in step (a checkpoint's position does not depend on it).
+  sc.clamp_centres = true;
+  PupilSampler s1(o, sc, 9);
+  sc.clamp_centres = false;
+  PupilSampler s2(o, sc, 9);
+  for (int i = 0; i < 10; ++i) s1.next(), s2.next();
+  BOOST_TEST(s1.next().z == s2.next().z);
   // The RNG state round-trips.
   Rng r(7);
   r.normal();

@@ -169,6 +169,10 @@ void optimize_options(Args& a) {
   a.option("pupil-diameters",
            "diameter range MIN:MAX in mm of the training pupils and the random evaluation "
            "family (default E_b/8:E_b/2 of the blue eyebox E_b)");
+  a.option("pupil-centres",
+           "training pupils' centres: inside (uniform where the disk fits in the viewing eyebox W) or clamped (the "
+           "eye uniform over all of W, the disk moved inside: edges and corners of W trained as often as its middle)",
+           "inside");
   a.option("seed", "seed of the phase init and the pupil stream", std::to_string(d.seed));
   a.required("out", "output folder (created if missing)");
   a.option("time-budget", "stop after this many seconds of optimization (0 = none)", default_text(d.time_budget_s));
@@ -363,6 +367,10 @@ int optimize_scene(const Args& a, RunArgs r, const Comm& comm, const std::string
     es.random_d_max_frac = s.sampler.d_max_frac;
   }
   s.sampler.eyebox_frac = es.eyebox_frac;
+  const std::string centres = a.get("pupil-centres");
+  if (centres != "inside" && centres != "clamped")
+    throw Error("--pupil-centres", "expected inside or clamped, got '" + centres + "'");
+  s.sampler.clamp_centres = centres == "clamped";
   s.validate();
   es.validate();
   note("optimize: SLM %d bit(s), %s LUT, fringing %s, --quantize %s, --scale-fit %s\n", scene.optics.slm.bits,

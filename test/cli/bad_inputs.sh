@@ -138,6 +138,8 @@ row F6 "holocl view: error: --frame: phase.exr holds 1 frame(s): expected 0 to 0
 echo '{"spectrum": {"fwhm_nm": [-2, 2, 2], "lines": 3}}' >spectrum.json
 row F7 "holocl optimize: error: spectrum.json: optics.spectrum.fwhm_nm[0]: expected a finite bandwidth ≥ 0 nm, got -2" \
   run "$holocl" optimize --builtin layers --size 32x48 --optics spectrum.json --out run
+row F8 "holocl optimize: error: --pupil-centres: expected inside or clamped, got 'edge'" run \
+  "$holocl" optimize --builtin layers --size 32x48 --pupil-centres edge --out run
 
 # Q: the SLM model (issue 18)
 row Q1 "holocl optimize: error: --quantize: expected auto, none, ste, gumbel, soft or reflect, got 'round'" run \

@@ -376,6 +376,7 @@ _FLAT_SETTINGS = {
     "z_min_mm": ("sampler", "z_min_mm"),
     "z_max_mm": ("sampler", "z_max_mm"),
     "eyebox_frac": ("sampler", "eyebox_frac"),
+    "clamp_centres": ("sampler", "clamp_centres"),
 }
 
 

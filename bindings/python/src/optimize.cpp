@@ -205,6 +205,9 @@ void bind_settings(nb::module_& m) {
       .def_rw("z_max_mm", &SamplerSettings::z_max_mm)
       .def_rw("eyebox_frac", &SamplerSettings::eyebox_frac,
               "side of the viewing eyebox as a fraction of E_b, in [d_max_frac, 1]: centres stay inside it")
+      .def_rw("clamp_centres", &SamplerSettings::clamp_centres,
+              "eye positions uniform over the whole viewing eyebox, disks moved inside it (the CLI's "
+              "--pupil-centres clamped): its edges and corners are trained as often as its middle")
       .def(
           "set_diameters_mm",
           [](SamplerSettings& s, const Optics& o, double lo, double hi, const std::string& what) {
@@ -229,7 +232,9 @@ void bind_settings(nb::module_& m) {
       .def("next", &PupilSampler::next, "The next pupil")
       .def("sample", &PupilSampler::sample, nb::arg("count"), "The next `count` pupils")
       .def_prop_ro("settings", &PupilSampler::settings);
+}
 
+void bind_optimize_settings(nb::module_& m) {
   nb::class_<OptimizeSettings>(m, "OptimizeSettings", "Settings of holocl.optimize (C++ OptimizeSettings)")
       .def(nb::init<>())
       .def_prop_rw(
@@ -254,6 +259,21 @@ void bind_settings(nb::module_& m) {
       .def_rw("plateau_tol", &OptimizeSettings::plateau_tol)
       .def_rw("probe_every", &OptimizeSettings::probe_every)
       .def_rw("probe_pupils", &OptimizeSettings::probe_pupils)
+      .def_prop_rw(
+          "quantize", [](const OptimizeSettings& s) { return std::string(to_string(s.quantize)); },
+          [](OptimizeSettings& s, const std::string& v) {
+            s.quantize = check_args([&] { return parse_quantize(v, "quantize"); });
+          },
+          "how the optimization sees the SLM's drive levels: 'none' (continuous phase, quantized on output), 'ste', "
+          "'gumbel', 'soft' (annealed soft-to-hard) or 'reflect' (docs/conventions.md, The SLM model); the CLI's auto "
+          "is 'soft' at 1-2 "
+          "bits, else 'none'")
+      .def_prop_rw(
+          "scale_fit", [](const OptimizeSettings& s) { return std::string(to_string(s.scale_fit)); },
+          [](OptimizeSettings& s, const std::string& v) {
+            s.scale_fit = check_args([&] { return parse_scale_fit(v, "scale_fit"); });
+          },
+          "'learned' (one Adam-learned scale per colour, the seed's) or 'pupil' (each pupil's least-squares scale)")
       .def_prop_rw(
           "precision", [](const OptimizeSettings& s) { return std::string(to_string(s.precision)); },
           [](OptimizeSettings& s, const std::string& v) { s.precision = parse_precision(v, "precision"); },
@@ -454,6 +474,7 @@ void bind_eval_results(nb::module_& m) {
 
 void bind_optimize(nb::module_& m) {
   bind_settings(m);
+  bind_optimize_settings(m);
   bind_optimizer(m);
   bind_eval_settings(m);
   bind_eval_results(m);

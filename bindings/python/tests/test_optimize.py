@@ -127,6 +127,24 @@ def test_settings_and_their_errors(lf, optics):
     assert opt.run() == 3 and opt.stop_reason == "iterations"
 
 
+def test_slm_and_sampler_settings_reach_the_optimizer(lf, optics):
+    s = holocl.OptimizeSettings()
+    assert (s.quantize, s.scale_fit, s.sampler.clamp_centres) == ("none", "learned", False)
+    opt = holocl.Optimizer(lf, optics, quantize="ste", scale_fit="pupil", clamp_centres=True, iterations=2,
+                           probe_every=0)
+    assert (opt.settings.quantize, opt.settings.scale_fit, opt.settings.sampler.clamp_centres) == ("ste", "pupil", True)
+    assert opt.run() == 2
+    # Clamped centres: every disk inside the eyebox, and a share of them pressed against its edge.
+    eb = optics.eyebox_min_mm
+    pupils = holocl.PupilSampler(optics, opt.settings.sampler, 3).sample(400)
+    assert all(abs(p.x) + p.d / 2 <= eb / 2 + 1e-9 and abs(p.y) + p.d / 2 <= eb / 2 + 1e-9 for p in pupils)
+    assert sum(abs(abs(p.x) + p.d / 2 - eb / 2) < 1e-9 for p in pupils) > 40
+    with pytest.raises(holocl.ArgumentError, match="^quantize: "):
+        holocl.optimize(lf, optics, quantize="round")
+    with pytest.raises(holocl.ArgumentError, match="^scale_fit: "):
+        holocl.optimize(lf, optics, scale_fit="each")
+
+
 @pytest.mark.parametrize("method", ["focal-stack", "stft"])
 def test_baselines_run(lf, optics, method):
     res = holocl.optimize(lf, optics, method=method, iterations=6, pupils=2, probe_every=0)

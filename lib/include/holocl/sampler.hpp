@@ -14,6 +14,9 @@ namespace holocl {
 ///   d ~ U[d_min_frac·E_b, d_max_frac·E_b];  centre (x, y) ~ U over |x|, |y| ≤ W/2 − d/2 with W = eyebox_frac·E_b
 ///   (the disk stays inside the viewing eyebox W, a centred square of the blue eyebox E_b, the one every colour
 ///   shares);  z ~ U[z_min_mm, z_max_mm].
+/// With clamp_centres the eye's position is uniform over the whole of W, |x|, |y| ≤ W/2, and the disk is then
+/// moved inward until it fits: a pupil at an edge or corner of W is then overlapped by as many training pupils as
+/// one in the middle (with uniform centres, half as many at an edge and a quarter at a corner).
 /// The same physical pupil serves every colour.
 /// The focus range (SLM-space mm) of sampled pupils and evaluation when neither the user nor the scene gives one.
 inline constexpr double kDefaultFocusMinMm = 0.0, kDefaultFocusMaxMm = 20.0;
@@ -27,6 +30,8 @@ struct SamplerSettings {
   /// a no-care region no pupil sees, where a phase-only SLM can send the light its images do not use
   /// (docs/optimization.md, "The viewing eyebox").
   double eyebox_frac = 1.0;
+  /// Eye positions uniform over W, disks clamped inside (above); false: centres uniform where the disk fits.
+  bool clamp_centres = false;
   void validate(const std::string& what) const;
   /// Sets d_min_frac and d_max_frac from diameters in mm of the optics' blue eyebox E_b; expects
   /// 0 < lo_mm ≤ hi_mm ≤ E_b (else holocl::Error naming `what`).

@@ -1,5 +1,6 @@
 #include "holocl/sampler.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -40,8 +41,15 @@ Pupil PupilSampler::next() {
   Pupil p;
   p.d = eyebox_ * rng_.uniform(settings_.d_min_frac, settings_.d_max_frac);
   const double h = 0.5 * (settings_.eyebox_frac * eyebox_ - p.d);
-  p.x = rng_.uniform(-h, h);
-  p.y = rng_.uniform(-h, h);
+  if (settings_.clamp_centres) {
+    // The same two draws as below, so a stream's length (and a checkpoint's position in it) does not change.
+    const double w = 0.5 * settings_.eyebox_frac * eyebox_;
+    p.x = std::clamp(rng_.uniform(-w, w), -h, h);
+    p.y = std::clamp(rng_.uniform(-w, w), -h, h);
+  } else {
+    p.x = rng_.uniform(-h, h);
+    p.y = rng_.uniform(-h, h);
+  }
   p.z = rng_.uniform(settings_.z_min_mm, settings_.z_max_mm);
   return p;
 }

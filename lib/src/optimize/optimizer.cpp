@@ -234,6 +234,7 @@ std::string Optimizer::fingerprint() const {
   if (settings_.quantize != Quantize::none) s << ";quantize=" << to_string(settings_.quantize);
   if (settings_.scale_fit != ScaleFit::learned) s << ";scale_fit=" << to_string(settings_.scale_fit);
   if (settings_.sampler.eyebox_frac != 1) s << ";W=" << settings_.sampler.eyebox_frac;
+  if (settings_.sampler.clamp_centres) s << ";centres=clamped";
   return s.str();
 }
 
