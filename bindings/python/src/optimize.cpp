@@ -265,9 +265,8 @@ void bind_optimize_settings(nb::module_& m) {
             s.quantize = check_args([&] { return parse_quantize(v, "quantize"); });
           },
           "how the optimization sees the SLM's drive levels: 'none' (continuous phase, quantized on output), 'ste', "
-          "'gumbel', 'soft' (annealed soft-to-hard) or 'reflect' (docs/conventions.md, The SLM model); the CLI's auto "
-          "is 'soft' at 1-2 "
-          "bits, else 'none'")
+          "'gumbel', 'soft' (annealed soft-to-hard) or 'reflect' (docs/conventions.md, The SLM model); the CLI's "
+          "auto is 'soft' at 1-2 bits, else 'none'")
       .def_prop_rw(
           "scale_fit", [](const OptimizeSettings& s) { return std::string(to_string(s.scale_fit)); },
           [](OptimizeSettings& s, const std::string& v) {
