@@ -20,9 +20,11 @@
 #include <boost/compute/buffer.hpp>
 #include <boost/compute/kernel.hpp>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "holocl/detail/convolution.hpp"
 #include "holocl/device.hpp"
 #include "holocl/optics.hpp"
 #include "holocl/precision.hpp"
@@ -70,7 +72,6 @@ class SlmModel {
 
  private:
   void drive(const boost::compute::buffer& phase, boost::compute::buffer& out, int mode);
-  void convolve(const boost::compute::buffer& in, boost::compute::buffer& out, bool adjoint);
   void reflect(const boost::compute::buffer& phase, boost::compute::buffer& out, boost::compute::buffer* jac);
 
   Device& device_;
@@ -78,10 +79,10 @@ class SlmModel {
   Precision precision_;
   std::size_t frames_, n_;
   int levels_ = 256;
-  boost::compute::buffer wrapped_, wcode_, woff_, wlen_, lut_, taps_, tmp_, driven_, jac_;
-  boost::compute::kernel k_drive_, k_gumbel_, k_scale_, k_fringe1_, k_fringe2_, k_reflect_;
-  boost::compute::buffer folded_;  ///< reflect: tri(φ) before the codes (display)
-  int radius_ = 0;
+  boost::compute::buffer wrapped_, wcode_, woff_, wlen_, lut_, driven_, jac_;
+  boost::compute::kernel k_drive_, k_gumbel_, k_scale_, k_reflect_;
+  std::optional<detail::Convolution> fringe_;  ///< F, when the optics have fringing
+  boost::compute::buffer folded_;              ///< reflect: tri(φ) before the codes (display)
   bool jac_valid_ = false;
   GumbelSchedule schedule_;
 };

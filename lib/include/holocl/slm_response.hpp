@@ -19,6 +19,10 @@ namespace holocl {
 
 struct Optics;
 
+/// Normalized Gaussian taps g[−R … R] of σ px, R = ⌈3σ − 10⁻¹²⌉ (empty for σ ≤ 0): the one definition of the
+/// fringing's Gaussian and of the loss's image blur (OptimizeSettings::loss_blur_px).
+std::vector<double> gaussian_taps(double sigma_px);
+
 struct SlmResponse {
   int bits = 8;  ///< b: drive levels 2^b, 1 to 8 (JSON "slm.bits")
   /// Per colour 2^b radians, strictly increasing (JSON "slm.lut" or "slm.lut_file"); empty: the linear LUT.

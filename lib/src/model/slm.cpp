@@ -66,27 +66,25 @@ SlmModel::SlmModel(Device& device, const Optics& optics, Precision precision, st
   ints(wlen_, wlen);
   const SlmResponse& r = optics_.slm;
   if (r.fringing()) {
-    std::vector<double> taps = r.kernel.empty() ? r.gaussian_taps() : r.kernel;
-    radius_ = r.kernel.empty() ? r.gaussian_radius() : int(r.kernel_size / 2);
-    taps_ = bc::buffer(ctx, taps.size() * rs);
-    write_reals(q, taps_, taps, precision_);
-    tmp_ = bc::buffer(ctx, n_ * rs);
+    // Edges follow the padding: circular for 1, replicated for 2 (docs/conventions.md).
+    const auto edges =
+        optics_.padding == 1 ? detail::Convolution::Edges::circular : detail::Convolution::Edges::replicated;
+    fringe_.emplace(device_, precision_, optics_.rows, optics_.cols, n_ / (optics_.rows * optics_.cols),
+                    r.kernel.empty() ? r.gaussian_taps() : r.kernel, !r.kernel.empty(), edges);
     driven_ = bc::buffer(ctx, n_ * rs);
   }
   Programs& p = device_.programs();
   k_drive_ = p.kernel("slm.cl", "slm_drive", precision_);
   k_gumbel_ = p.kernel("slm.cl", "slm_gumbel", precision_);
   k_scale_ = p.kernel("slm.cl", "slm_scale", precision_);
-  k_fringe1_ = p.kernel("slm.cl", "slm_fringe_1d", precision_);
-  k_fringe2_ = p.kernel("slm.cl", "slm_fringe_2d", precision_);
   k_reflect_ = p.kernel("slm.cl", "slm_reflect", precision_);
 }
 
 std::size_t SlmModel::device_bytes() const {
   std::size_t b = 0;
-  for (const bc::buffer* x : {&wrapped_, &wcode_, &woff_, &wlen_, &lut_, &taps_, &tmp_, &driven_, &jac_, &folded_})
+  for (const bc::buffer* x : {&wrapped_, &wcode_, &woff_, &wlen_, &lut_, &driven_, &jac_, &folded_})
     if (x->get()) b += x->size();
-  return b;
+  return b + (fringe_ ? fringe_->device_bytes() : 0);
 }
 
 double SlmModel::temperature(std::size_t it, std::size_t iterations) const {
@@ -111,32 +109,13 @@ void SlmModel::drive(const bc::buffer& phase, bc::buffer& out, int mode) {
   launch_1d(device_.queue(), k, n_);
 }
 
-void SlmModel::convolve(const bc::buffer& in, bc::buffer& out, bool adjoint) {
-  const int rows = int(optics_.rows), cols = int(optics_.cols), images = int(n_ / (optics_.rows * optics_.cols));
-  const int edge = optics_.padding == 1 ? 0 : 1;
-  auto& q = device_.queue();
-  if (optics_.slm.kernel.empty()) {
-    // Separable: columns then rows forward; the adjoint of a product is the product of adjoints in reverse order
-    // (the two passes commute here, but the order is kept exact anyway).
-    auto pass = [&](const bc::buffer& src, bc::buffer& dst, int axis) {
-      set_args(k_fringe1_, precision_, rows, cols, images, axis, radius_, edge, int(adjoint), taps_, src, dst);
-      launch_2d(q, k_fringe1_, optics_.cols, optics_.rows * std::size_t(images));
-    };
-    pass(in, tmp_, adjoint ? 1 : 0);
-    pass(tmp_, out, adjoint ? 0 : 1);
-    return;
-  }
-  set_args(k_fringe2_, precision_, rows, cols, images, radius_, edge, int(adjoint), taps_, in, out);
-  launch_2d(q, k_fringe2_, optics_.cols, optics_.rows * std::size_t(images));
-}
-
 void SlmModel::fringe_forward(const bc::buffer& in, bc::buffer& out) {
   if (!fringing()) throw Error("SlmModel::fringe_forward", "the optics have no fringing");
-  convolve(in, out, false);
+  fringe_->forward(in, out);
 }
 void SlmModel::fringe_adjoint(const bc::buffer& in, bc::buffer& out) {
   if (!fringing()) throw Error("SlmModel::fringe_adjoint", "the optics have no fringing");
-  convolve(in, out, true);
+  fringe_->adjoint(in, out);
 }
 
 void SlmModel::forward(const bc::buffer& phase, bc::buffer& shown, Quantize q, std::size_t iteration,
@@ -170,7 +149,7 @@ void SlmModel::forward(const bc::buffer& phase, bc::buffer& shown, Quantize q, s
   } else {
     drive(phase, driven, q == Quantize::none ? 0 : 1);
   }
-  if (fringing()) convolve(driven, shown, false);
+  if (fringing()) fringe_->forward(driven, shown);
 }
 
 void SlmModel::reflect(const bc::buffer& phase, bc::buffer& out, bc::buffer* jac) {
@@ -200,7 +179,7 @@ std::vector<float> SlmModel::drive_input(const std::vector<double>& phase, Quant
 
 void SlmModel::adjoint(bc::buffer& grad_shown, bc::buffer& grad_phase) {
   if (fringing())
-    convolve(grad_shown, grad_phase, true);
+    fringe_->adjoint(grad_shown, grad_phase);
   else
     device_.queue().enqueue_copy_buffer(grad_shown, grad_phase, 0, 0, n_ * real_size(precision_));
   if (jac_valid_) {
@@ -221,12 +200,12 @@ void SlmModel::display(const bc::buffer& phase, bc::buffer& shown, Quantize q) {
   } else {
     drive(phase, driven, 1);
   }
-  if (fringing()) convolve(driven, shown, false);
+  if (fringing()) fringe_->forward(driven, shown);
 }
 
 void SlmModel::fringe(const bc::buffer& driven, bc::buffer& shown) {
   if (fringing())
-    convolve(driven, shown, false);
+    fringe_->forward(driven, shown);
   else
     device_.queue().enqueue_copy_buffer(driven, shown, 0, 0, n_ * real_size(precision_));
 }

@@ -22,17 +22,19 @@ std::string num(double v) {
 constexpr double kTwoPi = 6.283185307179586476925286766559;
 }  // namespace
 
-int SlmResponse::gaussian_radius() const { return sigma_px > 0 ? int(std::ceil(3 * sigma_px - 1e-12)) : 0; }
-
-std::vector<double> SlmResponse::gaussian_taps() const {
-  if (!(sigma_px > 0)) return {};
-  const int R = gaussian_radius();
+std::vector<double> gaussian_taps(double sigma) {
+  if (!(sigma > 0)) return {};
+  const int R = int(std::ceil(3 * sigma - 1e-12));
   std::vector<double> g(std::size_t(2 * R + 1));
   double total = 0;
-  for (int t = -R; t <= R; ++t) total += g[std::size_t(t + R)] = std::exp(-0.5 * double(t * t) / (sigma_px * sigma_px));
+  for (int t = -R; t <= R; ++t) total += g[std::size_t(t + R)] = std::exp(-0.5 * double(t * t) / (sigma * sigma));
   for (double& v : g) v /= total;
   return g;
 }
+
+int SlmResponse::gaussian_radius() const { return sigma_px > 0 ? int(std::ceil(3 * sigma_px - 1e-12)) : 0; }
+
+std::vector<double> SlmResponse::gaussian_taps() const { return holocl::gaussian_taps(sigma_px); }
 
 void SlmResponse::validate(std::size_t channels) const {
   if (bits < 1 || bits > 8)
