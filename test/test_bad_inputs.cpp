@@ -633,6 +633,10 @@ BOOST_AUTO_TEST_CASE(settings) {
       "OptimizeSettings.stft_filter_frac: must be in (0, 2]");
   row("S11", with([](OptimizeSettings& s) { s.time_budget_s = -1; }),
       "OptimizeSettings.time_budget_s: must be a finite number of seconds ≥ 0 (0 = no budget)");
+  row("S16", with([](OptimizeSettings& s) { s.loss_blur_px = 9; }),
+      "OptimizeSettings.loss_blur_px: expected 0 (no blur) or a Gaussian σ in (0, 8] px, got 9");
+  row("S17", with([](OptimizeSettings& s) { s.loss_blur_px = NAN; }),
+      "OptimizeSettings.loss_blur_px: expected 0 (no blur) or a Gaussian σ in (0, 8] px, got nan");
   row(
       "S12", [] { parse_method("sgd"); },
       "OptimizeSettings.method: unknown method 'sgd'; expected slfh, focal-stack or stft");

@@ -1,5 +1,6 @@
 // The SLM model (docs/conventions.md, "The SLM model"): drive codes through a LUT, fringing as a phase-domain
-// convolution and its exact adjoint, the quantization surrogates, and the outputs on the code grid.
+// convolution and its exact adjoint, the quantization surrogates, and the outputs on the code grid; the losses
+// fringing-aware runs use (each pupil's scale, the loss blur).
 #define BOOST_TEST_MODULE slm
 #include <unistd.h>
 
@@ -495,6 +496,67 @@ BOOST_AUTO_TEST_CASE(pupil_scale_fit_is_the_learned_loss_at_each_pupils_scale) {
   }
   BOOST_TEST(checked > n / 2);
   BOOST_TEST(agree == checked);
+}
+
+// The loss blur (OptimizeSettings::loss_blur_px, docs/optimization.md "The loss"): L = (1/B)·Σ_j mean (s·GI_j − GT_j)²,
+// G an edge-replicated Gaussian of σ = 2 px (radius 6 on a 12-row image: most taps fold back at an edge), s the
+// learned scale (1 at the first step) or each pupil's least-squares one. The loss against that definition on the
+// host, and ∂L/∂φ against its central differences: with Adam's ε = lr ≫ |g| the first step is −g to 1e-8 relative.
+BOOST_AUTO_TEST_CASE(loss_blur_gradient_against_finite_differences) {
+  const Optics o = make_optics(12, 16, 3, 1);
+  const std::size_t n = 3 * 12 * 16, N = n / 3;
+  ReferenceScene scene(o, Precision::f64);
+  Optics blur = o;  // host_fringe's convolution with the loss's Gaussian and edges
+  blur.padding = 2;
+  blur.slm.sigma_px = 2;
+  for (const ScaleFit fit : {ScaleFit::learned, ScaleFit::pupil}) {
+    BOOST_TEST_CONTEXT("scale fit " << to_string(fit)) {
+      OptimizeSettings s;
+      s.pupils = 3;
+      s.iterations = 1;
+      s.probe_every = 0;
+      s.precision = Precision::f64;
+      s.scale_fit = fit;
+      s.loss_blur_px = 2;
+      s.phase_adam.lr = s.phase_adam.eps = 1e8;
+      Optimizer run(device(), o, scene, s), twin(device(), o, scene, s);
+      auto& q = device().queue();
+      const std::vector<double> phi0 = read_reals(q, twin.phase_buffer(), n, Precision::f64);
+      const std::vector<Pupil> pupils = twin.next_pupils();
+      CoherentModel& m = twin.model();
+      bc::buffer img = m.make_image(), tgt = m.make_image();
+      auto loss = [&](const std::vector<double>& phi) {
+        m.set_phase(test::upload_real(phi, Precision::f64));
+        double L = 0;
+        for (const Pupil& p : pupils) {
+          m.view(p, img);
+          scene.refocus(p, tgt);
+          const auto GI = host_fringe(blur, 3, read_reals(q, img, n, Precision::f64));
+          const auto GT = host_fringe(blur, 3, read_reals(q, tgt, n, Precision::f64));
+          for (std::size_t c = 0; c < 3; ++c) {
+            double ii = 0, it = 0;
+            for (std::size_t i = c * N; i < (c + 1) * N; ++i) ii += GI[i] * GI[i], it += GI[i] * GT[i];
+            const double sc = fit == ScaleFit::learned ? 1.0 : ii > 0 ? it / ii : 0.0;
+            for (std::size_t i = c * N; i < (c + 1) * N; ++i) L += (sc * GI[i] - GT[i]) * (sc * GI[i] - GT[i]);
+          }
+        }
+        return L / (double(pupils.size()) * double(n));
+      };
+      run.run();
+      BOOST_TEST(run.history().at(0).loss == loss(phi0), boost::test_tools::tolerance(1e-10));
+      const std::vector<double> phi1 = read_reals(q, run.phase_buffer(), n, Precision::f64);
+      std::vector<double> g(n);
+      double gmax = 0;
+      for (std::size_t i = 0; i < n; ++i) gmax = std::max(gmax, std::abs(g[i] = phi0[i] - phi1[i]));
+      BOOST_TEST(gmax > 0);
+      const double h = 1e-5;
+      for (std::size_t i = 5; i < n; i += 23) {
+        std::vector<double> a = phi0, b = phi0;
+        a[i] += h, b[i] -= h;
+        BOOST_TEST_CONTEXT("pixel " << i) { BOOST_TEST(std::abs(g[i] - (loss(a) - loss(b)) / (2 * h)) <= 1e-6 * gmax); }
+      }
+    }
+  }
 }
 
 // soft (soft-to-hard): the forward pass is the noise-free soft expectation E = Σ y·v, y = softmax(−(d/Δ)²/τ), wrapped

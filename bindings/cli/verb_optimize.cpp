@@ -201,6 +201,10 @@ void optimize_options(Args& a) {
            "the loss's intensity scale: learned (one per channel for all pupils, by Adam) or pupil (each pupil's "
            "least-squares scale, as psnr_ls scores: for fringing, whose eyebox brightness varies)",
            "learned");
+  a.option("loss-blur",
+           "σ in px of a Gaussian blur of each image and its target before the L2 loss (0 = none, up to 8): the "
+           "loss of what a viewer resolves through the speckle, as bench/slm's blurred psnr_ls scores",
+           "0");
   a.option("split",
            "under mpirun: pupils (each rank a share of every iteration's pupils) or frames (each rank K/P of the "
            "frames, their phases and Adam state; needs K ≥ P)",
@@ -219,6 +223,7 @@ OptimizeSettings optimize_settings(const Args& a) {
     }
   }
   s.scale_fit = parse_scale_fit(a.get("scale-fit"), "--scale-fit");
+  s.loss_blur_px = a.get_double("loss-blur", 0, OptimizeSettings::max_loss_blur_px);
   s.method = parse_method(a.get("method"));
   s.iterations = std::size_t(a.get_int("iterations", 1, 100000000));
   s.pupils = std::size_t(a.get_int("pupils", 1, 64));
@@ -373,9 +378,9 @@ int optimize_scene(const Args& a, RunArgs r, const Comm& comm, const std::string
   s.sampler.clamp_centres = centres == "clamped";
   s.validate();
   es.validate();
-  note("optimize: SLM %d bit(s), %s LUT, fringing %s, --quantize %s, --scale-fit %s\n", scene.optics.slm.bits,
-       scene.optics.slm.linear() ? "linear" : "given", scene.optics.slm.fringing() ? "on" : "off",
-       to_string(s.quantize), to_string(s.scale_fit));
+  note("optimize: SLM %d bit(s), %s LUT, fringing %s, --quantize %s, --scale-fit %s, --loss-blur %g\n",
+       scene.optics.slm.bits, scene.optics.slm.linear() ? "linear" : "given",
+       scene.optics.slm.fringing() ? "on" : "off", to_string(s.quantize), to_string(s.scale_fit), s.loss_blur_px);
   note("optimize: %s on scene '%s' (%zux%zu views of %zux%zu, %zu channel(s)), B = %zu, focus %g..%g mm (%s)\n",
        to_string(s.method), scene.name.c_str(), scene.lf.view_rows(), scene.lf.view_cols(), scene.lf.rows(),
        scene.lf.cols(), scene.optics.channels(), s.pupils, s.sampler.z_min_mm, s.sampler.z_max_mm, range_source);

@@ -146,6 +146,8 @@ row Q1 "holocl optimize: error: --quantize: expected auto, none, ste, gumbel, so
   "$holocl" optimize --builtin layers --size 32x48 --quantize round --out run
 row Q3 "holocl optimize: error: --scale-fit: expected learned or pupil, got 'each'" run \
   "$holocl" optimize --builtin layers --size 32x48 --scale-fit each --out run
+row Q4 "holocl optimize: error: --loss-blur: expected a number in [0, 8], got 9" run \
+  "$holocl" optimize --builtin layers --size 32x48 --loss-blur 9 --out run
 row M1 "holocl optimize: error: --split: expected pupils or frames, got 'ranks'" run \
   "$holocl" optimize --builtin layers --size 32x48 --split ranks --out run
 echo '{"slm": {"bits": 4, "fringing": {"sigma_px": 4.5}}}' >fringing.json

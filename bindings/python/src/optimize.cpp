@@ -273,6 +273,8 @@ void bind_optimize_settings(nb::module_& m) {
             s.scale_fit = check_args([&] { return parse_scale_fit(v, "scale_fit"); });
           },
           "'learned' (one Adam-learned scale per colour, the seed's) or 'pupil' (each pupil's least-squares scale)")
+      .def_rw("loss_blur_px", &OptimizeSettings::loss_blur_px,
+              "σ in px of a Gaussian blur of image and target before the L2 loss (0 = none, up to 8)")
       .def_prop_rw(
           "precision", [](const OptimizeSettings& s) { return std::string(to_string(s.precision)); },
           [](OptimizeSettings& s, const std::string& v) { s.precision = parse_precision(v, "precision"); },

@@ -145,6 +145,19 @@ def test_slm_and_sampler_settings_reach_the_optimizer(lf, optics):
         holocl.optimize(lf, optics, scale_fit="each")
 
 
+def test_loss_blur_reaches_the_loss(lf, optics):
+    assert holocl.OptimizeSettings().loss_blur_px == 0
+    losses = []
+    for blur in (0, 2):
+        opt = holocl.Optimizer(lf, optics, loss_blur_px=blur, iterations=2, probe_every=0)
+        assert opt.settings.loss_blur_px == blur and opt.run() == 2
+        losses.append([r.loss for r in opt.history])
+    # Same seed, same first phase and pupils: only the loss differs (the blur removes the speckle's share of it).
+    assert np.all(np.isfinite(losses[1])) and losses[1][0] < losses[0][0]
+    with pytest.raises(holocl.ArgumentError, match="^OptimizeSettings.loss_blur_px: "):
+        holocl.optimize(lf, optics, loss_blur_px=9)
+
+
 @pytest.mark.parametrize("method", ["focal-stack", "stft"])
 def test_baselines_run(lf, optics, method):
     res = holocl.optimize(lf, optics, method=method, iterations=6, pupils=2, probe_every=0)

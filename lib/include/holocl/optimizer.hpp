@@ -17,6 +17,7 @@
 #include <boost/compute/buffer.hpp>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -85,6 +86,10 @@ struct OptimizeSettings {
   /// The SLM model's surrogate for drive quantization (holocl/slm.hpp, docs/optimization.md "The SLM model").
   Quantize quantize = Quantize::none;
   ScaleFit scale_fit = ScaleFit::learned;
+  /// σ in px of a Gaussian blur of image and target before the L2 loss (0 = none, else (0, 8]): the loss of what a
+  /// viewer resolves through the speckle, and of the blurred psnr_ls (docs/optimization.md, "The loss").
+  double loss_blur_px = 0;
+  static constexpr double max_loss_blur_px = 8;
   /// Throws holocl::Error naming the field ("OptimizeSettings.pupils", "OptimizeSettings.phase_adam.lr") for bad
   /// values.
   void validate() const;
@@ -183,14 +188,16 @@ class Optimizer {
   std::vector<unsigned char> gather_frames(const std::vector<unsigned char>& mine, std::size_t records) const;
   std::vector<unsigned char> my_frames(const std::vector<unsigned char>& all, std::size_t records) const;
   std::vector<double> all_frames_raw() const;
-  /// The loss with each pupil's least-squares scale (ScaleFit::pupil) for `shown`, ∂L/∂shown into `grad`.
-  LossResult pupil_fit_loss(const boost::compute::buffer& shown, const std::vector<Pupil>& pupils,
-                            const TargetFn& targets, boost::compute::buffer& grad);
-  /// Whether an iteration goes through slm_loss_and_gradient (a non-identity SLM model or ScaleFit::pupil).
-  bool through_slm() const noexcept {
-    return !slm_.identity(settings_.quantize) || settings_.scale_fit != ScaleFit::learned;
-  }
+  /// The loss from each pupil's image on the host, for `shown`, ∂L/∂shown into `grad`: with each pupil's
+  /// least-squares scale (ScaleFit::pupil) or the learned one, and the loss blur.
+  LossResult image_loss(const boost::compute::buffer& shown, const std::vector<Pupil>& pupils, const TargetFn& targets,
+                        boost::compute::buffer& grad);
+  /// Whether an iteration goes through slm_loss_and_gradient (a non-identity SLM model, ScaleFit::pupil or the
+  /// loss blur); otherwise CoherentModel's fused L2 loss.
+  bool through_slm() const noexcept { return !slm_.identity(settings_.quantize) || image_path(); }
+  bool image_path() const noexcept { return settings_.scale_fit != ScaleFit::learned || settings_.loss_blur_px > 0; }
   std::string fingerprint() const;
+  std::size_t image_loss_bytes() const;
 
   Device& device_;
   Comm comm_;
@@ -201,8 +208,9 @@ class Optimizer {
   SlmModel slm_;
   boost::compute::buffer shown_,
       grad_shown_;  ///< φ_shown and ∂L/∂φ_shown, allocated when the model is not the identity
-  std::vector<boost::compute::buffer> fit_images_;  ///< ScaleFit::pupil: B images, then their ∂L/∂I
-  boost::compute::buffer fit_target_;
+  std::vector<boost::compute::buffer> fit_images_;  ///< image_loss: B images, then their ∂L/∂I
+  boost::compute::buffer fit_target_, blur_image_, blur_target_;
+  std::optional<detail::Convolution> loss_blur_;  ///< G of the loss blur, when loss_blur_px > 0
   PupilSampler sampler_;
   DeviceAdam phase_adam_;
   HostAdam scale_adam_;

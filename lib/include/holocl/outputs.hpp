@@ -36,6 +36,7 @@ struct RunFacts {
   std::string quantize;                           ///< the SLM model's surrogate (holocl/slm.hpp); empty: not reported
   int slm_bits = 8;                               ///< optics.slm.bits, reported with quantize
   std::string scale_fit = "learned";              ///< the loss's scale (ScaleFit), reported with quantize
+  double loss_blur_px = 0;                        ///< OptimizeSettings::loss_blur_px (reported when > 0)
 };
 
 /// The facts of a run from its optimizer (settings, iterations, stop reason, wall time, FFT backend, device,

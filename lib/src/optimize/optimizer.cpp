@@ -17,6 +17,7 @@
 #include "holocl/detail/launch.hpp"
 #include "holocl/detail/programs.hpp"
 #include "optimize/schedule.hpp"
+#include "runtime/format.hpp"
 
 namespace bc = boost::compute;
 
@@ -51,6 +52,9 @@ void OptimizeSettings::validate() const {
   if (!(time_budget_s >= 0) || !std::isfinite(time_budget_s))
     throw Error("OptimizeSettings.time_budget_s", "must be a finite number of seconds ≥ 0 (0 = no budget)");
   if (!(plateau_tol > 0)) throw Error("OptimizeSettings.plateau_tol", "must be > 0");
+  if (!(loss_blur_px >= 0 && loss_blur_px <= max_loss_blur_px))
+    throw Error("OptimizeSettings.loss_blur_px",
+                "expected 0 (no blur) or a Gaussian σ in (0, 8] px, got " + detail::format_number(loss_blur_px, 6));
 }
 
 namespace {
@@ -102,6 +106,10 @@ Optimizer::Optimizer(Device& device, const Optics& optics, TargetSource& scene, 
   PupilSampler probe_sampler(optics_, settings_.sampler, settings_.seed ^ 0x9e3779b97f4a7c15ull);
   probe_ = probe_sampler.sample(settings_.probe_pupils);
   schedule_ = make_schedule(device_, optics_, settings_, scene_, sampler_);
+  // Edge-replicated, as bench/slm's blurred scores are.
+  if (settings_.loss_blur_px > 0)
+    loss_blur_.emplace(device_, p, optics_.rows, optics_.cols, optics_.channels(),
+                       gaussian_taps(settings_.loss_blur_px), false, detail::Convolution::Edges::replicated);
 }
 
 Optimizer::~Optimizer() = default;
@@ -111,7 +119,15 @@ std::vector<Pupil> Optimizer::next_pupils() { return schedule_->next(settings_.p
 std::size_t Optimizer::device_bytes() const {
   return model_.device_bytes() + scene_.device_bytes() + phase_adam_.device_bytes() + phase_.size() + grad_.size() +
          probe_image_.size() + probe_target_.size() + slm_.device_bytes() +
-         (shown_.get() ? shown_.size() + grad_shown_.size() : 0);
+         (shown_.get() ? shown_.size() + grad_shown_.size() : 0) + image_loss_bytes();
+}
+
+std::size_t Optimizer::image_loss_bytes() const {
+  std::size_t b = loss_blur_ ? loss_blur_->device_bytes() : 0;
+  for (const bc::buffer* x : {&fit_target_, &blur_image_, &blur_target_})
+    if (x->get()) b += x->size();
+  for (const bc::buffer& x : fit_images_) b += x.size();
+  return b;
 }
 
 double Optimizer::probe_psnr() {
@@ -235,6 +251,7 @@ std::string Optimizer::fingerprint() const {
   if (settings_.scale_fit != ScaleFit::learned) s << ";scale_fit=" << to_string(settings_.scale_fit);
   if (settings_.sampler.eyebox_frac != 1) s << ";W=" << settings_.sampler.eyebox_frac;
   if (settings_.sampler.clamp_centres) s << ";centres=clamped";
+  if (settings_.loss_blur_px > 0) s << ";loss_blur=" << settings_.loss_blur_px;
   return s.str();
 }
 

@@ -33,23 +33,26 @@ LossResult Optimizer::slm_loss_and_gradient(const std::vector<Pupil>& pupils, co
   }
   const bc::buffer& shown = model ? shown_ : phase_;
   bc::buffer& grad = model ? grad_shown_ : grad_;
-  LossResult r = settings_.scale_fit == ScaleFit::pupil
-                     ? pupil_fit_loss(shown, pupils, targets, grad)
-                     : model_.loss_and_gradient(shown, scale_, pupils, targets, grad);
+  LossResult r = image_path() ? image_loss(shown, pupils, targets, grad)
+                              : model_.loss_and_gradient(shown, scale_, pupils, targets, grad);
   if (model) slm_.adjoint(grad_shown_, grad_);
   return r;
 }
 
-// L = (1/B)·Σ_j mean_{c,x} (s_jc·I_j − T_j)² with s_jc = ΣI_j·T_j / ΣI_j² over channel c. s_jc minimizes L, so
-// ∂L/∂s_jc = 0 and ∂L/∂I_j is the fixed-scale one with s = s_jc: 2·s_jc·(s_jc·I_j − T_j)/(B·n), which view_vjp
-// takes back to the phase. grad_scale is that of the learned-scale loss at scale_, which keeps training scale_.
-LossResult Optimizer::pupil_fit_loss(const bc::buffer& shown, const std::vector<Pupil>& pupils, const TargetFn& targets,
-                                     bc::buffer& grad) {
+// L = (1/B)·Σ_j mean_{c,x} (s_jc·GI_j − GT_j)², G the loss blur (the identity without one), s_jc the learned
+// scale or, with ScaleFit::pupil, the least-squares one ΣGI_j·GT_j / Σ(GI_j)² over channel c. A least-squares s_jc
+// minimizes L, so ∂L/∂s_jc = 0 and ∂L/∂I_j is the fixed-scale one at s = s_jc: Gᵀ[2·s_jc·(s_jc·GI_j − GT_j)]/(B·n),
+// which view_vjp takes back to the phase. grad_scale is that of the learned-scale loss at scale_, which keeps
+// training scale_ either way.
+LossResult Optimizer::image_loss(const bc::buffer& shown, const std::vector<Pupil>& pupils, const TargetFn& targets,
+                                 bc::buffer& grad) {
   const std::size_t B = pupils.size(), n = model_.image_size(), C = optics_.channels(), N = n / C;
   const Precision prec = settings_.precision;
+  const bool pupil_fit = settings_.scale_fit == ScaleFit::pupil;
   auto& q = device_.queue();
   while (fit_images_.size() < B) fit_images_.push_back(model_.make_image());
   if (!fit_target_.get()) fit_target_ = model_.make_image();
+  if (loss_blur_ && !blur_image_.get()) blur_image_ = model_.make_image(), blur_target_ = model_.make_image();
   model_.set_phase(shown);
   LossResult r;
   r.grad_scale.assign(C, 0.0);
@@ -57,20 +60,34 @@ LossResult Optimizer::pupil_fit_loss(const bc::buffer& shown, const std::vector<
   for (std::size_t j = 0; j < B; ++j) {
     model_.view(pupils[j], fit_images_[j]);
     targets(j, pupils[j], fit_target_);
-    const std::vector<double> I = read_reals(q, fit_images_[j], n, prec), T = read_reals(q, fit_target_, n, prec);
+    if (loss_blur_) {
+      loss_blur_->forward(fit_images_[j], blur_image_);
+      loss_blur_->forward(fit_target_, blur_target_);
+    }
+    const bc::buffer& im = loss_blur_ ? blur_image_ : fit_images_[j];
+    const std::vector<double> I = read_reals(q, im, n, prec),
+                              T = read_reals(q, loss_blur_ ? blur_target_ : fit_target_, n, prec);
     std::vector<double> g(n);
+    double lj = 0;
     for (std::size_t c = 0; c < C; ++c) {
       double ii = 0, it = 0;
       for (std::size_t i = c * N; i < (c + 1) * N; ++i) ii += I[i] * I[i], it += I[i] * T[i];
-      const double s = ii > 0 ? it / ii : 0.0;
+      const double s = !pupil_fit ? scale_[c] : ii > 0 ? it / ii : 0.0;
       for (std::size_t i = c * N; i < (c + 1) * N; ++i) {
         const double e = s * I[i] - T[i];
-        r.loss += e * e * norm;
+        lj += e * e * norm;
         g[i] = 2 * s * e * norm;
       }
       r.grad_scale[c] += 2 * (scale_[c] * ii - it) * norm;
     }
-    write_reals(q, fit_images_[j], g, prec);
+    r.pupil_loss.push_back(lj);
+    r.loss += lj;
+    if (loss_blur_) {
+      write_reals(q, blur_image_, g, prec);
+      loss_blur_->adjoint(blur_image_, fit_images_[j]);
+    } else {
+      write_reals(q, fit_images_[j], g, prec);
+    }
   }
   const std::vector<bc::buffer> grads(fit_images_.begin(), fit_images_.begin() + std::ptrdiff_t(B));
   model_.view_vjp(shown, pupils, grads, grad);

@@ -194,6 +194,7 @@ std::string metrics_json(const RunFacts& f, const std::vector<double>& scale, co
   if (!f.spectrum.fwhm_nm.empty()) j["spectrum"] = {{"fwhm_nm", f.spectrum.fwhm_nm}, {"lines", f.spectrum.lines}};
   if (f.device_memory_bytes) j["device_memory_bytes"] = f.device_memory_bytes;
   if (!f.quantize.empty()) j["slm"] = {{"bits", f.slm_bits}, {"quantize", f.quantize}, {"scale_fit", f.scale_fit}};
+  if (f.loss_blur_px > 0) j["loss_blur_px"] = f.loss_blur_px;
   j["scale"] = scale;
   const nlohmann::json e = nlohmann::json::parse(eval_json(eval, settings));
   j["families"] = e.at("families");
@@ -273,6 +274,7 @@ RunFacts run_facts(Optimizer& opt, const std::string& scene) {
   f.pupil_d_max_mm = s.sampler.d_max_frac * Eb;
   f.quantize = to_string(s.quantize);
   f.scale_fit = to_string(s.scale_fit);
+  f.loss_blur_px = s.loss_blur_px;
   f.slm_bits = model.optics().slm.bits;
   return f;
 }
