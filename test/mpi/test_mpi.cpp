@@ -119,6 +119,8 @@ BOOST_AUTO_TEST_CASE(pupils_across_ranks_match_one_rank) {
     std::size_t B, channels;
     Precision p;
     double phase_tol, loss_tol;
+    ScaleFit fit = ScaleFit::learned;
+    double loss_blur_px = 0;  // with the pupil scale: the image path (Optimizer::image_loss) on each rank's pupils
   };
   // Tolerances: the ranks' partial gradients are summed after their inverse FFTs instead of before, and weighted
   // by B_r/B: a rounding of the precision per element, which 6 Adam steps of lr 0.1 carry into φ (an Adam step
@@ -126,7 +128,8 @@ BOOST_AUTO_TEST_CASE(pupils_across_ranks_match_one_rank) {
   const Case cases[] = {{4, 1, Precision::f32, 1e-3, 1e-5},
                         {3, 3, Precision::f32, 1e-3, 1e-5},
                         {1, 1, Precision::f32, 1e-3, 1e-5},
-                        {4, 3, Precision::f64, 1e-9, 1e-12}};
+                        {4, 3, Precision::f64, 1e-9, 1e-12},
+                        {4, 3, Precision::f64, 1e-9, 1e-12, ScaleFit::pupil, 2.0}};
   for (const Case& c : cases) {
     const Optics o = small_optics(c.channels);
     ReferenceScene scene(o, c.p);
@@ -135,13 +138,16 @@ BOOST_AUTO_TEST_CASE(pupils_across_ranks_match_one_rank) {
     s.precision = c.p;
     s.iterations = 6;
     s.probe_every = 0;
+    s.scale_fit = c.fit;
+    s.loss_blur_px = c.loss_blur_px;
     Optimizer split(device(), o, scene, s, world());
     split.run();
     Optimizer one(device(), o, scene, s, Comm::self());
     one.run();
     const Compared d = compare(split, one);
-    BOOST_TEST_MESSAGE("B = " << c.B << ", C = " << c.channels << ", " << to_string(c.p) << ": max |Δφ| "
-                              << d.phase_diff << " rad, max relative Δloss " << d.loss_rel);
+    BOOST_TEST_MESSAGE("B = " << c.B << ", C = " << c.channels << ", " << to_string(c.p) << ", " << to_string(c.fit)
+                              << " scale, loss blur " << c.loss_blur_px << ": max |Δφ| " << d.phase_diff
+                              << " rad, max relative Δloss " << d.loss_rel);
     BOOST_TEST(split.history().size() == 6u);
     BOOST_TEST(d.phase_diff <= c.phase_tol);
     BOOST_TEST(d.loss_rel <= c.loss_tol);
