@@ -88,6 +88,16 @@ Pupil pupil(double x, double y, double z, double d, double soft = 0) {
   return p;
 }
 
+// One Adam step on 3 pupils, no probe: the runs whose first record and step the loss tests read.
+OptimizeSettings one_step(ScaleFit fit) {
+  OptimizeSettings s;
+  s.pupils = 3;
+  s.iterations = 1;
+  s.probe_every = 0;
+  s.scale_fit = fit;
+  return s;
+}
+
 Optics with_kernel5(Optics o) {
   // A measured-looking 5×5 kernel: centro-symmetric, not separable, sum 1.
   std::vector<double> k(25);
@@ -444,11 +454,7 @@ BOOST_AUTO_TEST_CASE(pupil_scale_fit_is_the_learned_loss_at_each_pupils_scale) {
   const Optics o = make_optics(12, 16, 3, 1, 1.0);
   const std::size_t n = 3 * 12 * 16;
   test::FlatScene scene(n);
-  OptimizeSettings s;
-  s.pupils = 3;
-  s.iterations = 1;
-  s.probe_every = 0;
-  s.scale_fit = ScaleFit::pupil;
+  const OptimizeSettings s = one_step(ScaleFit::pupil);
   Optimizer run(device(), o, scene, s), twin(device(), o, scene, s);
   auto& q = device().queue();
   const std::vector<double> phi0 = read_reals(q, twin.phase_buffer(), n, Precision::f32);
@@ -511,12 +517,8 @@ BOOST_AUTO_TEST_CASE(loss_blur_gradient_against_finite_differences) {
   blur.slm.sigma_px = 2;
   for (const ScaleFit fit : {ScaleFit::learned, ScaleFit::pupil}) {
     BOOST_TEST_CONTEXT("scale fit " << to_string(fit)) {
-      OptimizeSettings s;
-      s.pupils = 3;
-      s.iterations = 1;
-      s.probe_every = 0;
+      OptimizeSettings s = one_step(fit);
       s.precision = Precision::f64;
-      s.scale_fit = fit;
       s.loss_blur_px = 2;
       s.phase_adam.lr = s.phase_adam.eps = 1e8;
       Optimizer run(device(), o, scene, s), twin(device(), o, scene, s);

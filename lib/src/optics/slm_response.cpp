@@ -32,7 +32,7 @@ std::vector<double> gaussian_taps(double sigma) {
   return g;
 }
 
-int SlmResponse::gaussian_radius() const { return sigma_px > 0 ? int(std::ceil(3 * sigma_px - 1e-12)) : 0; }
+int SlmResponse::gaussian_radius() const { return int(holocl::gaussian_taps(sigma_px).size() / 2); }
 
 std::vector<double> SlmResponse::gaussian_taps() const { return holocl::gaussian_taps(sigma_px); }
 

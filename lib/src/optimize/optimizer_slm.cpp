@@ -52,7 +52,10 @@ LossResult Optimizer::image_loss(const bc::buffer& shown, const std::vector<Pupi
   auto& q = device_.queue();
   while (fit_images_.size() < B) fit_images_.push_back(model_.make_image());
   if (!fit_target_.get()) fit_target_ = model_.make_image();
-  if (loss_blur_ && !blur_image_.get()) blur_image_ = model_.make_image(), blur_target_ = model_.make_image();
+  if (loss_blur_ && !blur_image_.get()) {
+    blur_image_ = model_.make_image();
+    blur_target_ = model_.make_image();
+  }
   model_.set_phase(shown);
   LossResult r;
   r.grad_scale.assign(C, 0.0);
