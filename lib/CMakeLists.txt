@@ -39,6 +39,13 @@ if(HOLOCL_MPI)
   target_link_libraries(holocl PRIVATE MPI::MPI_C)
 endif()
 
+if(HOLOCL_OPENCV)
+  # Private: only calibrate/registration.cpp includes OpenCV.
+  target_compile_definitions(holocl PRIVATE HOLOCL_OPENCV)
+  target_include_directories(holocl SYSTEM PRIVATE ${HOLOCL_OPENCV_INCLUDE_DIR})
+  target_link_libraries(holocl PRIVATE ${HOLOCL_OPENCV_IMGPROC} ${HOLOCL_OPENCV_CORE})
+endif()
+
 install(TARGETS holocl EXPORT holoclTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -13,6 +13,7 @@ PACKAGES=(
   libpng-dev
   libjpeg-dev
   nlohmann-json3-dev
+  libopencv-imgproc-dev  # calibrate --register: dots found and captures registered (core and imgproc only)
   libopenmpi-dev openmpi-bin
   clang-format-14
   oclgrind  # scripts/test-oclgrind.sh: the kernels' tests under a second OpenCL implementation

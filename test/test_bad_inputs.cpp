@@ -758,8 +758,8 @@ BOOST_AUTO_TEST_CASE(calibration) {
   write_exr(dir + "/small.exr", small);
   row("D4", fit(with_image(1, "small.exr"), s),
       "captures[1].image: " + dir +
-          "/small.exr is 6×16: expected 12×16 (the SLM's size; a camera image must be registered onto the model grid "
-          "first)");
+          "/small.exr is 6×16: expected 12×16 (the SLM's size; a camera image needs --register and a registration "
+          "shot from `holocl probes --pattern dots`)");
   Image rgb(12, 16, {"R", "G", "B"});
   write_exr(dir + "/rgb.exr", rgb);
   row("D5", fit(with_image(2, "rgb.exr"), s),

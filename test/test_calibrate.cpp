@@ -319,3 +319,86 @@ BOOST_AUTO_TEST_CASE(png_captures_fit_as_exr_captures_do) {
   }
   BOOST_TEST(std::abs(psnr[0] - psnr[1]) < 0.05);
 }
+
+BOOST_AUTO_TEST_CASE(registration_recovers_a_known_camera_warp) {
+  // A camera 1.04× the SLM's scale, turned by 0.6° and shifted by (3.2, −1.7) px, with 1000 photons per pixel. The
+  // display has a focus error, a zero order and a beam but no term that tilts the centred dot pupil, so the dots sit
+  // where the warp puts the SLM's pixels: the fitted homography maps every model corner to the warp's image of it.
+  // 0.1 px: the dots' centroids under shot noise average to a few hundredths of a pixel over 48 dots.
+  holocl::test::Scratch dir("calibrate_register");
+  Optics truth = holocl::test::make_optics(64, 96, {520.0});
+  truth.display.channels.resize(1);
+  DisplayChannel& d = truth.display.channels[0];
+  d.zernike_waves = {{4, 0.3}, {5, -0.15}};
+  d.zero_order = {0.1, 0.05};
+  d.illumination = Illumination{0.02, -0.01, 0.4};
+  truth.validate();
+  Optics nominal = truth;
+  nominal.display = DisplayModel{};
+  ProbeSettings ps;
+  ps.count = 4;
+  ps.dots = true;
+  const CaptureManifest m = write_probes(nominal, ps, dir.path("cal"));
+  BOOST_REQUIRE(m.registration.has_value());
+  BOOST_TEST(m.registration->dots.size() >= 24u);
+  const CaptureManifest back = CaptureManifest::load(dir.path("cal/captures.json"));
+  BOOST_REQUIRE(back.registration.has_value());
+  BOOST_TEST(back.registration->dots.size() == m.registration->dots.size());
+  const double a = 1.04 * std::cos(0.6 * M_PI / 180), b = 1.04 * std::sin(0.6 * M_PI / 180);
+  CameraSettings cam;
+  cam.warp = {a, -b, 3.2, b, a, -1.7, 0, 0, 1};
+  cam.camera_rows = 72;
+  cam.camera_cols = 108;
+  simulate_captures(holocl::test::device(), truth, m, cam);
+  const Image dots = read_exr(m.path_of(m.registration->shot.image));
+  BOOST_TEST(dots.rows == 72u);
+  BOOST_TEST(dots.cols == 108u);
+  const Registration r = register_dots(dots, *m.registration, truth.rows, truth.cols);
+  BOOST_TEST(r.matched >= r.dots * 9 / 10);  // a dot at the camera's edge may be cut
+  BOOST_TEST(r.rms_px < 0.2);
+  for (double x : {0.0, 95.0})
+    for (double y : {0.0, 63.0}) {
+      const double w = r.homography[6] * x + r.homography[7] * y + r.homography[8];
+      const double u = (r.homography[0] * x + r.homography[1] * y + r.homography[2]) / w,
+                   v = (r.homography[3] * x + r.homography[4] * y + r.homography[5]) / w;
+      BOOST_TEST_CONTEXT("corner " << x << ", " << y) {
+        BOOST_TEST(std::abs(u - (a * x - b * y + 3.2)) < 0.1);
+        BOOST_TEST(std::abs(v - (b * x + a * y - 1.7)) < 0.1);
+      }
+    }
+  // The registered captures fit as the SLM-sized ones do: the fitted model predicts held-out captures far better
+  // than the nominal one (the goal's 10 dB).
+  CalibrateSettings s;
+  s.max_noll = 6;
+  s.iterations = 150;
+  s.register_captures = true;
+  const CalibrationResult fit = calibrate(m, nominal, s);
+  BOOST_REQUIRE(fit.registration.has_value());
+  BOOST_TEST_MESSAGE("registered: held-out PSNR nominal " << fit.heldout_psnr_nominal[0] << " dB, fitted "
+                                                          << fit.heldout_psnr_fitted[0] << " dB");
+  BOOST_TEST(fit.heldout_psnr_fitted[0] > fit.heldout_psnr_nominal[0] + 10);
+  // Without --register a capture of the camera's size is refused, and naming the remedy.
+  s.register_captures = false;
+  BOOST_CHECK_EXCEPTION(calibrate(m, nominal, s), Error,
+                        [](const Error& e) { return std::string(e.what()).find("--register") != std::string::npos; });
+}
+
+BOOST_AUTO_TEST_CASE(registration_refuses_a_capture_without_the_dots) {
+  // A uniform capture has no blobs; a manifest without a registration shot cannot be registered. Both are named.
+  const Optics o = holocl::test::make_optics(64, 96, {520.0});
+  RegistrationShot shot;
+  shot.dots = {{10, 10}, {80, 10}, {10, 50}, {80, 50}};
+  Image flat(70, 100, {"Y"});
+  std::fill(flat.data.begin(), flat.data.end(), 0.5f);
+  if (registration_available()) {
+    BOOST_CHECK_EXCEPTION(register_dots(flat, shot, o.rows, o.cols), Error, [](const Error& e) {
+      return std::string(e.what()).find("registration") != std::string::npos &&
+             std::string(e.what()).find("blobs") != std::string::npos;
+    });
+  }
+  CaptureManifest m;
+  m.captures.push_back({"probe.exr", Pupil{0, 0, 0, 5}, "capture.exr"});
+  CalibrateSettings s;
+  s.register_captures = true;
+  BOOST_CHECK_THROW(calibrate(m, o, s), Error);
+}

@@ -11,7 +11,7 @@
 namespace holocl::cli {
 namespace {
 
-std::vector<double> parse_list(const std::string& text, const std::string& what) {
+std::vector<double> parse_list(const std::string& text, const std::string& what, const char* unit = " in mm") {
   std::vector<double> out;
   std::stringstream ss(text);
   std::string item;
@@ -21,7 +21,7 @@ std::vector<double> parse_list(const std::string& text, const std::string& what)
       out.push_back(std::stod(item, &used));
       if (used != item.size()) throw std::invalid_argument(item);
     } catch (const std::exception&) {
-      throw Error(what, "expected comma-separated numbers in mm, got '" + item + "'");
+      throw Error(what, std::string("expected comma-separated numbers") + unit + ", got '" + item + "'");
     }
   }
   if (out.empty()) throw Error(what, "expected at least one number");
@@ -38,6 +38,8 @@ int probes(int argc, char** argv) {
            default_text(ProbeSettings{}.soft_fraction));
   a.option("seed", "random seed", "1");
   a.option("format", "the captures' files the manifest names: exr (float) or png (16-bit)", "exr");
+  a.option("pattern", "random: the probes; dots: also dots.exr, the registration shot for calibrate --register",
+           "random");
   a.required("out", "folder for probe_NNN.exr and captures.json");
   if (!a.parse(argc, argv)) return 0;
   ProbeSettings s;
@@ -49,10 +51,13 @@ int probes(int argc, char** argv) {
   if (a.get("format") != "exr" && a.get("format") != "png")
     throw Error("--format", "expected exr or png, got '" + a.get("format") + "'");
   s.png = a.get("format") == "png";
+  if (a.get("pattern") != "random" && a.get("pattern") != "dots")
+    throw Error("--pattern", "expected random or dots, got '" + a.get("pattern") + "'");
+  s.dots = a.get("pattern") == "dots";
   const Optics optics = a.has("optics") ? Optics::load(a.get("optics")) : Optics{};
   const CaptureManifest m = write_probes(optics, s, a.get("out"));
-  std::printf("wrote %zu probe phases and %zu captures to take in %s/captures.json\n", s.count, m.captures.size(),
-              a.get("out").c_str());
+  std::printf("wrote %zu probe phases%s and %zu captures to take in %s/captures.json\n", s.count,
+              s.dots ? " and the registration dots" : "", m.captures.size() + (s.dots ? 1 : 0), a.get("out").c_str());
   return 0;
 }
 HOLOCL_VERB("probes", "write probe phases and the capture manifest for calibrating a display", probes);
@@ -67,9 +72,25 @@ int capture(int argc, char** argv) {
            default_text(std::size_t(CameraSettings{}.bits)));
   a.option("full-well", "ADC full scale in units of --photons", default_text(CameraSettings{}.full_well));
   a.option("seed", "noise seed", "1");
+  a.option("camera-size", "the camera's ROWSxCOLS (default: the SLM's)");
+  a.option("warp",
+           "model pixel -> camera pixel: 6 affine numbers a,b,c,d,e,f (u = a x + b y + c, v = d x + e y + f) "
+           "or a homography's 9, row-major");
   a.option("device", "device filter (else $HOLOCL_DEVICE)");
   if (!a.parse(argc, argv)) return 0;
   CameraSettings s;
+  if (a.has("warp")) {
+    const std::vector<double> w = parse_list(a.get("warp"), "--warp", "");
+    if (w.size() != 6 && w.size() != 9)
+      throw Error("--warp", "expected 6 (affine) or 9 (homography) numbers, got " + std::to_string(w.size()));
+    std::copy(w.begin(), w.end(), s.warp.begin());
+    if (w.size() == 6) s.warp[6] = 0, s.warp[7] = 0, s.warp[8] = 1;
+  }
+  if (a.has("camera-size")) {
+    const auto [rows, cols] = parse_dims(a.get("camera-size"), "--camera-size", false, 8, 16384);
+    s.camera_rows = rows;
+    s.camera_cols = cols;
+  }
   s.photons = a.get_double("photons", 1e-9, 1e9);
   s.read_noise = a.get_double("read-noise", 0, 1e6);
   s.bits = int(a.get_int("bits", 8, 16));
@@ -81,7 +102,7 @@ int capture(int argc, char** argv) {
   Device dev = Device::select(a.get("device"));
   const double t0 = now_s();
   simulate_captures(dev, truth, m, s);
-  std::printf("wrote %zu simulated captures (%.1f s)\n", m.captures.size(), now_s() - t0);
+  std::printf("wrote %zu simulated captures (%.1f s)\n", m.captures.size() + (m.registration ? 1 : 0), now_s() - t0);
   return 0;
 }
 HOLOCL_VERB("capture", "the simulated camera: render a capture manifest through a display model, with noise", capture);
@@ -98,6 +119,7 @@ int calibrate_verb(int argc, char** argv) {
   a.option("holdout", "fraction of captures held out and scored", default_text(CalibrateSettings{}.holdout));
   a.option("iterations", "Adam iterations per colour", default_text(CalibrateSettings{}.iterations));
   a.option("saturation", "capture value of a full-scale (saturated) pixel, masked", "1");
+  a.flag("register", "register the captures onto the model grid from the manifest's dot capture (needs OpenCV)");
   a.required("out", "fitted optics JSON; calibration.json and calibration.png are written beside it");
   if (!a.parse(argc, argv)) return 0;
   CalibrateSettings s;
@@ -107,6 +129,7 @@ int calibrate_verb(int argc, char** argv) {
   s.holdout = a.get_double("holdout", 0, 0.9);
   s.iterations = std::size_t(a.get_int("iterations", 0, 100000));
   s.saturation = a.get_double("saturation", 1e-30, 1e30);
+  s.register_captures = a.is_set("register");
   const std::string out = a.get("out");
   check_output_file(out, "--out");
   const std::filesystem::path dir = std::filesystem::path(out).parent_path();
@@ -123,6 +146,9 @@ int calibrate_verb(int argc, char** argv) {
   write_text_atomically(json_path, calibration_json(r, s));
   write_calibration_png(png_path, r);
   for (const std::string& note : r.notes) std::printf("note: %s\n", note.c_str());
+  if (r.registration)
+    std::printf("registration: %zu of %zu dots matched, %.3f px RMS, camera %zux%zu\n", r.registration->matched,
+                r.registration->dots, r.registration->rms_px, r.registration->camera_rows, r.registration->camera_cols);
   for (std::size_t c = 0; c < nominal.channels(); ++c)
     std::printf("%-2s held-out PSNR: nominal %.2f dB, fitted %.2f dB\n", nominal.channel_name(c).c_str(),
                 r.heldout_psnr_nominal[c], r.heldout_psnr_fitted[c]);

@@ -181,5 +181,12 @@ row D16 "holocl calibrate: error: --fit: unknown term 'lens': expected a comma-s
   "$holocl" calibrate --manifest missing.json --optics grey.json --fit zernike,lens --out fitted.json
 row D17 "holocl capture: error: --bits: expected an integer in [8, 16], got 20" x \
   "$holocl" capture --optics grey.json --manifest missing.json --bits 20
+ok setup_probes cal_plain/captures.json "$holocl" probes --optics grey.json --count 1 --out cal_plain
+row D18 "holocl calibrate: error: --register: the manifest has no registration shot: expected one from \`holocl probes --pattern dots\`, its capture taken by the same camera" fitted.json \
+  "$holocl" calibrate --manifest cal_plain/captures.json --optics grey.json --register --out fitted.json
+row D19 "holocl capture: error: --warp: expected 6 (affine) or 9 (homography) numbers, got 3" x \
+  "$holocl" capture --optics grey.json --manifest cal_plain/captures.json --warp 1,0,0
+row D20 "holocl probes: error: --pattern: expected random or dots, got 'grid'" cal \
+  "$holocl" probes --optics grey.json --pattern grid --out cal
 
 finish

@@ -17,7 +17,7 @@ from __future__ import annotations
 import copy as _copy
 import dataclasses as _dataclasses
 import threading as _threading
-from typing import Any, Callable, List, Optional, Sequence, Union
+from typing import Any, Callable, List, Optional, Sequence, Tuple, Union
 
 from . import _holocl
 from ._holocl import (  # noqa: F401  (re-exported API)
@@ -73,6 +73,7 @@ from ._holocl import (  # noqa: F401  (re-exported API)
     read_lightfield,
     read_lightfield_info,
     read_phase_exr,
+    registration_available,
     render_scene,
     resample_pixels,
     resample_views,
@@ -382,26 +383,34 @@ _DEFAULT_FIT = "zernike,zero-order,illumination,offset"
 
 
 def probes(optics: Optics, out_dir: str, count: int = 12, grid: int = 3, foci_mm: Sequence[float] = (0.0, 10.0),
-           soft: float = 0.125, seed: int = 1, png: bool = False) -> CaptureManifest:
+           soft: float = 0.125, seed: int = 1, png: bool = False, pattern: str = "random") -> CaptureManifest:
     """Writes `count` random probe phases and captures.json into out_dir (`holocl probes`): each probe through
     grid × grid pupils tiling the largest eyebox at each focus, soft-edged by `soft` of the diameter; the captures
-    are named .png (16-bit) with png=True, else .exr."""
-    return _holocl._write_probes(optics, out_dir, count, grid, list(foci_mm), soft, seed, png)
+    are named .png (16-bit) with png=True, else .exr. pattern="dots" also writes dots.exr and the manifest's
+    registration shot, for calibrate(register=True)."""
+    if pattern not in ("random", "dots"):
+        raise ValueError(f"pattern: expected 'random' or 'dots', got {pattern!r}")
+    return _holocl._write_probes(optics, out_dir, count, grid, list(foci_mm), soft, seed, png, pattern == "dots")
 
 
 def capture(manifest: Union[CaptureManifest, str], optics: Optics, photons: float = 1000, read_noise: float = 2,
-            bits: int = 12, full_well: float = 4, seed: int = 1, device: Union[Device, str, None] = None) -> None:
+            bits: int = 12, full_well: float = 4, seed: int = 1, device: Union[Device, str, None] = None,
+            warp: Optional[Sequence[float]] = None, camera_size: Optional[Tuple[int, int]] = None) -> None:
     """The simulated camera (`holocl capture`): renders every entry of the manifest through `optics`' display model
-    with shot and read noise and a `bits`-bit ADC (full scale full_well × photons), writing the captures."""
+    with shot and read noise and a `bits`-bit ADC (full scale full_well × photons), writing the captures. warp: the
+    camera's placement, model pixel (column, row) -> camera pixel, 6 affine or 9 homography numbers (row-major);
+    camera_size: its (rows, cols), default the SLM's."""
     m = CaptureManifest.load(manifest) if isinstance(manifest, str) else manifest
-    _holocl._simulate_captures(_device(device), optics, m, photons, read_noise, bits, full_well, seed)
+    w = list(warp) if warp is not None else [1.0, 0.0, 0.0, 0.0, 1.0, 0.0]
+    rows, cols = camera_size if camera_size is not None else (0, 0)
+    _holocl._simulate_captures(_device(device), optics, m, photons, read_noise, bits, full_well, seed, w, rows, cols)
 
 
 def calibrate(manifest: Union[CaptureManifest, str, None] = None, optics: Optional[Optics] = None, *,
               capture: Optional[Callable[[Any, Pupil], Any]] = None, fit: str = _DEFAULT_FIT, max_noll: int = 15,
               holdout: float = 0.25, iterations: int = 300, saturation: float = 1.0, map_grid: int = 8,
               map_path: Optional[str] = None, progress: Optional[Callable[[int, int, float, float], None]] = None,
-              count: int = 12, work_dir: Optional[str] = None) -> CalibrationResult:
+              count: int = 12, work_dir: Optional[str] = None, register: bool = False) -> CalibrationResult:
     """Fits the display terms of `optics` (the nominal display) to camera captures (`holocl calibrate`).
 
     Either from a manifest (captures.json, or a CaptureManifest) whose images exist, or with a live camera:
@@ -410,7 +419,8 @@ def calibrate(manifest: Union[CaptureManifest, str, None] = None, optics: Option
     are written to work_dir (a temporary folder if None), fn is called once per entry, and the images are kept
     there beside the manifest. fit "…,map" also fits a map_grid × map_grid free-form Fourier map, written to
     map_path (default: fitted_map.exr beside the manifest). progress(channel, iteration, loss, held-out PSNR dB) is
-    called every few iterations.
+    called every few iterations. register=True registers the captures onto the model grid from the manifest's dot
+    capture (`holocl probes --pattern dots`; needs a holocl built with OpenCV) and takes captures of any one size.
     Returns a CalibrationResult: .fitted (optics every function takes), held-out PSNRs, .json(), .write_png().
     """
     if optics is None:
@@ -436,7 +446,8 @@ def calibrate(manifest: Union[CaptureManifest, str, None] = None, optics: Option
         m = CaptureManifest.load(manifest) if isinstance(manifest, str) else manifest
     if map_path is None:  # beside the manifest
         map_path = m.path_of("fitted_map.exr")
-    return _holocl._calibrate(m, optics, fit, max_noll, holdout, iterations, saturation, map_grid, map_path, progress)
+    return _holocl._calibrate(m, optics, fit, max_noll, holdout, iterations, saturation, map_grid, map_path, register,
+                              progress)
 
 
 # --- optimization and evaluation --------------------------------------------------------------------------------

@@ -49,6 +49,21 @@ void bind_calibration_types(nb::module_& m) {
       .def_prop_ro("saturated", [](const PyCalibration& c) { return c.result.saturated; })
       .def_prop_ro("seconds", [](const PyCalibration& c) { return c.result.seconds; })
       .def_prop_ro("notes", [](const PyCalibration& c) { return c.result.notes; })
+      .def_prop_ro(
+          "registration",
+          [](const PyCalibration& c) -> nb::object {
+            if (!c.result.registration) return nb::none();
+            const Registration& r = *c.result.registration;
+            nb::dict d;
+            d["homography"] = std::vector<double>(r.homography.begin(), r.homography.end());
+            d["camera_rows"] = r.camera_rows;
+            d["camera_cols"] = r.camera_cols;
+            d["dots"] = r.dots;
+            d["matched"] = r.matched;
+            d["rms_px"] = r.rms_px;
+            return d;
+          },
+          "with register=True: the camera's homography (model pixel -> camera pixel), dots matched, RMS px")
       .def(
           "json", [](const PyCalibration& c) { return calibration_json(c.result, c.settings); },
           "calibration.json, as `holocl calibrate` writes it")
@@ -64,10 +79,12 @@ void bind_calibration_types(nb::module_& m) {
 
 void bind_calibrate(nb::module_& m) {
   bind_calibration_types(m);
+  m.def("registration_available", &registration_available,
+        "True when this holocl was built with OpenCV: calibrate(register=True) needs it");
   m.def(
       "_write_probes",
       [](const Optics& optics, const std::string& out_dir, std::size_t count, std::size_t grid,
-         const std::vector<double>& foci, double soft, std::uint64_t seed, bool png) {
+         const std::vector<double>& foci, double soft, std::uint64_t seed, bool png, bool dots) {
         ProbeSettings s;
         s.count = count;
         s.grid = grid;
@@ -75,33 +92,42 @@ void bind_calibrate(nb::module_& m) {
         s.soft_fraction = soft;
         s.seed = seed;
         s.png = png;
+        s.dots = dots;
         nb::gil_scoped_release r;
         return check_args([&] { return write_probes(optics, s, out_dir); });
       },
       nb::arg("optics"), nb::arg("out_dir"), nb::arg("count"), nb::arg("grid"), nb::arg("foci"), nb::arg("soft"),
-      nb::arg("seed"), nb::arg("png"));
+      nb::arg("seed"), nb::arg("png"), nb::arg("dots"));
   m.def(
       "_simulate_captures",
       [](DevicePtr d, const Optics& truth, const CaptureManifest& manifest, double photons, double read_noise, int bits,
-         double full_well, std::uint64_t seed) {
+         double full_well, std::uint64_t seed, const std::vector<double>& warp, std::size_t camera_rows,
+         std::size_t camera_cols) {
         CameraSettings s;
         s.photons = photons;
         s.read_noise = read_noise;
         s.bits = bits;
         s.full_well = full_well;
         s.seed = seed;
+        if (warp.size() != 6 && warp.size() != 9)
+          throw nb::value_error("warp: expected 6 (affine) or 9 (homography) numbers, model pixel -> camera pixel");
+        std::copy(warp.begin(), warp.end(), s.warp.begin());
+        if (warp.size() == 6) s.warp[6] = 0, s.warp[7] = 0, s.warp[8] = 1;
+        s.camera_rows = camera_rows;
+        s.camera_cols = camera_cols;
         nb::gil_scoped_release r;
         check_args([&] { check_capture_inputs(truth, manifest, s); });
         std::lock_guard<std::recursive_mutex> lock(d->mutex);
         simulate_captures(d->device, truth, manifest, s);
       },
       nb::arg("device"), nb::arg("optics"), nb::arg("manifest"), nb::arg("photons"), nb::arg("read_noise"),
-      nb::arg("bits"), nb::arg("full_well"), nb::arg("seed"));
+      nb::arg("bits"), nb::arg("full_well"), nb::arg("seed"), nb::arg("warp"), nb::arg("camera_rows"),
+      nb::arg("camera_cols"));
   m.def(
       "_calibrate",
       [](const CaptureManifest& manifest, const Optics& nominal, const std::string& fit, int max_noll, double holdout,
          std::size_t iterations, double saturation, std::size_t map_grid, const std::string& map_path,
-         std::function<void(std::size_t, std::size_t, double, double)> progress) {
+         bool register_captures, std::function<void(std::size_t, std::size_t, double, double)> progress) {
         PyCalibration out;
         CalibrateSettings& s = out.settings;
         s.terms = check_args([&] { return parse_fit_terms(fit, "fit"); });
@@ -111,6 +137,7 @@ void bind_calibrate(nb::module_& m) {
         s.saturation = saturation;
         s.map_grid = map_grid;
         s.map_path = map_path;
+        s.register_captures = register_captures;
         if (progress)
           s.progress = [progress](std::size_t c, std::size_t t, double loss, double psnr) {
             nb::gil_scoped_acquire g;
@@ -125,7 +152,7 @@ void bind_calibrate(nb::module_& m) {
       },
       nb::arg("manifest"), nb::arg("optics"), nb::arg("fit"), nb::arg("max_noll"), nb::arg("holdout"),
       nb::arg("iterations"), nb::arg("saturation"), nb::arg("map_grid"), nb::arg("map_path"),
-      nb::arg("progress").none());
+      nb::arg("register_captures"), nb::arg("progress").none());
 }
 
 }  // namespace holocl::py

@@ -37,6 +37,24 @@ def test_manifest_form_recovers_the_hidden_display(workdir):
     assert (workdir / "calibration.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.skipif(not holocl.registration_available(), reason="holocl built without OpenCV")
+def test_registered_camera_of_another_size(workdir):
+    # A camera 1.05x the SLM's scale, shifted by (2.5, -1.5) px, 60x80 pixels: the dots are all found, the
+    # homography's scale is the warp's (0.01: the fit's RMS is a few hundredths of a pixel) and the registered
+    # captures fit 10 dB above the ideal model. HIDDEN tilts the dot pupil, so the translation is not compared.
+    nominal, hidden = optics(), optics(HIDDEN)
+    m = holocl.probes(nominal, str(workdir / "cal"), count=4, pattern="dots")
+    holocl.capture(m, hidden, photons=1e5, bits=16, warp=[1.05, 0, 2.5, 0, 1.05, -1.5], camera_size=(30, 40))
+    with pytest.raises(ValueError, match="--register"):
+        holocl.calibrate(m, nominal, max_noll=6, iterations=5)
+    r = holocl.calibrate(m, nominal, max_noll=6, iterations=200, register=True)
+    reg = r.registration
+    assert reg["matched"] == reg["dots"] and reg["camera_rows"] == 30 and reg["camera_cols"] == 40
+    assert abs(reg["homography"][0] - 1.05) < 0.01 and abs(reg["homography"][4] - 1.05) < 0.01
+    assert r.heldout_psnr_fitted[0] > r.heldout_psnr_nominal[0] + 10
+    assert json.loads(r.json())["registration"]["matched"] == reg["matched"]
+
+
 def test_live_camera_form_calls_the_camera_once_per_entry(workdir):
     nominal, hidden = optics(), optics(HIDDEN)
     calls = []

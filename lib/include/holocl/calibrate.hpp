@@ -7,8 +7,10 @@
 // The fit runs on the host in double precision (FFTW), one colour at a time, with hand-written adjoints: the
 // display model's forward pass for one colour is the device model's (CoherentModel::view, single spectral line),
 // which test_calibrate checks, and its parameters are few (tens), so no device work is needed to move them.
+#include <array>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,10 +29,19 @@ struct CaptureEntry {
   std::string image;  ///< the capture: float EXR with the optics' channels, or an 8- or 16-bit PNG
 };
 
-/// captures.json: {"captures": [{"phase": …, "pupil": {"x", "y", "z", "d"}, "image": …}, …]}, paths relative to it.
+/// The registration shot (docs/calibration.md, "Registration"): a dot grid shown once through a centred, focused
+/// pupil, from whose capture `calibrate --register` fits the camera's homography onto the model grid.
+struct RegistrationShot {
+  CaptureEntry shot;                        ///< the dot phase, its pupil, its capture
+  std::vector<std::array<double, 2>> dots;  ///< dot centres in model pixels (column, row), pixel centres integers
+};
+
+/// captures.json: {"captures": [{"phase": …, "pupil": {"x", "y", "z", "d"}, "image": …}, …]}, paths relative to it;
+/// optionally "registration": {"phase", "pupil", "image", "dots": [[column, row], …]}.
 struct CaptureManifest {
   std::string dir;  ///< the manifest's folder
   std::vector<CaptureEntry> captures;
+  std::optional<RegistrationShot> registration;
 
   std::string path_of(const std::string& relative) const;
   /// Errors name the file and the entry ("cal/captures.json: captures[3].pupil.d").
@@ -48,6 +59,9 @@ struct ProbeSettings {
   double soft_fraction = 0.125;
   std::uint64_t seed = 1;
   bool png = false;  ///< name the captures capture_*.png (a 16-bit PNG each) instead of .exr
+  /// Also write dots.exr, a dot grid (flat phase in the dots, a π checkerboard around them that the pupil stops),
+  /// and the manifest's registration shot (`probes --pattern dots`).
+  bool dots = false;
 };
 
 /// Writes `count` probe phases (probe_000.exr …, uniform in [0, 2π) per pixel and colour) and captures.json into
@@ -64,6 +78,10 @@ struct CameraSettings {
   int bits = 12;          ///< ADC bits, 8 to 16
   double full_well = 4;   ///< full scale in units of `photons`
   std::uint64_t seed = 1;
+  /// Where the camera sits: a homography, row-major, from model pixels (column, row, 1) to camera pixels, each
+  /// camera pixel the band-limited model image sampled at its preimage (Lanczos-4; dark outside the model grid).
+  std::array<double, 9> warp = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  std::size_t camera_rows = 0, camera_cols = 0;  ///< the camera's size; 0: the SLM's
 };
 
 /// Renders every manifest entry through `truth`'s display terms on `device` and writes each capture to its `image`
@@ -76,6 +94,27 @@ void simulate_captures(Device& device, const Optics& truth, const CaptureManifes
 /// file against `truth`): a front end calls it before selecting a device.
 void check_capture_inputs(const Optics& truth, const CaptureManifest& manifest, const CameraSettings& settings);
 
+/// The camera's registration onto the model grid, from the dot capture.
+struct Registration {
+  std::array<double, 9> homography = {1, 0, 0, 0, 1, 0, 0, 0, 1};  ///< model pixel → camera pixel, row-major
+  std::size_t camera_rows = 0, camera_cols = 0;
+  std::size_t dots = 0, matched = 0;  ///< dots in the pattern, and matched to a detected blob
+  double rms_px = 0;                  ///< RMS distance of the matched blobs from the fitted dots, camera pixels
+};
+
+/// True when this holocl was built with OpenCV (registration needs it; HOLOCL_OPENCV in CMake).
+bool registration_available();
+/// Finds the dots of `shot` in `capture` (any size; its middle channel, G of R, G, B: each colour's tilt shifts its
+/// own dots, and that colour's tilt becomes the camera's), matches them to the pattern and fits the
+/// homography by least squares (normalized DLT). The camera must see the whole dot grid, upright to within a few
+/// degrees, at any scale and position. Errors name `where` and say how many dots were found and matched.
+Registration register_dots(const Image& capture, const RegistrationShot& shot, std::size_t rows, std::size_t cols,
+                           const std::string& where = "registration");
+/// `capture` (the camera's size) resampled onto the model grid through `r` (Lanczos-4); `valid` (if given) receives
+/// per model pixel 1 where the camera saw all of its interpolation support, else 0.
+Image resample_to_model(const Image& capture, const Registration& r, std::size_t rows, std::size_t cols,
+                        std::vector<std::uint8_t>* valid = nullptr);
+
 enum class FitTerm { zernike, zero_order, illumination, offset, focus, map };
 /// "zernike,zero-order,illumination,offset,focus,map" (any subset, or "none": score only); errors name `what`.
 std::vector<FitTerm> parse_fit_terms(const std::string& list, const std::string& what = "--fit");
@@ -87,6 +126,9 @@ struct CalibrateSettings {
   double holdout = 0.25;  ///< fraction of captures kept out of the fit and scored
   std::size_t iterations = 300;
   double saturation = 1.0;  ///< capture values at or above this are masked (a full-scale pixel)
+  /// Fit the camera's homography from the manifest's registration shot and resample every capture onto the model
+  /// grid before the fit (captures of any one size; model pixels the camera does not see are masked).
+  bool register_captures = false;
   /// The free-form Fourier map (FitTerm::map): map_grid × map_grid samples of amplitude and phase per colour,
   /// fitted after the parametric terms, written as an EXR to map_path (which the fitted optics then name).
   std::size_t map_grid = 8;
@@ -110,7 +152,8 @@ struct CalibrationResult {
   std::vector<double> heldout_psnr_nominal, heldout_psnr_fitted;  ///< per channel, mean over held-out captures
   std::size_t saturated = 0;
   double seconds = 0;
-  std::vector<std::string> notes;  ///< what the fit decided (a term it could not tell apart from another)
+  std::vector<std::string> notes;            ///< what the fit decided (a term it could not tell apart from another)
+  std::optional<Registration> registration;  ///< when settings.register_captures
   /// A few held-out captures, for calibration.png: per example the capture, nominal and fitted predictions.
   struct Example {
     std::size_t entry = 0;

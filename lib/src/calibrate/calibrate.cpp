@@ -1,11 +1,13 @@
 // The display fit (docs/calibration.md, "The fit"): every capture read and checked, then per colour Adam on the
 // display terms with the host model's adjoint, the exposure gains solved in closed form.
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <functional>
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "calibrate/channel_fit.hpp"
@@ -30,24 +32,29 @@ struct CaptureSet {
   std::map<std::string, std::vector<float>> phases;  ///< [channels][rows][cols] radians
   std::vector<Image> images;                         ///< per entry, the optics' channel order
   std::vector<std::vector<std::uint8_t>> masks;      ///< per entry, [channels][rows][cols]
-  std::vector<std::size_t> saturated;
+  std::vector<std::size_t> saturated;                ///< per entry, the capture's saturated samples
   std::vector<bool> held_out;
+  std::optional<Registration> registration;
 };
 
-Image read_capture(const std::string& path, const Optics& optics, const std::string& where) {
+// A capture in the optics' channel order, of rows × cols (the SLM's size, or with registration the camera's).
+Image read_capture(const std::string& path, const Optics& optics, const std::string& where, std::size_t rows,
+                   std::size_t cols, bool registered) {
   Image raw;
   try {
     raw = detail::is_png_path(path) ? read_png(path) : read_exr(path);
   } catch (const Error& e) {  // the reader names the file and the fault; the entry is named here
     throw Error(where, e.what());
   }
-  if (raw.rows != optics.rows || raw.cols != optics.cols)
+  if (rows != 0 && (raw.rows != rows || raw.cols != cols))
     throw Error(where, path + " is " + std::to_string(raw.rows) + "×" + std::to_string(raw.cols) + ": expected " +
-                           std::to_string(optics.rows) + "×" + std::to_string(optics.cols) +
-                           " (the SLM's size; a camera image must be registered onto the model grid first)");
+                           std::to_string(rows) + "×" + std::to_string(cols) +
+                           (registered ? " (the dot capture's size: one camera takes every capture)"
+                                       : " (the SLM's size; a camera image needs --register and a registration shot "
+                                         "from `holocl probes --pattern dots`)"));
   std::vector<std::string> names;
   for (std::size_t c = 0; c < optics.channels(); ++c) names.push_back(optics.channel_name(c));
-  Image out(optics.rows, optics.cols, names);
+  Image out(raw.rows, raw.cols, names);
   for (std::size_t c = 0; c < optics.channels(); ++c) {
     const std::string& name = names[c];
     auto it = std::find(raw.channels.begin(), raw.channels.end(), name);
@@ -62,37 +69,68 @@ Image read_capture(const std::string& path, const Optics& optics, const std::str
   return out;
 }
 
+// Finite and ≥ 0, and not saturated everywhere in a channel; returns 1 per saturated sample.
+std::vector<std::uint8_t> saturated_samples(const Image& img, const Optics& optics, const CalibrateSettings& s,
+                                            const std::string& path, const std::string& where) {
+  const std::size_t px = img.pixels();
+  std::vector<std::uint8_t> sat(img.data.size(), 0);
+  for (std::size_t c = 0; c < optics.channels(); ++c) {
+    std::size_t sat_c = 0;
+    for (std::size_t k = 0; k < px; ++k) {
+      const float v = img.channel(c)[k];
+      if (!std::isfinite(v) || v < 0)
+        throw Error(where, path + " has a " + (std::isfinite(v) ? "negative" : "non-finite") + " value in channel " +
+                               optics.channel_name(c) + ": expected intensities ≥ 0");
+      if (v >= s.saturation) {
+        sat[c * px + k] = 1;
+        ++sat_c;
+      }
+    }
+    if (sat_c == px)
+      throw Error(where, path + " is saturated everywhere in channel " + optics.channel_name(c) +
+                             ": expected a shorter exposure");
+  }
+  return sat;
+}
+
 CaptureSet read_captures(const CaptureManifest& m, const Optics& optics, const CalibrateSettings& s) {
   CaptureSet set;
   set.phases = detail::read_probe_phases(m, optics);
   const std::size_t n = m.captures.size(), px = optics.rows * optics.cols;
+  std::size_t rows = optics.rows, cols = optics.cols;
+  if (s.register_captures) {
+    if (!m.registration)
+      throw Error("--register",
+                  "the manifest has no registration shot: expected one from `holocl probes --pattern "
+                  "dots`, its capture taken by the same camera");
+    const std::string path = m.path_of(m.registration->shot.image);
+    const Image dots = read_capture(path, optics, "registration.image", 0, 0, true);
+    saturated_samples(dots, optics, s, path, "registration.image");
+    set.registration = register_dots(dots, *m.registration, optics.rows, optics.cols, "registration: " + path);
+    rows = dots.rows;
+    cols = dots.cols;
+  }
   for (std::size_t i = 0; i < n; ++i) {
     const CaptureEntry& e = m.captures[i];
-    const std::string where = "captures[" + std::to_string(i) + "]";
-    Image img = read_capture(m.path_of(e.image), optics, where + ".image");
-    std::vector<std::uint8_t> mask(img.data.size(), 1);
-    std::size_t saturated = 0;
-    for (std::size_t c = 0; c < optics.channels(); ++c) {
-      std::size_t sat_c = 0;
-      for (std::size_t k = 0; k < px; ++k) {
-        const float v = img.channel(c)[k];
-        if (!std::isfinite(v) || v < 0)
-          throw Error(where + ".image", m.path_of(e.image) + " has a " +
-                                            (std::isfinite(v) ? "negative" : "non-finite") + " value in channel " +
-                                            optics.channel_name(c) + ": expected intensities ≥ 0");
-        if (v >= s.saturation) {
-          mask[c * px + k] = 0;
-          ++sat_c;
-        }
-      }
-      if (sat_c == px)
-        throw Error(where + ".image", m.path_of(e.image) + " is saturated everywhere in channel " +
-                                          optics.channel_name(c) + ": expected a shorter exposure");
-      saturated += sat_c;
+    const std::string where = "captures[" + std::to_string(i) + "].image", path = m.path_of(e.image);
+    Image img = read_capture(path, optics, where, rows, cols, set.registration.has_value());
+    const std::vector<std::uint8_t> sat = saturated_samples(img, optics, s, path, where);
+    std::vector<std::uint8_t> mask(px * optics.channels(), 1);
+    if (set.registration) {  // a model pixel is kept where the camera saw its support and none of it saturated
+      std::vector<std::uint8_t> valid;
+      Image flags(img.rows, img.cols, img.channels);
+      std::copy(sat.begin(), sat.end(), flags.data.begin());
+      const Image near_saturated = resample_to_model(flags, *set.registration, optics.rows, optics.cols);
+      img = resample_to_model(img, *set.registration, optics.rows, optics.cols, &valid);
+      for (std::size_t c = 0; c < optics.channels(); ++c)
+        for (std::size_t k = 0; k < px; ++k)
+          mask[c * px + k] = valid[k] && std::fabs(near_saturated.channel(c)[k]) < 1e-6f;
+    } else {
+      for (std::size_t k = 0; k < mask.size(); ++k) mask[k] = !sat[k];
     }
     set.images.push_back(std::move(img));
     set.masks.push_back(std::move(mask));
-    set.saturated.push_back(saturated);
+    set.saturated.push_back(std::size_t(std::count(sat.begin(), sat.end(), std::uint8_t(1))));
     set.held_out.push_back(s.holdout > 0 && std::floor(double(i + 1) * s.holdout) > std::floor(double(i) * s.holdout));
   }
   return set;
@@ -125,10 +163,17 @@ std::vector<detail::Probe> probes_of(const CaptureManifest& m, const CaptureSet&
 // Adam on the channel's variables, each with its own step (waves, field amplitude, beam shape, mm; the map's
 // amplitude and radians), the step decaying on a cosine to 1/20 of its start. `map_only`: the second stage, which
 // moves the free-form map alone so that it takes what the parametric terms leave, not what they explain.
+//
+// `coupling` (registered captures): per Zernike variable the x and y tilt it makes at the dot pupil, in units of
+// Z2's and Z3's there. Registration put every colour's dots where the nominal model has them, so the captures fix
+// each colour's tilt at that pupil, and a coma moved alone would shift them: the steps move Z2 and Z3 with each term
+// so that this local tilt changes only by the tilts' own steps (a change of variables, its gradient transformed).
 class ParamAdam {
  public:
-  ParamAdam(const std::vector<FitTerm>& terms, const ChannelParams& p, std::size_t iterations, bool map_only)
-      : iterations_(iterations) {
+  using Coupling = std::function<std::vector<std::array<double, 2>>(const ChannelParams&)>;
+  ParamAdam(const std::vector<FitTerm>& terms, const ChannelParams& p, std::size_t iterations, bool map_only,
+            Coupling coupling = nullptr)
+      : iterations_(iterations), coupling_(std::move(coupling)) {
     auto add = [&](bool on, double step) {
       step_.push_back(on ? step : 0.0);
       m_.push_back(0);
@@ -163,6 +208,9 @@ class ParamAdam {
       x.push_back(&p.map_phase[k]);
       d.push_back(g.map_phase.empty() ? 0.0 : g.map_phase[k]);
     }
+    const std::vector<double> before = p.waves;
+    const std::vector<std::array<double, 2>> k = coupling_ ? coupling_(p) : std::vector<std::array<double, 2>>{};
+    for (std::size_t j = 2; j < k.size(); ++j) d[j] -= k[j][0] * d[0] + k[j][1] * d[1];
     const double decay =
         0.05 + 0.95 * 0.5 * (1 + std::cos(M_PI * double(t) / double(std::max<std::size_t>(1, iterations_))));
     const double b1 = 0.9, b2 = 0.999, c1 = 1 - std::pow(b1, double(t + 1)), c2 = 1 - std::pow(b2, double(t + 1));
@@ -172,6 +220,10 @@ class ParamAdam {
       v_[i] = b2 * v_[i] + (1 - b2) * d[i] * d[i];
       *x[i] -= step_[i] * decay * (m_[i] / c1) / (std::sqrt(v_[i] / c2) + 1e-30);
     }
+    for (std::size_t j = 2; j < k.size(); ++j) {
+      p.waves[0] -= k[j][0] * (p.waves[j] - before[j]);
+      p.waves[1] -= k[j][1] * (p.waves[j] - before[j]);
+    }
     p.zero = {re, im};
     p.kappa = std::max(p.kappa, 1e-3);  // a Gaussian, however wide: the beam's centre stays defined
     for (double& a : p.map_amplitude) a = std::max(a, 0.0);
@@ -179,8 +231,26 @@ class ParamAdam {
 
  private:
   std::size_t iterations_;
+  Coupling coupling_;
   std::vector<double> step_, m_, v_;
 };
+
+// Per fitted Zernike term (Noll 2, 3, then the rest) its x and y tilt at the registration pupil's centre in colour
+// c's Fourier plane (moved by the pupil offset fitted so far), over Z2's and Z3's (2x/R and 2y/R there).
+std::vector<std::array<double, 2>> tilt_coupling(const Optics& optics, std::size_t c, const std::vector<int>& noll,
+                                                 const Pupil& dots, const ChannelParams& p) {
+  if (noll.size() < 2 || noll[0] != 2 || noll[1] != 3) return {};
+  const double radius = optics.eyebox_mm(c) / std::sqrt(2.0), h = 1e-4 * radius;
+  const double x = dots.x + p.dx, y = dots.y + p.dy;
+  auto z = [&](int j, double X, double Y) { return zernike(j, std::hypot(X, Y) / radius, std::atan2(Y, X)); };
+  std::vector<std::array<double, 2>> out(noll.size(), {0.0, 0.0});
+  for (std::size_t k = 2; k < noll.size(); ++k) {
+    const double gx = (z(noll[k], x + h, y) - z(noll[k], x - h, y)) / (2 * h),
+                 gy = (z(noll[k], x, y + h) - z(noll[k], x, y - h)) / (2 * h);
+    out[k] = {gx / (2 / radius), gy / (2 / radius)};
+  }
+  return out;
+}
 
 // The mean of the finite values (a shot without light through the pupil in a colour has no score).
 double mean_of(const std::vector<double>& v) {
@@ -303,6 +373,7 @@ CalibrationResult calibrate(const CaptureManifest& manifest, const Optics& nomin
     throw Error("--holdout", "keeps no capture out of " + std::to_string(training) + ": expected a larger fraction");
 
   init_result(result, manifest, set, nominal);
+  result.registration = set.registration;
   auto keeper = [&](std::size_t c, bool fitted) {
     return [&result, c, fitted](const detail::Shot& shot, const std::vector<double>& pred) {
       for (CalibrationResult::Example& ex : result.examples)
@@ -336,7 +407,12 @@ CalibrationResult calibrate(const CaptureManifest& manifest, const Optics& nomin
     const bool map = has(terms, FitTerm::map);
     for (int stage = 0; stage < (map ? 2 : 1); ++stage) {
       if (stage == 0 && params == (map ? 2 * map_grid * map_grid : 0)) continue;  // nothing parametric to fit
-      ParamAdam adam(terms, p, s.iterations, stage == 1);
+      ParamAdam::Coupling coupling;
+      if (set.registration)
+        coupling = [&, c](const ChannelParams& q) {
+          return tilt_coupling(nominal, c, noll, manifest.registration->shot.pupil, q);
+        };
+      ParamAdam adam(terms, p, s.iterations, stage == 1, coupling);
       run_stage(fit, probes, p, adam, s, c);
     }
     score(p, true);
@@ -381,10 +457,18 @@ std::string calibration_json(const CalibrationResult& r, const CalibrateSettings
                 {"max_noll", s.max_noll},
                 {"holdout", s.holdout},
                 {"iterations", s.iterations},
-                {"saturation", s.saturation}}},
+                {"saturation", s.saturation},
+                {"register", s.register_captures}}},
               {"channels", channels},
               {"display", json::parse(detail::display_json(r.fitted.display))},
               {"saturated_pixels", r.saturated},
+              {"registration", r.registration ? json{{"homography", r.registration->homography},
+                                                     {"camera_rows", r.registration->camera_rows},
+                                                     {"camera_cols", r.registration->camera_cols},
+                                                     {"dots", r.registration->dots},
+                                                     {"matched", r.registration->matched},
+                                                     {"rms_px", r.registration->rms_px}}
+                                              : json(nullptr)},
               {"notes", r.notes},
               {"seconds", r.seconds},
               {"captures", caps}};

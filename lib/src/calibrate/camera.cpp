@@ -8,6 +8,7 @@
 
 #include "calibrate/channel_fit.hpp"
 #include "calibrate/probe_phases.hpp"
+#include "calibrate/registration.hpp"
 #include "holocl/calibrate.hpp"
 #include "holocl/coherent.hpp"
 #include "holocl/error.hpp"
@@ -32,7 +33,42 @@ std::map<std::string, std::vector<float>> read_probe_phases(const Optics& truth,
       throw Error("captures[" + std::to_string(i) + "].image",
                   "a PNG capture holds 1 (Y) or 3 (R, G, B) channels; the optics have " +
                       std::to_string(truth.channels()) + ": name it .exr");
+  const std::array<double, 9>& h = s.warp;
+  const double det =
+      h[0] * (h[4] * h[8] - h[5] * h[7]) - h[1] * (h[3] * h[8] - h[5] * h[6]) + h[2] * (h[3] * h[7] - h[4] * h[6]);
+  if (!std::all_of(h.begin(), h.end(), [](double v) { return std::isfinite(v); }) || !(std::fabs(det) > 1e-12))
+    throw Error("--warp", "expected an invertible homography of finite numbers (6 affine or 9 values)");
+  if ((s.camera_rows == 0) != (s.camera_cols == 0) || s.camera_rows > 16384 || s.camera_cols > 16384)
+    throw Error("--camera-size", "expected ROWSxCOLS, each 1 to 16384 (or neither: the SLM's size)");
   return detail::read_probe_phases(manifest, truth);
+}
+
+// The camera's view of the model image: each camera pixel samples the band-limited image (Lanczos-4 between the
+// model's samples) at its preimage through the warp, dark beyond the model grid. A point sample: the camera's pixel
+// area (its MTF) is not modelled.
+Image camera_view(const Image& model, const CameraSettings& s) {
+  const std::size_t rows = s.camera_rows ? s.camera_rows : model.rows,
+                    cols = s.camera_cols ? s.camera_cols : model.cols;
+  const std::array<double, 9> identity = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  if (s.warp == identity && rows == model.rows && cols == model.cols) return model;
+  const std::array<double, 9>& h = s.warp;
+  const std::array<double, 9> inv = {h[4] * h[8] - h[5] * h[7], h[2] * h[7] - h[1] * h[8], h[1] * h[5] - h[2] * h[4],
+                                     h[5] * h[6] - h[3] * h[8], h[0] * h[8] - h[2] * h[6], h[2] * h[3] - h[0] * h[5],
+                                     h[3] * h[7] - h[4] * h[6], h[1] * h[6] - h[0] * h[7], h[0] * h[4] - h[1] * h[3]};
+  Image out(rows, cols, model.channels);
+  const double dark = 0;
+  for (std::size_t v = 0; v < rows; ++v)
+    for (std::size_t u = 0; u < cols; ++u) {
+      const double w = inv[6] * double(u) + inv[7] * double(v) + inv[8];
+      const double x = (inv[0] * double(u) + inv[1] * double(v) + inv[2]) / w,
+                   y = (inv[3] * double(u) + inv[4] * double(v) + inv[5]) / w;
+      for (std::size_t c = 0; c < model.channels.size(); ++c) {
+        double value = 0;
+        detail::lanczos_sample(model.channel(c), long(model.rows), long(model.cols), x, y, value, &dark);
+        out.channel(c)[v * cols + u] = float(std::max(0.0, value));  // the kernel's ringing is not light
+      }
+    }
+  return out;
 }
 
 }  // namespace
@@ -49,19 +85,24 @@ void simulate_captures(Device& device, const Optics& truth, const CaptureManifes
   const double levels = std::ldexp(1.0, s.bits) - 1, full_scale = s.full_well * s.photons;
   std::normal_distribution<double> read(0, s.read_noise);
   std::string shown;
-  for (const CaptureEntry& e : manifest.captures) {
+  std::vector<const CaptureEntry*> shots;
+  for (const CaptureEntry& e : manifest.captures) shots.push_back(&e);
+  if (manifest.registration) shots.push_back(&manifest.registration->shot);
+  for (const CaptureEntry* shot : shots) {
+    const CaptureEntry& e = *shot;
     if (e.phase != shown) {
       boost::compute::buffer phase = model.make_phase(phases.at(e.phase));
       model.set_phase(phase);
       shown = e.phase;
     }
     model.view(e.pupil, image);
-    Image out = read_image(device.queue(), model, image);
+    const Image seen = read_image(device.queue(), model, image);
+    Image out = camera_view(seen, s);
     for (std::size_t c = 0; c < truth.channels(); ++c) {
       float* px = out.channel(c);
-      double mean = 0;
-      for (std::size_t i = 0; i < out.pixels(); ++i) mean += px[i];
-      mean /= double(out.pixels());
+      double mean = 0;  // the SLM image's: the exposure does not depend on where the camera points
+      for (std::size_t i = 0; i < seen.pixels(); ++i) mean += seen.channel(c)[i];
+      mean /= double(seen.pixels());
       for (std::size_t i = 0; i < out.pixels(); ++i) {
         const double expected = mean > 0 ? s.photons * double(px[i]) / mean : 0.0;
         double electrons = expected > 0 ? double(std::poisson_distribution<long long>(expected)(rng)) : 0.0;

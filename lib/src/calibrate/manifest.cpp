@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "calibrate/probe_phases.hpp"
+#include "calibrate/registration.hpp"
 #include "holocl/calibrate.hpp"
 #include "holocl/detail/atomic_file.hpp"
 #include "holocl/error.hpp"
@@ -39,6 +40,38 @@ std::string string_at(const json& o, const char* key, const std::string& where) 
   return o.at(key).get<std::string>();
 }
 
+// One shot: {"phase", "pupil", "image"} (and "dots" for the registration shot, read by the caller).
+CaptureEntry parse_entry(const json& e, const std::string& where, bool registration) {
+  if (!e.is_object()) throw Error(where, "expected an object with phase, pupil and image");
+  for (auto it = e.begin(); it != e.end(); ++it)
+    if (it.key() != "phase" && it.key() != "pupil" && it.key() != "image" && !(registration && it.key() == "dots"))
+      throw Error(where + "." + it.key(),
+                  std::string("unknown key: expected phase, pupil") + (registration ? ", image or dots" : " or image"));
+  CaptureEntry c;
+  c.phase = string_at(e, "phase", where);
+  c.image = string_at(e, "image", where);
+  if (!e.contains("pupil") || !e.at("pupil").is_object())
+    throw Error(where + ".pupil", "expected an object {\"x\", \"y\", \"z\", \"d\"} in mm");
+  const json& p = e.at("pupil");
+  for (auto it = p.begin(); it != p.end(); ++it)
+    if (it.key() != "x" && it.key() != "y" && it.key() != "z" && it.key() != "d" && it.key() != "soft")
+      throw Error(where + ".pupil." + it.key(), "unknown key: expected x, y, z, d or soft");
+  c.pupil.x = number_at(p, "x", where + ".pupil", false, 0);
+  c.pupil.y = number_at(p, "y", where + ".pupil", false, 0);
+  c.pupil.z = number_at(p, "z", where + ".pupil", false, 0);
+  c.pupil.d = number_at(p, "d", where + ".pupil", true, 0);
+  c.pupil.soft_mm = number_at(p, "soft", where + ".pupil", false, 0);
+  if (c.pupil.d <= 0) throw Error(where + ".pupil.d", "expected a positive diameter in mm");
+  if (c.pupil.soft_mm < 0) throw Error(where + ".pupil.soft", "expected an edge width ≥ 0 mm");
+  return c;
+}
+
+json entry_json(const CaptureEntry& c) {
+  json p = {{"x", c.pupil.x}, {"y", c.pupil.y}, {"z", c.pupil.z}, {"d", c.pupil.d}};
+  if (c.pupil.soft_mm > 0) p["soft"] = c.pupil.soft_mm;
+  return {{"phase", c.phase}, {"pupil", p}, {"image", c.image}};
+}
+
 std::string three_digits(std::size_t i) {
   std::ostringstream s;
   s << std::setw(3) << std::setfill('0') << i;
@@ -65,46 +98,46 @@ CaptureManifest CaptureManifest::load(const std::string& path) {
   }
   if (!doc.is_object() || !doc.contains("captures") || !doc.at("captures").is_array())
     throw Error(path, "expected an object with an array \"captures\"");
-  const std::set<std::string> keys = {"phase", "pupil", "image"}, pupil_keys = {"x", "y", "z", "d", "soft"};
+  const std::set<std::string> top_keys = {"captures", "registration"};
+  for (auto it = doc.begin(); it != doc.end(); ++it)
+    if (!top_keys.count(it.key()))
+      throw Error(path + ": " + it.key(), "unknown key: expected captures or registration");
   CaptureManifest m;
   m.dir = fs::path(path).parent_path().string();
   const json& list = doc.at("captures");
   if (list.empty()) throw Error(path + ": captures", "expected at least one capture, got none");
-  for (std::size_t i = 0; i < list.size(); ++i) {
-    const std::string where = path + ": captures[" + std::to_string(i) + "]";
-    const json& e = list[i];
-    if (!e.is_object()) throw Error(where, "expected an object with phase, pupil and image");
-    for (auto it = e.begin(); it != e.end(); ++it)
-      if (!keys.count(it.key())) throw Error(where + "." + it.key(), "unknown key: expected phase, pupil or image");
-    CaptureEntry c;
-    c.phase = string_at(e, "phase", where);
-    c.image = string_at(e, "image", where);
-    if (!e.contains("pupil") || !e.at("pupil").is_object())
-      throw Error(where + ".pupil", "expected an object {\"x\", \"y\", \"z\", \"d\"} in mm");
-    const json& p = e.at("pupil");
-    for (auto it = p.begin(); it != p.end(); ++it)
-      if (!pupil_keys.count(it.key()))
-        throw Error(where + ".pupil." + it.key(), "unknown key: expected x, y, z, d or soft");
-    c.pupil.x = number_at(p, "x", where + ".pupil", false, 0);
-    c.pupil.y = number_at(p, "y", where + ".pupil", false, 0);
-    c.pupil.z = number_at(p, "z", where + ".pupil", false, 0);
-    c.pupil.d = number_at(p, "d", where + ".pupil", true, 0);
-    c.pupil.soft_mm = number_at(p, "soft", where + ".pupil", false, 0);
-    if (c.pupil.d <= 0) throw Error(where + ".pupil.d", "expected a positive diameter in mm");
-    if (c.pupil.soft_mm < 0) throw Error(where + ".pupil.soft", "expected an edge width ≥ 0 mm");
-    m.captures.push_back(c);
+  for (std::size_t i = 0; i < list.size(); ++i)
+    m.captures.push_back(parse_entry(list[i], path + ": captures[" + std::to_string(i) + "]", false));
+  if (doc.contains("registration")) {
+    const std::string where = path + ": registration";
+    const json& r = doc.at("registration");
+    RegistrationShot shot;
+    shot.shot = parse_entry(r, where, true);
+    if (!r.contains("dots") || !r.at("dots").is_array() || r.at("dots").size() < 4)
+      throw Error(where + ".dots", "expected an array of at least 4 dot centres [column, row] in model pixels");
+    for (std::size_t k = 0; k < r.at("dots").size(); ++k) {
+      const json& d = r.at("dots")[k];
+      if (!d.is_array() || d.size() != 2 || !d[0].is_number() || !d[1].is_number() ||
+          !std::isfinite(d[0].get<double>()) || !std::isfinite(d[1].get<double>()))
+        throw Error(where + ".dots[" + std::to_string(k) + "]", "expected [column, row], two finite numbers");
+      shot.dots.push_back({d[0].get<double>(), d[1].get<double>()});
+    }
+    m.registration = shot;
   }
   return m;
 }
 
 void CaptureManifest::save(const std::string& path) const {
   json list = json::array();
-  for (const CaptureEntry& c : captures) {
-    json p = {{"x", c.pupil.x}, {"y", c.pupil.y}, {"z", c.pupil.z}, {"d", c.pupil.d}};
-    if (c.pupil.soft_mm > 0) p["soft"] = c.pupil.soft_mm;
-    list.push_back({{"phase", c.phase}, {"pupil", p}, {"image", c.image}});
+  for (const CaptureEntry& c : captures) list.push_back(entry_json(c));
+  json doc = {{"captures", list}};
+  if (registration) {
+    json r = entry_json(registration->shot), dots = json::array();
+    for (const auto& d : registration->dots) dots.push_back({d[0], d[1]});
+    r["dots"] = dots;
+    doc["registration"] = r;
   }
-  write_text_atomically(path, json{{"captures", list}}.dump(1) + "\n");
+  write_text_atomically(path, doc.dump(1) + "\n");
 }
 
 CaptureManifest write_probes(const Optics& optics, const ProbeSettings& s, const std::string& out_dir) {
@@ -157,6 +190,25 @@ CaptureManifest write_probes(const Optics& optics, const ProbeSettings& s, const
           m.captures.push_back(c);
         }
   }
+  if (s.dots) {
+    RegistrationShot r;
+    r.dots = detail::dot_centres(optics.rows, optics.cols);
+    Image phase(optics.rows, optics.cols, names);
+    const std::vector<float> dots = detail::dot_phase(optics.rows, optics.cols, r.dots);
+    for (std::size_t c = 0; c < optics.channels(); ++c) std::copy(dots.begin(), dots.end(), phase.channel(c));
+    write_exr((fs::path(out_dir) / "dots.exr").string(), phase, attributes);
+    // A small pupil, centred and focused: over a third of the eyebox the display's aberrations are a tilt (coma
+    // falls as the cube of the aperture), so each dot's blur is symmetric and its centroid is the pixel's image
+    // shifted by that tilt, which the fit's Z2/Z3 then take. Within the shortest eyebox, every colour's
+    // checkerboard peak (the Fourier grid's corner) stays outside the pupil.
+    double shortest = e;
+    for (std::size_t c = 0; c < optics.channels(); ++c) shortest = std::min(shortest, optics.eyebox_mm(c));
+    r.shot.phase = "dots.exr";
+    r.shot.pupil.d = shortest / 3;
+    r.shot.pupil.soft_mm = s.soft_fraction * r.shot.pupil.d;
+    r.shot.image = s.png ? "dots_capture.png" : "dots_capture.exr";
+    m.registration = r;
+  }
   m.save((fs::path(out_dir) / "captures.json").string());
   return m;
 }
@@ -164,9 +216,10 @@ CaptureManifest write_probes(const Optics& optics, const ProbeSettings& s, const
 std::map<std::string, std::vector<float>> detail::read_probe_phases(const CaptureManifest& manifest,
                                                                     const Optics& optics) {
   std::map<std::string, std::vector<float>> phases;
-  for (std::size_t i = 0; i < manifest.captures.size(); ++i) {
-    const CaptureEntry& e = manifest.captures[i];
-    const std::string where = "captures[" + std::to_string(i) + "]";
+  const std::size_t n = manifest.captures.size();
+  for (std::size_t i = 0; i < n + (manifest.registration ? 1 : 0); ++i) {
+    const CaptureEntry& e = i < n ? manifest.captures[i] : manifest.registration->shot;
+    const std::string where = i < n ? "captures[" + std::to_string(i) + "]" : std::string("registration");
     e.pupil.validate(optics, where + ".pupil");
     if (phases.count(e.phase)) continue;
     PhaseFile pf = read_phase_exr(manifest.path_of(e.phase), &optics);
