@@ -3,6 +3,7 @@
 // rows of the catalogue (docs/bad-inputs.md, test_bad_inputs).
 #define BOOST_TEST_MODULE calibrate
 #include <boost/test/unit_test.hpp>
+#include <array>
 #include <cmath>
 #include <fstream>
 
@@ -259,6 +260,34 @@ BOOST_AUTO_TEST_CASE(recovers_a_hidden_display_from_simulated_captures) {
   BOOST_TEST(std::abs(f.illumination->waist_mm / d.illumination->waist_mm - 1) < 0.02);
 }
 
+BOOST_AUTO_TEST_CASE(the_start_from_shifts_reads_the_tilts_and_coma_off_the_captures) {
+  // A display with a 2 px tilt and a coma, captured at 1e5 photons: the captures' local image shifts give the
+  // Zernike terms before any Adam step. Tolerance 0.03 waves: the pupils' mean slopes are exact for these terms,
+  // the correlation peaks land to a few hundredths of a pixel, and 0.01 waves of Z2 is 0.03 px.
+  holocl::test::Scratch dir("calibrate_start");
+  Optics truth = holocl::test::make_optics(48, 64, {520.0});
+  truth.display.channels.resize(1);
+  DisplayChannel& d = truth.display.channels[0];
+  d.zernike_waves = {{2, 0.7}, {3, -0.3}, {4, 0.2}, {7, 0.25}, {8, -0.3}};
+  truth.validate();
+  const auto [nominal, m] = capture_hidden(truth, 4, dir.path("cal"));
+  CalibrateSettings s;
+  s.max_noll = 8;
+  s.iterations = 0;  // the start alone
+  s.holdout = 0;
+  const CalibrationResult r = calibrate(m, nominal, s);
+  const DisplayChannel& f = r.fitted.display.channel(0);
+  for (const auto& [j, a] : d.zernike_waves) {
+    double got = 0;
+    for (const auto& t : f.zernike_waves)
+      if (t.first == j) got = t.second;
+    BOOST_TEST_CONTEXT("Z" << j) { BOOST_TEST(std::abs(got - a) < 0.03); }
+  }
+  s.start_from_shifts = false;  // and without it the terms stay nominal
+  const CalibrationResult r0 = calibrate(m, nominal, s);
+  for (const auto& t : r0.fitted.display.channel(0).zernike_waves) BOOST_TEST(t.second == 0.0);
+}
+
 BOOST_AUTO_TEST_CASE(the_free_form_map_takes_what_the_parametric_terms_miss) {
   // A display outside the parametric family: a vignetting Fourier map (amplitude down to 0.55 at the corners, a
   // phase bump) and aberrations beyond the fitted Noll range (16 to 18). Captured at 1e5 photons; parametric fit
@@ -322,16 +351,17 @@ BOOST_AUTO_TEST_CASE(png_captures_fit_as_exr_captures_do) {
 
 BOOST_AUTO_TEST_CASE(registration_recovers_a_known_camera_warp) {
   // A camera 1.04× the SLM's scale, turned by 0.6° and shifted by (3.2, −1.7) px, with 1000 photons per pixel. The
-  // display has a focus error, a zero order and a beam but no term that tilts the centred dot pupil, so the dots sit
-  // where the warp puts the SLM's pixels: the fitted homography maps every model corner to the warp's image of it.
-  // 0.1 px: the dots' centroids under shot noise average to a few hundredths of a pixel over 48 dots.
+  // display's tilt and coma shift every dot alike (the registration takes that as the camera's), so the homography
+  // is compared by its shape: every model corner's image relative to the first corner's is the warp's. 0.25 px: shot
+  // noise leaves a few hundredths over 108 dots, but a dot at the grid's edge has a neighbour's comatic tail in its
+  // centroid window on one side only, which moves the fitted corners by up to ≈ 0.17 px here.
   holocl::test::Scratch dir("calibrate_register");
-  Optics truth = holocl::test::make_optics(64, 96, {520.0});
+  Optics truth = holocl::test::make_optics(96, 128, {520.0});
   truth.display.channels.resize(1);
   DisplayChannel& d = truth.display.channels[0];
-  d.zernike_waves = {{4, 0.3}, {5, -0.15}};
+  d.zernike_waves = {{2, 0.2}, {4, 0.3}, {5, -0.15}, {7, 0.3}, {8, -0.25}};
   d.zero_order = {0.1, 0.05};
-  d.illumination = Illumination{0.02, -0.01, 0.4};
+  d.illumination = Illumination{0.02, -0.01, 0.8};
   truth.validate();
   Optics nominal = truth;
   nominal.display = DisplayModel{};
@@ -347,36 +377,41 @@ BOOST_AUTO_TEST_CASE(registration_recovers_a_known_camera_warp) {
   const double a = 1.04 * std::cos(0.6 * M_PI / 180), b = 1.04 * std::sin(0.6 * M_PI / 180);
   CameraSettings cam;
   cam.warp = {a, -b, 3.2, b, a, -1.7, 0, 0, 1};
-  cam.camera_rows = 72;
-  cam.camera_cols = 108;
+  cam.camera_rows = 108;
+  cam.camera_cols = 144;
   simulate_captures(holocl::test::device(), truth, m, cam);
   const Image dots = read_exr(m.path_of(m.registration->shot.image));
-  BOOST_TEST(dots.rows == 72u);
-  BOOST_TEST(dots.cols == 108u);
+  BOOST_TEST(dots.rows == 108u);
+  BOOST_TEST(dots.cols == 144u);
   const Registration r = register_dots(dots, *m.registration, truth.rows, truth.cols);
   BOOST_TEST(r.matched >= r.dots * 9 / 10);  // a dot at the camera's edge may be cut
   BOOST_TEST(r.rms_px < 0.2);
-  for (double x : {0.0, 95.0})
-    for (double y : {0.0, 63.0}) {
-      const double w = r.homography[6] * x + r.homography[7] * y + r.homography[8];
-      const double u = (r.homography[0] * x + r.homography[1] * y + r.homography[2]) / w,
-                   v = (r.homography[3] * x + r.homography[4] * y + r.homography[5]) / w;
+  auto image_of = [&](double x, double y) {
+    const double w = r.homography[6] * x + r.homography[7] * y + r.homography[8];
+    return std::array<double, 2>{(r.homography[0] * x + r.homography[1] * y + r.homography[2]) / w,
+                                 (r.homography[3] * x + r.homography[4] * y + r.homography[5]) / w};
+  };
+  const std::array<double, 2> origin = image_of(0, 0);
+  for (double x : {0.0, 127.0})
+    for (double y : {0.0, 95.0}) {
+      const std::array<double, 2> p = image_of(x, y);
       BOOST_TEST_CONTEXT("corner " << x << ", " << y) {
-        BOOST_TEST(std::abs(u - (a * x - b * y + 3.2)) < 0.1);
-        BOOST_TEST(std::abs(v - (b * x + a * y - 1.7)) < 0.1);
+        BOOST_TEST(std::abs(p[0] - origin[0] - (a * x - b * y)) < 0.25);
+        BOOST_TEST(std::abs(p[1] - origin[1] - (b * x + a * y)) < 0.25);
       }
     }
-  // The registered captures fit as the SLM-sized ones do: the fitted model predicts held-out captures far better
-  // than the nominal one (the goal's 10 dB).
+  // The registered captures fit nearly as the SLM-sized ones do. The dots' shift (≈ 2 px here) is beyond where the
+  // fit finds its way from the nominal start, so this also checks the start from the captures' local shifts: stuck,
+  // the fit ends near 25 dB; the photon floor is ≈ 42 dB, and two Lanczos resamplings cost ≈ 2 dB. 34 dB.
   CalibrateSettings s;
-  s.max_noll = 6;
+  s.max_noll = 8;
   s.iterations = 150;
   s.register_captures = true;
   const CalibrationResult fit = calibrate(m, nominal, s);
   BOOST_REQUIRE(fit.registration.has_value());
   BOOST_TEST_MESSAGE("registered: held-out PSNR nominal " << fit.heldout_psnr_nominal[0] << " dB, fitted "
                                                           << fit.heldout_psnr_fitted[0] << " dB");
-  BOOST_TEST(fit.heldout_psnr_fitted[0] > fit.heldout_psnr_nominal[0] + 10);
+  BOOST_TEST(fit.heldout_psnr_fitted[0] > 34);
   // Without --register a capture of the camera's size is refused, and naming the remedy.
   s.register_captures = false;
   BOOST_CHECK_EXCEPTION(calibrate(m, nominal, s), Error,

@@ -120,6 +120,7 @@ int calibrate_verb(int argc, char** argv) {
   a.option("iterations", "Adam iterations per colour", default_text(CalibrateSettings{}.iterations));
   a.option("saturation", "capture value of a full-scale (saturated) pixel, masked", "1");
   a.flag("register", "register the captures onto the model grid from the manifest's dot capture (needs OpenCV)");
+  a.option("start", "the Zernike terms' start: shifts (from the captures' local image shifts) or nominal", "shifts");
   a.required("out", "fitted optics JSON; calibration.json and calibration.png are written beside it");
   if (!a.parse(argc, argv)) return 0;
   CalibrateSettings s;
@@ -130,6 +131,9 @@ int calibrate_verb(int argc, char** argv) {
   s.iterations = std::size_t(a.get_int("iterations", 0, 100000));
   s.saturation = a.get_double("saturation", 1e-30, 1e30);
   s.register_captures = a.is_set("register");
+  if (a.get("start") != "shifts" && a.get("start") != "nominal")
+    throw Error("--start", "expected shifts or nominal, got '" + a.get("start") + "'");
+  s.start_from_shifts = a.get("start") == "shifts";
   const std::string out = a.get("out");
   check_output_file(out, "--out");
   const std::filesystem::path dir = std::filesystem::path(out).parent_path();

@@ -188,5 +188,7 @@ row D19 "holocl capture: error: --warp: expected 6 (affine) or 9 (homography) nu
   "$holocl" capture --optics grey.json --manifest cal_plain/captures.json --warp 1,0,0
 row D20 "holocl probes: error: --pattern: expected random or dots, got 'grid'" cal \
   "$holocl" probes --optics grey.json --pattern grid --out cal
+row D21 "holocl calibrate: error: --start: expected shifts or nominal, got 'zero'" fitted.json \
+  "$holocl" calibrate --manifest missing.json --optics grey.json --start zero --out fitted.json
 
 finish

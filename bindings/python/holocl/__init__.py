@@ -410,7 +410,8 @@ def calibrate(manifest: Union[CaptureManifest, str, None] = None, optics: Option
               capture: Optional[Callable[[Any, Pupil], Any]] = None, fit: str = _DEFAULT_FIT, max_noll: int = 15,
               holdout: float = 0.25, iterations: int = 300, saturation: float = 1.0, map_grid: int = 8,
               map_path: Optional[str] = None, progress: Optional[Callable[[int, int, float, float], None]] = None,
-              count: int = 12, work_dir: Optional[str] = None, register: bool = False) -> CalibrationResult:
+              count: int = 12, work_dir: Optional[str] = None, register: bool = False,
+              start: str = "shifts") -> CalibrationResult:
     """Fits the display terms of `optics` (the nominal display) to camera captures (`holocl calibrate`).
 
     Either from a manifest (captures.json, or a CaptureManifest) whose images exist, or with a live camera:
@@ -421,12 +422,15 @@ def calibrate(manifest: Union[CaptureManifest, str, None] = None, optics: Option
     map_path (default: fitted_map.exr beside the manifest). progress(channel, iteration, loss, held-out PSNR dB) is
     called every few iterations. register=True registers the captures onto the model grid from the manifest's dot
     capture (`holocl probes --pattern dots`; needs a holocl built with OpenCV) and takes captures of any one size.
+    start="shifts" starts the Zernike terms from the captures' local image shifts, "nominal" from optics' values.
     Returns a CalibrationResult: .fitted (optics every function takes), held-out PSNRs, .json(), .write_png().
     """
     if optics is None:
         raise ValueError("optics: the nominal optics are required (the starting point and the terms not fitted)")
     if (manifest is None) == (capture is None):
         raise ValueError("expected a manifest or capture=fn, and not both")
+    if start not in ("shifts", "nominal"):
+        raise ValueError(f"start: expected 'shifts' or 'nominal', got {start!r}")
     if capture is not None:
         import numpy as _np
 
@@ -447,7 +451,7 @@ def calibrate(manifest: Union[CaptureManifest, str, None] = None, optics: Option
     if map_path is None:  # beside the manifest
         map_path = m.path_of("fitted_map.exr")
     return _holocl._calibrate(m, optics, fit, max_noll, holdout, iterations, saturation, map_grid, map_path, register,
-                              progress)
+                              start == "shifts", progress)
 
 
 # --- optimization and evaluation --------------------------------------------------------------------------------

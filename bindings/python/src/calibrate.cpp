@@ -127,7 +127,8 @@ void bind_calibrate(nb::module_& m) {
       "_calibrate",
       [](const CaptureManifest& manifest, const Optics& nominal, const std::string& fit, int max_noll, double holdout,
          std::size_t iterations, double saturation, std::size_t map_grid, const std::string& map_path,
-         bool register_captures, std::function<void(std::size_t, std::size_t, double, double)> progress) {
+         bool register_captures, bool start_from_shifts,
+         std::function<void(std::size_t, std::size_t, double, double)> progress) {
         PyCalibration out;
         CalibrateSettings& s = out.settings;
         s.terms = check_args([&] { return parse_fit_terms(fit, "fit"); });
@@ -138,6 +139,7 @@ void bind_calibrate(nb::module_& m) {
         s.map_grid = map_grid;
         s.map_path = map_path;
         s.register_captures = register_captures;
+        s.start_from_shifts = start_from_shifts;
         if (progress)
           s.progress = [progress](std::size_t c, std::size_t t, double loss, double psnr) {
             nb::gil_scoped_acquire g;
@@ -152,7 +154,7 @@ void bind_calibrate(nb::module_& m) {
       },
       nb::arg("manifest"), nb::arg("optics"), nb::arg("fit"), nb::arg("max_noll"), nb::arg("holdout"),
       nb::arg("iterations"), nb::arg("saturation"), nb::arg("map_grid"), nb::arg("map_path"),
-      nb::arg("register_captures"), nb::arg("progress").none());
+      nb::arg("register_captures"), nb::arg("start_from_shifts"), nb::arg("progress").none());
 }
 
 }  // namespace holocl::py

@@ -111,7 +111,8 @@ bool registration_available();
 Registration register_dots(const Image& capture, const RegistrationShot& shot, std::size_t rows, std::size_t cols,
                            const std::string& where = "registration");
 /// `capture` (the camera's size) resampled onto the model grid through `r` (Lanczos-4); `valid` (if given) receives
-/// per model pixel 1 where the camera saw all of its interpolation support, else 0.
+/// per model pixel 1 where the camera saw all of its interpolation support and the pixel is at least 4 pixels from
+/// the SLM image's edge (where the periodic model and the bench disagree), else 0.
 Image resample_to_model(const Image& capture, const Registration& r, std::size_t rows, std::size_t cols,
                         std::vector<std::uint8_t>* valid = nullptr);
 
@@ -129,6 +130,9 @@ struct CalibrateSettings {
   /// Fit the camera's homography from the manifest's registration shot and resample every capture onto the model
   /// grid before the fit (captures of any one size; model pixels the camera does not see are masked).
   bool register_captures = false;
+  /// Start the Zernike terms from the captures' local image shifts (a Shack–Hartmann sensor made of speckle,
+  /// docs/calibration.md, "The fit") rather than from the nominal optics' values.
+  bool start_from_shifts = true;
   /// The free-form Fourier map (FitTerm::map): map_grid × map_grid samples of amplitude and phase per colour,
   /// fitted after the parametric terms, written as an EXR to map_path (which the fitted optics then name).
   std::size_t map_grid = 8;

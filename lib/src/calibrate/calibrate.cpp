@@ -12,6 +12,7 @@
 
 #include "calibrate/channel_fit.hpp"
 #include "calibrate/probe_phases.hpp"
+#include "calibrate/tilt_start.hpp"
 #include "holocl/calibrate.hpp"
 #include "holocl/error.hpp"
 #include "holocl/png.hpp"
@@ -163,17 +164,10 @@ std::vector<detail::Probe> probes_of(const CaptureManifest& m, const CaptureSet&
 // Adam on the channel's variables, each with its own step (waves, field amplitude, beam shape, mm; the map's
 // amplitude and radians), the step decaying on a cosine to 1/20 of its start. `map_only`: the second stage, which
 // moves the free-form map alone so that it takes what the parametric terms leave, not what they explain.
-//
-// `coupling` (registered captures): per Zernike variable the x and y tilt it makes at the dot pupil, in units of
-// Z2's and Z3's there. Registration put every colour's dots where the nominal model has them, so the captures fix
-// each colour's tilt at that pupil, and a coma moved alone would shift them: the steps move Z2 and Z3 with each term
-// so that this local tilt changes only by the tilts' own steps (a change of variables, its gradient transformed).
 class ParamAdam {
  public:
-  using Coupling = std::function<std::vector<std::array<double, 2>>(const ChannelParams&)>;
-  ParamAdam(const std::vector<FitTerm>& terms, const ChannelParams& p, std::size_t iterations, bool map_only,
-            Coupling coupling = nullptr)
-      : iterations_(iterations), coupling_(std::move(coupling)) {
+  ParamAdam(const std::vector<FitTerm>& terms, const ChannelParams& p, std::size_t iterations, bool map_only)
+      : iterations_(iterations) {
     auto add = [&](bool on, double step) {
       step_.push_back(on ? step : 0.0);
       m_.push_back(0);
@@ -208,9 +202,6 @@ class ParamAdam {
       x.push_back(&p.map_phase[k]);
       d.push_back(g.map_phase.empty() ? 0.0 : g.map_phase[k]);
     }
-    const std::vector<double> before = p.waves;
-    const std::vector<std::array<double, 2>> k = coupling_ ? coupling_(p) : std::vector<std::array<double, 2>>{};
-    for (std::size_t j = 2; j < k.size(); ++j) d[j] -= k[j][0] * d[0] + k[j][1] * d[1];
     const double decay =
         0.05 + 0.95 * 0.5 * (1 + std::cos(M_PI * double(t) / double(std::max<std::size_t>(1, iterations_))));
     const double b1 = 0.9, b2 = 0.999, c1 = 1 - std::pow(b1, double(t + 1)), c2 = 1 - std::pow(b2, double(t + 1));
@@ -220,10 +211,6 @@ class ParamAdam {
       v_[i] = b2 * v_[i] + (1 - b2) * d[i] * d[i];
       *x[i] -= step_[i] * decay * (m_[i] / c1) / (std::sqrt(v_[i] / c2) + 1e-30);
     }
-    for (std::size_t j = 2; j < k.size(); ++j) {
-      p.waves[0] -= k[j][0] * (p.waves[j] - before[j]);
-      p.waves[1] -= k[j][1] * (p.waves[j] - before[j]);
-    }
     p.zero = {re, im};
     p.kappa = std::max(p.kappa, 1e-3);  // a Gaussian, however wide: the beam's centre stays defined
     for (double& a : p.map_amplitude) a = std::max(a, 0.0);
@@ -231,26 +218,8 @@ class ParamAdam {
 
  private:
   std::size_t iterations_;
-  Coupling coupling_;
   std::vector<double> step_, m_, v_;
 };
-
-// Per fitted Zernike term (Noll 2, 3, then the rest) its x and y tilt at the registration pupil's centre in colour
-// c's Fourier plane (moved by the pupil offset fitted so far), over Z2's and Z3's (2x/R and 2y/R there).
-std::vector<std::array<double, 2>> tilt_coupling(const Optics& optics, std::size_t c, const std::vector<int>& noll,
-                                                 const Pupil& dots, const ChannelParams& p) {
-  if (noll.size() < 2 || noll[0] != 2 || noll[1] != 3) return {};
-  const double radius = optics.eyebox_mm(c) / std::sqrt(2.0), h = 1e-4 * radius;
-  const double x = dots.x + p.dx, y = dots.y + p.dy;
-  auto z = [&](int j, double X, double Y) { return zernike(j, std::hypot(X, Y) / radius, std::atan2(Y, X)); };
-  std::vector<std::array<double, 2>> out(noll.size(), {0.0, 0.0});
-  for (std::size_t k = 2; k < noll.size(); ++k) {
-    const double gx = (z(noll[k], x + h, y) - z(noll[k], x - h, y)) / (2 * h),
-                 gy = (z(noll[k], x, y + h) - z(noll[k], x, y - h)) / (2 * h);
-    out[k] = {gx / (2 / radius), gy / (2 / radius)};
-  }
-  return out;
-}
 
 // The mean of the finite values (a shot without light through the pupil in a colour has no score).
 double mean_of(const std::vector<double>& v) {
@@ -404,15 +373,19 @@ CalibrationResult calibrate(const CaptureManifest& manifest, const Optics& nomin
       }
     };
     score(p, false);
+    // A tilt beyond the speckle grain (a strong display's, or the global shift a registration cannot tell from the
+    // camera's) puts the nominal start where the loss has other minima: the Zernike terms start from the captures'
+    // local shifts instead, each round correlating against the model the last one gave.
+    if (s.start_from_shifts && has(terms, FitTerm::zernike)) {
+      std::size_t used = 0;
+      for (int round = 0; round < 4; ++round) used = detail::speckle_tilt_start(fit, probes, p, nominal, c);
+      result.notes.push_back(nominal.channel_name(c) + ": Zernike terms up to Noll 15 started from the local image " +
+                             "shifts of " + std::to_string(used) + " training captures (4 rounds)");
+    }
     const bool map = has(terms, FitTerm::map);
     for (int stage = 0; stage < (map ? 2 : 1); ++stage) {
       if (stage == 0 && params == (map ? 2 * map_grid * map_grid : 0)) continue;  // nothing parametric to fit
-      ParamAdam::Coupling coupling;
-      if (set.registration)
-        coupling = [&, c](const ChannelParams& q) {
-          return tilt_coupling(nominal, c, noll, manifest.registration->shot.pupil, q);
-        };
-      ParamAdam adam(terms, p, s.iterations, stage == 1, coupling);
+      ParamAdam adam(terms, p, s.iterations, stage == 1);
       run_stage(fit, probes, p, adam, s, c);
     }
     score(p, true);
@@ -458,7 +431,8 @@ std::string calibration_json(const CalibrationResult& r, const CalibrateSettings
                 {"holdout", s.holdout},
                 {"iterations", s.iterations},
                 {"saturation", s.saturation},
-                {"register", s.register_captures}}},
+                {"register", s.register_captures},
+                {"start", s.start_from_shifts ? "shifts" : "nominal"}}},
               {"channels", channels},
               {"display", json::parse(detail::display_json(r.fitted.display))},
               {"saturated_pixels", r.saturated},

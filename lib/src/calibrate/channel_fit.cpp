@@ -411,7 +411,10 @@ double ChannelFit::evaluate(const ChannelParams& p, const std::vector<Probe>& pr
     parts[k] = probe_pass(p, d, probes[k], held_out, norm, grad != nullptr, scores.data() + first[k], keep, keep_mutex);
   });
   double loss = 0;
-  if (grad) *grad = ChannelGradient{std::vector<double>(J, 0.0)};
+  if (grad) {
+    *grad = ChannelGradient{};
+    grad->waves.assign(J, 0.0);
+  }
   for (const ProbePart& part : parts) {
     loss += part.loss;
     if (!grad) continue;

@@ -221,8 +221,9 @@ Registration register_dots(const Image& capture, const RegistrationShot& shot, s
   (void)shot;
   (void)rows;
   (void)cols;
-  throw Error(where, "this holocl was built without OpenCV: registration needs libopencv-imgproc-dev "
-                     "(scripts/setup.sh installs it) and a fresh CMake configure");
+  throw Error(where,
+              "this holocl was built without OpenCV: registration needs libopencv-imgproc-dev "
+              "(scripts/setup.sh installs it) and a fresh CMake configure");
 #else
   if (shot.dots.size() < 4) throw Error(where + ".dots", "expected at least 4 dots");
   Registration r;
@@ -270,8 +271,8 @@ Registration register_dots(const Image& capture, const RegistrationShot& shot, s
     const std::size_t needed = std::max<std::size_t>(4, (3 * shot.dots.size() + 4) / 5);
     if (to.size() < needed)
       throw Error(where, "found " + std::to_string(blobs.size()) + " blobs and matched " + std::to_string(to.size()) +
-                             " of the pattern's " + std::to_string(shot.dots.size()) +
-                             " dots: expected at least " + std::to_string(needed) +
+                             " of the pattern's " + std::to_string(shot.dots.size()) + " dots: expected at least " +
+                             std::to_string(needed) +
                              " (a capture that sees the whole dot grid, upright to within a few degrees)");
     r.homography = fit_homography(from, to);
   }
@@ -296,14 +297,17 @@ Image resample_to_model(const Image& capture, const Registration& r, std::size_t
   Image out(rows, cols, capture.channels);
   if (valid) valid->assign(rows * cols, 0);
   const long W = long(capture.cols), H = long(capture.rows);
+  // The model is periodic and the bench is not: within a kernel's reach of the SLM image's edge the camera sees the
+  // image's own edge (its blur spilling out, darkness beyond), where the model wraps the other side in. Masked.
+  const std::size_t margin = detail::lanczos_taps / 2;
   for (std::size_t y = 0; y < rows; ++y)
     for (std::size_t x = 0; x < cols; ++x) {
       const std::array<double, 2> p = apply(r.homography, double(x), double(y));
-      bool seen = true;
+      bool seen = x >= margin && y >= margin && x + margin < cols && y + margin < rows;
       for (std::size_t c = 0; c < capture.channels.size() && seen; ++c) {
         double v = 0;
         seen = detail::lanczos_sample(capture.channel(c), H, W, p[0], p[1], v, nullptr);  // outside: masked
-        out.channel(c)[y * cols + x] = seen ? float(v) : 0.0f;
+        out.channel(c)[y * cols + x] = float(v);
       }
       if (valid) (*valid)[y * cols + x] = seen ? 1 : 0;
     }
