@@ -400,9 +400,9 @@ BOOST_AUTO_TEST_CASE(registration_recovers_a_known_camera_warp) {
         BOOST_TEST(std::abs(p[1] - origin[1] - (b * x + a * y)) < 0.25);
       }
     }
-  // The registered captures fit nearly as the SLM-sized ones do. The dots' shift (≈ 2 px here) is beyond where the
-  // fit finds its way from the nominal start, so this also checks the start from the captures' local shifts: stuck,
-  // the fit ends near 25 dB; the photon floor is ≈ 42 dB, and two Lanczos resamplings cost ≈ 2 dB. 34 dB.
+  // The registered captures fit nearly as the SLM-sized ones do: the photon floor is ≈ 42 dB and two Lanczos
+  // resamplings and the masked margin cost ≈ 2 dB; without the margin a 96×128 fit stopped at 28 dB
+  // (docs/calibration.md, "Registration"). 34 dB.
   CalibrateSettings s;
   s.max_noll = 8;
   s.iterations = 150;
