@@ -80,11 +80,7 @@ int capture(int argc, char** argv) {
   if (!a.parse(argc, argv)) return 0;
   CameraSettings s;
   if (a.has("warp")) {
-    const std::vector<double> w = parse_list(a.get("warp"), "--warp", "");
-    if (w.size() != 6 && w.size() != 9)
-      throw Error("--warp", "expected 6 (affine) or 9 (homography) numbers, got " + std::to_string(w.size()));
-    std::copy(w.begin(), w.end(), s.warp.begin());
-    if (w.size() == 6) s.warp[6] = 0, s.warp[7] = 0, s.warp[8] = 1;
+    s.warp = homography_from(parse_list(a.get("warp"), "--warp", ""), "--warp");
   }
   if (a.has("camera-size")) {
     const auto [rows, cols] = parse_dims(a.get("camera-size"), "--camera-size", false, 8, 16384);

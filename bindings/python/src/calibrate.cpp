@@ -109,10 +109,7 @@ void bind_calibrate(nb::module_& m) {
         s.bits = bits;
         s.full_well = full_well;
         s.seed = seed;
-        if (warp.size() != 6 && warp.size() != 9)
-          throw nb::value_error("warp: expected 6 (affine) or 9 (homography) numbers, model pixel -> camera pixel");
-        std::copy(warp.begin(), warp.end(), s.warp.begin());
-        if (warp.size() == 6) s.warp[6] = 0, s.warp[7] = 0, s.warp[8] = 1;
+        s.warp = check_args([&] { return homography_from(warp, "warp"); });
         s.camera_rows = camera_rows;
         s.camera_cols = camera_cols;
         nb::gil_scoped_release r;

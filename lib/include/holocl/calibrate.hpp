@@ -102,6 +102,9 @@ struct Registration {
   double rms_px = 0;                  ///< RMS distance of the matched blobs from the fitted dots, camera pixels
 };
 
+/// A homography from 6 affine numbers (u = a x + b y + c, v = d x + e y + f) or 9, row-major; errors name `what`.
+std::array<double, 9> homography_from(const std::vector<double>& values, const std::string& what = "--warp");
+
 /// True when this holocl was built with OpenCV (registration needs it; HOLOCL_OPENCV in CMake).
 bool registration_available();
 /// Finds the dots of `shot` in `capture` (any size; its middle channel, G of R, G, B: each colour's tilt shifts its

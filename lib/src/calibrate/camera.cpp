@@ -51,20 +51,15 @@ Image camera_view(const Image& model, const CameraSettings& s) {
                     cols = s.camera_cols ? s.camera_cols : model.cols;
   const std::array<double, 9> identity = {1, 0, 0, 0, 1, 0, 0, 0, 1};
   if (s.warp == identity && rows == model.rows && cols == model.cols) return model;
-  const std::array<double, 9>& h = s.warp;
-  const std::array<double, 9> inv = {h[4] * h[8] - h[5] * h[7], h[2] * h[7] - h[1] * h[8], h[1] * h[5] - h[2] * h[4],
-                                     h[5] * h[6] - h[3] * h[8], h[0] * h[8] - h[2] * h[6], h[2] * h[3] - h[0] * h[5],
-                                     h[3] * h[7] - h[4] * h[6], h[1] * h[6] - h[0] * h[7], h[0] * h[4] - h[1] * h[3]};
+  const std::array<double, 9> inv = detail::invert_homography(s.warp);
   Image out(rows, cols, model.channels);
   const double dark = 0;
   for (std::size_t v = 0; v < rows; ++v)
     for (std::size_t u = 0; u < cols; ++u) {
-      const double w = inv[6] * double(u) + inv[7] * double(v) + inv[8];
-      const double x = (inv[0] * double(u) + inv[1] * double(v) + inv[2]) / w,
-                   y = (inv[3] * double(u) + inv[4] * double(v) + inv[5]) / w;
+      const std::array<double, 2> p = detail::apply_homography(inv, double(u), double(v));
       for (std::size_t c = 0; c < model.channels.size(); ++c) {
         double value = 0;
-        detail::lanczos_sample(model.channel(c), long(model.rows), long(model.cols), x, y, value, &dark);
+        detail::lanczos_sample(model.channel(c), long(model.rows), long(model.cols), p[0], p[1], value, &dark);
         out.channel(c)[v * cols + u] = float(std::max(0.0, value));  // the kernel's ringing is not light
       }
     }

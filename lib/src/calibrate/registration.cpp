@@ -80,12 +80,28 @@ bool detail::lanczos_sample(const float* src, long rows, long cols, double x, do
   return true;
 }
 
-namespace {
-
-std::array<double, 2> apply(const std::array<double, 9>& h, double x, double y) {
+std::array<double, 2> detail::apply_homography(const std::array<double, 9>& h, double x, double y) {
   const double w = h[6] * x + h[7] * y + h[8];
   return {(h[0] * x + h[1] * y + h[2]) / w, (h[3] * x + h[4] * y + h[5]) / w};
 }
+
+std::array<double, 9> detail::invert_homography(const std::array<double, 9>& h) {
+  return {h[4] * h[8] - h[5] * h[7], h[2] * h[7] - h[1] * h[8], h[1] * h[5] - h[2] * h[4],
+          h[5] * h[6] - h[3] * h[8], h[0] * h[8] - h[2] * h[6], h[2] * h[3] - h[0] * h[5],
+          h[3] * h[7] - h[4] * h[6], h[1] * h[6] - h[0] * h[7], h[0] * h[4] - h[1] * h[3]};
+}
+
+std::array<double, 9> homography_from(const std::vector<double>& v, const std::string& what) {
+  if (v.size() != 6 && v.size() != 9)
+    throw Error(what, "expected 6 (affine) or 9 (homography) numbers, got " + std::to_string(v.size()));
+  std::array<double, 9> h = {0, 0, 0, 0, 0, 0, 0, 0, 1};
+  std::copy(v.begin(), v.end(), h.begin());
+  return h;
+}
+
+namespace {
+
+using detail::apply_homography;
 
 #ifdef HOLOCL_OPENCV
 
@@ -253,7 +269,7 @@ Registration register_dots(const Image& capture, const RegistrationShot& shot, s
     to.clear();
     const double reach = (pass == 0 ? 0.35 : 0.25) * spacing;
     for (const auto& d : shot.dots) {
-      const std::array<double, 2> p = apply(r.homography, d[0], d[1]);
+      const std::array<double, 2> p = apply_homography(r.homography, d[0], d[1]);
       const Blob* best = nullptr;
       double best_d = reach;
       for (const Blob& b : blobs) {
@@ -278,7 +294,7 @@ Registration register_dots(const Image& capture, const RegistrationShot& shot, s
   }
   double ss = 0;
   for (std::size_t i = 0; i < from.size(); ++i) {
-    const std::array<double, 2> p = apply(r.homography, from[i][0], from[i][1]);
+    const std::array<double, 2> p = apply_homography(r.homography, from[i][0], from[i][1]);
     ss += std::pow(p[0] - to[i][0], 2) + std::pow(p[1] - to[i][1], 2);
   }
   r.matched = from.size();
@@ -302,7 +318,7 @@ Image resample_to_model(const Image& capture, const Registration& r, std::size_t
   const std::size_t margin = detail::lanczos_taps / 2;
   for (std::size_t y = 0; y < rows; ++y)
     for (std::size_t x = 0; x < cols; ++x) {
-      const std::array<double, 2> p = apply(r.homography, double(x), double(y));
+      const std::array<double, 2> p = apply_homography(r.homography, double(x), double(y));
       bool seen = x >= margin && y >= margin && x + margin < cols && y + margin < rows;
       for (std::size_t c = 0; c < capture.channels.size() && seen; ++c) {
         double v = 0;

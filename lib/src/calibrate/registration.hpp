@@ -16,6 +16,11 @@ double dot_spacing(std::size_t rows, std::size_t cols);
 /// the eyebox, so the camera sees bright dots on the zero order's faint floor.
 std::vector<float> dot_phase(std::size_t rows, std::size_t cols, const std::vector<std::array<double, 2>>& dots);
 
+/// h (row-major 3 × 3) applied to (x, y, 1), divided through.
+std::array<double, 2> apply_homography(const std::array<double, 9>& h, double x, double y);
+/// The inverse of h (its adjugate; a homography is defined up to scale).
+std::array<double, 9> invert_homography(const std::array<double, 9>& h);
+
 /// The band-limited image between samples: Lanczos-4, taps floor(x) − 3 … floor(x) + 4. An intensity seen through
 /// a pupil holds frequencies up to two thirds of Nyquist and more; a cubic loses a third of the amplitude there at a
 /// half-pixel shift, Lanczos-4 a fraction of a percent (docs/calibration.md, "Registration").

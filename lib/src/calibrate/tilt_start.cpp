@@ -5,9 +5,8 @@
 #include <cmath>
 #include <complex>
 #include <map>
-#include <mutex>
 
-#include "holocl/detail/fftw.hpp"
+#include "holocl/detail/host_fft.hpp"
 #include "holocl/display.hpp"
 
 namespace holocl::detail {
@@ -33,34 +32,19 @@ Shift correlation_shift(const float* capture, const std::uint8_t* mask, const st
   if (kept < 0.5 * double(n)) return {};
   mc /= kept;
   mp /= kept;
-  std::vector<std::complex<double>> a(n), b(n);
+  std::vector<std::complex<double>> ab(2 * n);  // capture, then prediction: one batched transform
   double ea = 0, eb = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    a[i] = mask[i] ? capture[i] - mc : 0.0;
-    b[i] = mask[i] ? pred[i] - mp : 0.0;
-    ea += std::norm(a[i]);
-    eb += std::norm(b[i]);
+    ab[i] = mask[i] ? capture[i] - mc : 0.0;
+    ab[n + i] = mask[i] ? pred[i] - mp : 0.0;
+    ea += std::norm(ab[i]);
+    eb += std::norm(ab[n + i]);
   }
   if (!(ea > 0 && eb > 0)) return {};
-  fftw_plan fa, fb, back;
-  {
-    std::lock_guard<std::mutex> lock(fftw_planner_mutex());
-    auto* pa = reinterpret_cast<fftw_complex*>(a.data());
-    auto* pb = reinterpret_cast<fftw_complex*>(b.data());
-    fa = fftw_plan_dft_2d(int(rows), int(cols), pa, pa, FFTW_FORWARD, FFTW_ESTIMATE);
-    fb = fftw_plan_dft_2d(int(rows), int(cols), pb, pb, FFTW_FORWARD, FFTW_ESTIMATE);
-    back = fftw_plan_dft_2d(int(rows), int(cols), pa, pa, FFTW_BACKWARD, FFTW_ESTIMATE);
-  }
-  fftw_execute(fa);
-  fftw_execute(fb);
-  for (std::size_t i = 0; i < n; ++i) a[i] *= std::conj(b[i]);
-  fftw_execute(back);
-  {
-    std::lock_guard<std::mutex> lock(fftw_planner_mutex());
-    fftw_destroy_plan(fa);
-    fftw_destroy_plan(fb);
-    fftw_destroy_plan(back);
-  }
+  host::fft2d(ab, rows, cols, 2, FftDirection::forward);
+  std::vector<std::complex<double>> a(n);
+  for (std::size_t i = 0; i < n; ++i) a[i] = ab[i] * std::conj(ab[n + i]);
+  host::fft2d(a, rows, cols, 1, FftDirection::inverse);  // Σ_r capture(r + τ)·pred(r)
   const long R = long(rows), C = long(cols), reach_r = R / 4, reach_c = C / 4;
   auto at = [&](long dy, long dx) { return a[std::size_t(((dy % R + R) % R) * C + (dx % C + C) % C)].real(); };
   long by = 0, bx = 0;
@@ -73,8 +57,7 @@ Shift correlation_shift(const float* capture, const std::uint8_t* mask, const st
         bx = dx;
       }
   Shift s;
-  // The unnormalized inverse transform carries a factor n; a clear peak correlates at least 0.3.
-  s.clear = best / double(n) > 0.3 * std::sqrt(ea * eb);
+  s.clear = best > 0.3 * std::sqrt(ea * eb);  // a clear peak correlates at least 0.3
   auto vertex = [](double m, double z, double p) {
     const double den = m - 2 * z + p;
     return den < 0 ? 0.5 * (m - p) / den : 0.0;
